@@ -1,0 +1,69 @@
+"""`adaptive-pendulum`: simulate offline, run the distributed graph, and analyse bags."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+EXIT_BAD_INPUT = 2
+
+
+def _out_dir(args) -> Path:
+    out = Path(args.out) if args.out else Path("runs") / Path(args.scenario).stem
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _overrides(args) -> dict:
+    return {"duration": float(args.duration)} if getattr(args, "duration", None) is not None else {}
+
+
+def cmd_simulate(args) -> int:
+    from .core import metrics
+    from .core.experiment import Experiment
+    from .core.scenario import Scenario
+    from .report import table
+
+    sc = Scenario.load(args.scenario, _overrides(args))
+    ex = Experiment.from_scenario(sc)
+    t0 = time.perf_counter()
+    run = ex.run()
+    wall = time.perf_counter() - t0
+    m = metrics.of_run(run)
+    out = _out_dir(args)
+    (out / "metrics.json").write_text(json.dumps(m, indent=2))
+    print(table(m))
+    print(f"{ex.n_samples} samples in {wall:.3f} s wall; wrote {out / 'metrics.json'}")
+    return 1 if run.diverged_at is not None else 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="adaptive-pendulum", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("simulate", help="run a scenario offline (no ROS) and write DIR/metrics.json")
+    s.add_argument("--scenario", required=True, help="scenario name in config/ (e.g. paper_gas_compact) or a YAML file")
+    s.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    s.add_argument("--out", help="output directory (default: runs/<scenario>)")
+    s.set_defaults(func=cmd_simulate)
+    return p
+
+
+def main(argv=None) -> int:
+    from .core.scenario import ScenarioError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ScenarioError, ValueError, OSError) as exc:
+        print(f"adaptive-pendulum {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"adaptive-pendulum {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

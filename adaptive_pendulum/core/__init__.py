@@ -1,0 +1,1 @@
+"""Pure core: plant, trajectories, PD, learning laws, offline loop and metrics. No ROS import anywhere below."""

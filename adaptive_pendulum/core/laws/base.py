@@ -1,0 +1,128 @@
+"""The one interface every learning law has: estimates, gains, regressor, adapt, control, and the (37) mapping."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from ..pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, compact_to_weights, weights_to_compact
+from . import context
+
+#: Initial estimates of Section V (notes 7): I1 = I2 = 1 kg m^2, b = k = 0.8.
+PAPER_INITIAL_ESTIMATES = (1.0, 1.0, 0.8, 0.8)
+#: PD gains (notes 8): omega_n = 5 rad/s, critically damped.
+PAPER_KP = (25.0, 25.0)
+PAPER_KD = (10.0, 10.0)
+PAPER_PSI = (1.0, 1.0)
+
+
+class LearningLaw:
+    """One learning law; subclasses set the class attributes and the two numba kernels.
+
+    estimates  the adapted vector (Pi-hat, 4, or the weights w, 8), updated in place by adapt()
+    gains      the adaptation gains (Gamma diagonal or eta per input), as the ROS parameter `<name>.<gain_name>`
+    adapt_first  True: adapt with sample k's training signal, then form sample k's output (neural laws,
+               notes 13); False: output first, adapt once the plant's acceleration is known (Craig).
+    """
+
+    name: ClassVar[str]
+    law_id: ClassVar[int]
+    labels: ClassVar[tuple[str, ...]]
+    gain_name: ClassVar[str]
+    default_gains: ClassVar[tuple[float, ...]]
+    adapt_first: ClassVar[bool] = True
+    needs_acceleration: ClassVar[bool] = False
+
+    def __init__(self, pendulum: Pendulum, dt: float, *, gains=None, kp=PAPER_KP, kd=PAPER_KD, psi=PAPER_PSI,
+                 initial_estimates=PAPER_INITIAL_ESTIMATES, lump_inertia: bool = False, inertia_min: float = 0.05):
+        self.pendulum = pendulum
+        self.dt = float(dt)
+        self.configure(gains=self.default_gains if gains is None else gains, kp=kp, kd=kd, psi=psi,
+                       lump_inertia=bool(lump_inertia), inertia_min=float(inertia_min))
+        self.estimates = np.zeros(len(self.labels))
+        self.set_compact(initial_estimates)
+
+    def configure(self, **settings) -> None:
+        """Change gains or settings (gains, kp, kd, psi, lump_inertia, inertia_min) between samples."""
+        for key, value in settings.items():
+            if key not in ("gains", "kp", "kd", "psi", "lump_inertia", "inertia_min"):
+                raise ValueError(f"{self.name} has no setting {key!r}")
+            if key in ("gains", "kp", "kd", "psi"):
+                value = np.asarray(value, dtype=float)
+            setattr(self, key, value)
+        if self.gains.shape != (len(self.default_gains),):
+            raise ValueError(f"{self.name}.{self.gain_name} needs {len(self.default_gains)} values, got {self.gains.size}")
+        self._context = None
+
+    # --- the kernels' view -------------------------------------------------------------------------------
+    def kernel_gains(self) -> np.ndarray:
+        """The gains as the kernel reads them (the 8-weight GAS law folds dt/I_i in here)."""
+        return self.gains
+
+    def context(self) -> np.ndarray:
+        """The packed context array the numba kernels read (context.py), rebuilt after configure()."""
+        if self._context is None:
+            self._context = self._pack()
+        return self._context
+
+    def _pack(self) -> np.ndarray:
+        minv = np.ones(2) if self.lump_inertia else 1.0 / np.asarray(self.pendulum.inertia, dtype=float)
+        return context.pack(self.kp, self.kd, self.psi, self.pendulum.length, self.pendulum.mgl, minv,
+                            self.inertia_min, self.kernel_gains())
+
+    # --- one sample --------------------------------------------------------------------------------------
+    def adapt(self, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> None:
+        """Adapt the estimates with one sample's training signal (one Euler step of dt)."""
+        from .kernels import adapt
+        acc = np.zeros(2) if acc is None else np.asarray(acc, dtype=float)
+        adapt(self.law_id, self.estimates, self.context(), np.asarray(d, dtype=float), np.asarray(x, dtype=float), acc, self.dt)
+
+    def control(self, d: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """This law's torque contribution for one sample; the PD node adds u_PD of (8) beside it."""
+        from .kernels import control
+        out = np.empty(2)
+        control(self.law_id, self.estimates, self.context(), np.asarray(d, dtype=float), np.asarray(x, dtype=float), out)
+        return out
+
+    def regressor(self, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> np.ndarray:
+        """The regressor of this law's error equation: W (42), W_d (42) with desired signals, or W_d (38)."""
+        raise NotImplementedError
+
+    # --- (37) mapping ------------------------------------------------------------------------------------
+    def compact(self) -> np.ndarray:
+        """Pi-hat = [I1, I2, b, k] of the current estimates."""
+        if len(self.labels) == 4:
+            return self.estimates.copy()
+        return weights_to_compact(self.estimates, self.pendulum.length, self.pendulum.mgl)
+
+    def set_compact(self, pi) -> None:
+        pi = np.asarray(pi, dtype=float)
+        if len(self.labels) == 4:
+            self.estimates[:] = pi
+        else:
+            self.estimates[:] = compact_to_weights(pi, self.pendulum.length, self.pendulum.mgl)
+
+    def take_over(self, other: "LearningLaw") -> None:
+        """Carry another law's estimates over: weights directly between 8-weight laws, else through (37)."""
+        if len(other.labels) == len(self.labels) == 8:
+            self.estimates[:] = other.estimates
+        else:
+            self.set_compact(other.compact())
+
+    def true_estimates(self) -> np.ndarray:
+        """What the estimates converge to: Pi (40) or the true weights (37)."""
+        return self.pendulum.compact() if len(self.labels) == 4 else self.pendulum.weights()
+
+
+class CompactLaw(LearningLaw):
+    labels = COMPACT_LABELS
+
+
+class NetworkLaw(LearningLaw):
+    labels = WEIGHT_LABELS
+    default_gains = (1.0,) * 8
+
+    def regressor(self, d, x, acc=None):
+        from .network import regressor
+        return regressor(np.asarray(d, dtype=float))

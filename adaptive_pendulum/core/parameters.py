@@ -1,0 +1,141 @@
+"""Every ROS parameter of the graph, once: name, default, meaning, range, owning nodes, live or read-only.
+
+The nodes declare their parameters from this table (with ParameterDescriptor) and validate sets with
+`check`; the offline loop reads scenario files through the same table, so both see the same names, defaults
+and errors.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .laws import LAWS
+from .plant import INTEGRATORS
+from .trajectory import TRAJECTORY_TYPES
+
+TRAJ = "trajectory_generator"
+PLANT = "pendulum_plant"
+PD = "pd_controller"
+FF = "feedforward_controller"
+REC = "mcap_recorder"
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    default: object
+    description: str
+    nodes: tuple[str, ...]
+    low: float | None = None  # inclusive lower bound for numbers and every array element
+    high: float | None = None
+    low_open: bool = False  # True: the lower bound itself is not allowed
+    choices: tuple[str, ...] | None = None
+    length: int | None = None  # fixed array length
+    read_only: bool = False
+
+    @property
+    def kind(self) -> type:
+        v = self.default[0] if isinstance(self.default, list) else self.default
+        return type(v)
+
+    def check(self, value) -> str | None:
+        """None if `value` is acceptable, else a one-line reason."""
+        is_list = isinstance(self.default, list)
+        if is_list != isinstance(value, (list, tuple)):
+            return f"{self.name} must be {'an array' if is_list else 'a single value'}, got {value!r}"
+        items = list(value) if is_list else [value]
+        if self.length is not None and len(items) != self.length:
+            return f"{self.name} needs {self.length} values, got {len(items)}"
+        if is_list and not items:
+            return f"{self.name} must not be empty"
+        for v in items:
+            reason = self._check_item(v)
+            if reason:
+                return reason
+        return None
+
+    def _check_item(self, v) -> str | None:
+        kind = self.kind
+        if kind is bool:
+            if not isinstance(v, bool):
+                return f"{self.name} must be true or false, got {v!r}"
+            return None
+        if kind is str:
+            if not isinstance(v, str):
+                return f"{self.name} must be a string, got {v!r}"
+            if self.choices and v not in self.choices:
+                return f"{self.name} {v!r} is not one of {', '.join(self.choices)}"
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return f"{self.name} must be a number, got {v!r}"
+        if kind is int and not isinstance(v, int):
+            return f"{self.name} must be an integer, got {v!r}"
+        if not math.isfinite(v):
+            return f"{self.name} must be finite, got {v!r}"
+        if self.low is not None and (v < self.low or (self.low_open and v == self.low)):
+            op = ">" if self.low_open else ">="
+            return f"{self.name} must be {op} {self.low:g}, got {v!r}"
+        if self.high is not None and v > self.high:
+            return f"{self.name} must be <= {self.high:g}, got {v!r}"
+        return None
+
+    def coerce(self, value):
+        """YAML and the command line give ints for doubles: make them the declared type."""
+        if self.kind is float:
+            if isinstance(value, (list, tuple)):
+                return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+            if isinstance(value, int) and not isinstance(value, bool):
+                return float(value)
+        if isinstance(value, tuple):
+            return list(value)
+        return value
+
+
+_ALL_LAW = (TRAJ, PLANT, FF)
+SPECS: tuple[Spec, ...] = (
+    Spec("dt", 1e-4, "Control period in s (Table II: 0.1 ms; notes 17)", _ALL_LAW, 1e-6, 0.1, read_only=True),
+    Spec("duration", 12.0, "Length of the run in simulated s", (TRAJ, PLANT), 0.0, 1e6, low_open=True, read_only=True),
+    Spec("trajectory.types", ["paper_pe"], "Trajectory type of each segment: paper_pe = (47)/(48), non_pe = Fig. 8's training pair",
+         (TRAJ, PLANT), choices=tuple(TRAJECTORY_TYPES), read_only=True),
+    Spec("trajectory.starts", [0.0], "Start time in s of each segment (first 0.0, increasing)", (TRAJ, PLANT), 0.0, read_only=True),
+    Spec("pendulum.length", 1.0, "L in m (Table I), known to the controllers", (PLANT, FF), 0.0, 100.0, low_open=True, read_only=True),
+    Spec("pendulum.mass", 1.0, "m in kg (Table I), known to the controllers", (PLANT, FF), 0.0, 1e4, low_open=True, read_only=True),
+    Spec("pendulum.inertia", [1.33, 1.33], "True I1, I2 in kg m^2 (Table I); the GAS laws' M^-1 (notes 9)", (PLANT, FF), 0.0, 1e4,
+         low_open=True, length=2, read_only=True),
+    Spec("pendulum.damping", 1.0, "True coupling damping b (Table I)", (PLANT,), 0.0, 1e4, read_only=True),
+    Spec("pendulum.stiffness", 1.0, "True coupling stiffness k (Table I)", (PLANT,), 0.0, 1e4, read_only=True),
+    Spec("pendulum.gravity", 9.81, "g in m/s^2 (notes 7), known to the controllers", (PLANT, FF), 0.0, 100.0, read_only=True),
+    Spec("integrator", "exact", "Per-sample integration of the held input: exact (matrix exponential) or rk4 substeps",
+         (PLANT,), choices=INTEGRATORS, read_only=True),
+    Spec("rk4_substeps", 10, "RK4 substeps per control period (integrator rk4)", (PLANT,), 1, 100000, read_only=True),
+    Spec("state_bound", 1e3, "Stop the run when |angle| or |velocity| exceeds this (divergence)", (PLANT,), 0.0, 1e12, low_open=True),
+    Spec("step_timeout", 2.0, "Wall seconds the plant waits for a sample's contributions", (PLANT,), 0.0, 3600.0, low_open=True),
+    Spec("on_timeout", "stop", "On a missing contribution: stop the run, or hold the last torque and count the miss",
+         (PLANT,), choices=("stop", "hold")),
+    Spec("kp", [25.0, 25.0], "Proportional gains Kp of (8) (notes 8: omega_n = 5 rad/s); Craig's servo gains in (2)", (PD, FF), 0.0, 1e9, length=2),
+    Spec("kd", [10.0, 10.0], "Derivative gains Kd of (8) (critically damped); Craig's servo gains in (2)", (PD, FF), 0.0, 1e9, length=2),
+    Spec("psi", [1.0, 1.0], "Filtered-error gains Psi of (6)/(43) (Table II)", (FF,), 0.0, 1e9, length=2),
+    Spec("learning_law", "gas_compact", "craig (41), gas_compact (44), gas_neural (45), delta (46)", (FF,), choices=tuple(LAWS)),
+    Spec("learning_enabled", True, "Adapt the estimates (false: frozen, the feedforward still acts)", (FF,)),
+    Spec("learning_stop_time", -1.0, "Freeze learning from this simulated time on, in s (negative: never; Fig. 8: 5 s)", (FF,)),
+    Spec("initial_estimates", [1.0, 1.0, 0.8, 0.8], "Initial Pi-hat = [I1, I2, b, k] (notes 7); mapped by (37) for the 8-weight laws",
+         (FF,), length=4, read_only=True),
+    Spec("lump_inertia", False, "GAS laws: lump M^-1 into Gamma (paper) instead of using the true inertia (notes 9)", (FF,)),
+    Spec("craig.gamma", [1.0, 1.0, 2.0, 15.0], "Gamma = diag of (41) for [I1, I2, b, k] (Table II)", (FF,), 0.0, 1e9, length=4),
+    Spec("craig.inertia_min", 0.05, "Lower bound on Craig's I-hat, keeps M-hat invertible (notes 11)", (FF,), 0.0, 1e4, low_open=True),
+    Spec("gas_compact.gamma", [2.0, 2.0, 4.0, 20.0], "Gamma = diag of (44) for [I1, I2, b, k] (Table II)", (FF,), 0.0, 1e9, length=4),
+    Spec("gas_neural.gamma", [1.0, 5.0, 100.0, 50.0, 1.0, 5.0, 50.0, 100.0],
+         "Gamma_1, Gamma_2 of (45) for [w11..w41, w12..w42] (Table II, notes 10)", (FF,), 0.0, 1e9, length=8),
+    Spec("delta.eta", [0.1] * 8, "Per-sample learning rates eta of (46) for [w11..w41, w12..w42] (Table II; Fig. 8 per input)",
+         (FF,), 0.0, 1e9, length=8),
+)
+BY_NAME: dict[str, Spec] = {s.name: s for s in SPECS}
+
+
+def specs_for(node: str) -> list[Spec]:
+    return [s for s in SPECS if node in s.nodes]
+
+
+def defaults() -> dict[str, object]:
+    return {s.name: s.default for s in SPECS}

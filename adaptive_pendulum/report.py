@@ -1,0 +1,32 @@
+"""The convergence table printed by simulate, run and analyze (from a metrics.json dict)."""
+
+from __future__ import annotations
+
+
+def _pct(v) -> str:
+    return "      -" if v is None else f"{100.0 * v:+7.2f}"
+
+
+def _s(v) -> str:
+    return "  never" if v is None else f"{v:7.3f}"
+
+
+def table(m: dict) -> str:
+    times = list(next(iter(m["parameters"].values()))["rel_error"])
+    head = f"{'parameter':<12}{'true':>9}{'final':>11}" + "".join(f"{'err@' + t + 's %':>12}" for t in times)
+    head += f"{'2% at s':>9}{'5% at s':>9}"
+    lines = [f"scenario {m['scenario']}  law {m['law']}  dt {m['dt']:g} s  duration {m['duration']:g} s  "
+             f"samples {m.get('samples', '?')}"]
+    if m.get("diverged_at_s") is not None:
+        lines.append(f"DIVERGED at t = {m['diverged_at_s']:.4f} s")
+    lines += [head, "-" * len(head)]
+    for group in ("parameters", "weights"):
+        if group == "weights" and group in m:
+            lines.append("weights (each against its own true value (37)):")
+        for name, e in m.get(group, {}).items():
+            row = f"{name:<12}{e['true']:>9.4f}{e['final']:>11.5f}" + "".join(f"{_pct(e['rel_error'][t]):>12}" for t in times)
+            lines.append(row + f"{_s(e['settle_2pct_s']):>9}{_s(e['settle_5pct_s']):>9}")
+    lines.append("RMS tracking error (rad):")
+    for w, r in m["tracking_rms"].items():
+        lines.append(f"  [{w}] s   E1 {r['E1']:.3e}   E2 {r['E2']:.3e}   |E| {r['norm']:.3e}")
+    return "\n".join(lines)
