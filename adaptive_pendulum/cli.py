@@ -48,6 +48,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     s.add_argument("--out", help="output directory (default: runs/<scenario>)")
     s.set_defaults(func=cmd_simulate)
+    try:  # analyze, plot, compare, replay (MCAP bags)
+        from .bag.commands import register
+    except ImportError:
+        pass
+    else:
+        register(sub)
     return p
 
 
