@@ -7,9 +7,10 @@ import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
-_BASE = 1 + (os.getpid() % 40) * 2  # domains 1..80, two per run
-os.environ.setdefault("ROS_DOMAIN_ID", str(_BASE))
-_domains = itertools.cycle(range(81, 101))
+# Each pytest process owns ten domains, picked by its pid, so concurrent runs on one machine do not meet.
+_BASE = 1 + (os.getpid() % 23) * 10
+os.environ["ROS_DOMAIN_ID"] = str(_BASE)
+_domains = itertools.cycle(range(_BASE + 1, _BASE + 10))
 
 
 @pytest.fixture
@@ -17,6 +18,6 @@ def ros_env():
     """Environment for node subprocesses: LOCALHOST discovery and a domain id no other test here uses now."""
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["ROS_DOMAIN_ID"] = str(next(_domains) if os.environ.get("AP_SHARED_DOMAIN") is None else os.environ["ROS_DOMAIN_ID"])
+    env["ROS_DOMAIN_ID"] = str(next(_domains))
     env["PYTHONUNBUFFERED"] = "1"
     return env
