@@ -40,6 +40,14 @@ def cmd_simulate(args) -> int:
     return 1 if run.diverged_at is not None else 0
 
 
+def cmd_run(args) -> int:
+    from .bringup import Bringup
+
+    out = _out_dir(args)
+    return Bringup(args.scenario, out, args.duration, record=not args.no_record, composed=args.composed,
+                   namespace=args.namespace, quiet=args.quiet).run()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="adaptive-pendulum", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -48,6 +56,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     s.add_argument("--out", help="output directory (default: runs/<scenario>)")
     s.set_defaults(func=cmd_simulate)
+    r = sub.add_parser("run", help="run a scenario through the distributed ROS 2 nodes and write DIR/metrics.json")
+    r.add_argument("--scenario", required=True, help="scenario name in config/ or a YAML parameter file")
+    r.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    r.add_argument("--out", help="output directory (default: runs/<scenario>)")
+    r.add_argument("--no-record", action="store_true", help="do not start the MCAP recorder (no bag, no metrics)")
+    r.add_argument("--composed", action="store_true", help="all nodes in one process on one executor")
+    r.add_argument("--namespace", help="ROS namespace of this experiment (e.g. /exp2), for runs side by side")
+    r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.set_defaults(func=cmd_run)
     try:  # analyze, plot, compare, replay (MCAP bags)
         from .bag.commands import register
     except ImportError:

@@ -92,7 +92,7 @@ class Spec:
         return value
 
 
-_ALL_LAW = (TRAJ, PLANT, FF)
+_ALL_LAW = (TRAJ, PLANT, PD, FF)
 SPECS: tuple[Spec, ...] = (
     Spec("dt", 1e-4, "Control period in s (Table II: 0.1 ms; notes 17)", _ALL_LAW, 1e-6, 0.1, read_only=True),
     Spec("duration", 12.0, "Length of the run in simulated s", (TRAJ, PLANT), 0.0, 1e6, low_open=True, read_only=True),
@@ -129,6 +129,14 @@ SPECS: tuple[Spec, ...] = (
          "Gamma_1, Gamma_2 of (45) for [w11..w41, w12..w42] (Table II, notes 10)", (FF,), 0.0, 1e9, length=8),
     Spec("delta.eta", [0.1] * 8, "Per-sample learning rates eta of (46) for [w11..w41, w12..w42] (Table II; Fig. 8 per input)",
          (FF,), 0.0, 1e9, length=8),
+)
+# Node-only settings (no effect on the numbers): transport, flow control, start-up.
+SPECS += (
+    Spec("block_size", 1000, "Desired samples per published block", (TRAJ,), 1, 100000, read_only=True),
+    Spec("lookahead_blocks", 8, "Blocks published ahead of the plant's clock", (TRAJ,), 1, 1000, read_only=True),
+    Spec("clock_every", 10, "Publish /clock every this many samples", (PLANT,), 1, 1000000),
+    Spec("startup_timeout", 60.0, "Wall seconds the plant waits for the controllers to connect", (PLANT,), 0.0, 3600.0, low_open=True),
+    Spec("wait_for_nodes", [""], "Further nodes (e.g. mcap_recorder) that must subscribe before sample 0", (PLANT,), read_only=True),
 )
 BY_NAME: dict[str, Spec] = {s.name: s for s in SPECS}
 

@@ -1,0 +1,201 @@
+"""pendulum_plant: the simulated double pendulum (27)-(29) and the clock master of the lockstep graph.
+
+Publishes joint_states at t_k (and the measured acceleration of sample k, notes 11), then waits until it holds
+every torque contribution stamped t_k (pd/effort, feedforward/effort; matched by stamp), sums them
+(u = u_PD + u_FF), holds u over one period (notes 14) and publishes sample k+1. A missing contribution is
+reported by node and topic after step_timeout wall seconds; divergence (NaN, inf, state_bound) stops the run.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ..core.experiment import pendulum_from, sample_count
+from ..core.parameters import PLANT
+from ..core.plant import Plant
+from ..core.trajectory import Schedule
+from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, EFFORT_TOPICS, JOINT_NAMES, JOINT_STATES, dt_ns
+from .common import DATA_QOS, ParametrizedNode, StartupError, rows_message, run, sample_of_stamp, stamp
+
+
+class PendulumPlant(ParametrizedNode):
+    node_key = PLANT
+
+    def __init__(self, **kwargs):
+        super().__init__("pendulum_plant", **kwargs)
+        self.dt = self.param("dt")
+        try:
+            self.period_ns = dt_ns(self.dt)
+            schedule = Schedule(tuple(self.param("trajectory.types")), tuple(self.param("trajectory.starts")))
+        except ValueError as exc:
+            raise StartupError(f"bad parameter: {exc}") from None
+        values = {name: self.param(name) for name in self._specs}
+        self.plant = Plant(pendulum_from(values), self.dt, self.param("integrator"), self.param("rk4_substeps"))
+        self.n = sample_count(self.param("duration"), self.dt)
+        self.x = schedule.initial_state(self.dt)
+        self.k = 0
+        self.u_prev = np.zeros(2)
+        self.pending: dict[int, dict[int, np.ndarray]] = {}
+        self.last_effort = [np.zeros(2) for _ in EFFORT_TOPICS]
+        self.misses = [0] * len(EFFORT_TOPICS)
+        self.started = False
+        self.finished = False
+        self.linger_until: float | None = None
+        self.exit_code = 0
+        self.wait_for = [n for n in self.param("wait_for_nodes") if n]
+
+        self.state_pub = self.create_publisher(JointState, JOINT_STATES, DATA_QOS)
+        self.acc_pub = self.create_publisher(Float64MultiArray, ACCELERATION, DATA_QOS)
+        self.clock_pub = self.create_publisher(Clock, CLOCK, DATA_QOS)
+        self.effort_subs = [self.create_subscription(JointState, topic, lambda m, i=i: self.on_effort(i, m), DATA_QOS)
+                            for i, topic in enumerate(EFFORT_TOPICS)]
+        self.t_start = time.monotonic()
+        self.t_last = self.t_start
+        self.t_report = self.t_start
+        self.get_logger().info(f"waiting for {', '.join(EFFORT_TOPICS)} publishers"
+                               + (f" and {', '.join(self.wait_for)}" if self.wait_for else ""))
+
+    # --- start-up --------------------------------------------------------------------------------------
+    def _not_ready(self) -> str | None:
+        """Why sample 0 cannot go out yet, or None when every peer is connected."""
+        state_subs = {i.node_name for i in self.get_subscriptions_info_by_topic(self.state_pub.topic_name)}
+        for topic, sub in zip(EFFORT_TOPICS, self.effort_subs):
+            pubs = {i.node_name for i in self.get_publishers_info_by_topic(sub.topic_name)}
+            if not pubs or sub.get_publisher_count() < len(pubs):
+                return f"no publisher on {sub.topic_name}"
+            if not pubs <= state_subs:
+                return f"{', '.join(sorted(pubs - state_subs))} not subscribed to {self.state_pub.topic_name}"
+        for name in self.wait_for:
+            if name not in state_subs:
+                return f"{name} not subscribed to {self.state_pub.topic_name}"
+        for pub in (self.state_pub, self.acc_pub):
+            if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(pub.topic_name)):
+                return f"matching subscribers of {pub.topic_name}"
+        return None
+
+    def poll(self) -> None:
+        now = time.monotonic()
+        if not self.started:
+            reason = self._not_ready()
+            if reason is None:
+                time.sleep(0.3)  # let the data plane finish matching what discovery has shown
+                self.started = True
+                self.t_start = self.t_last = self.t_report = time.monotonic()
+                self.get_logger().info(f"all peers connected; running {self.n} samples")
+                self.publish_sample()
+            elif now - self.t_start > self.param("startup_timeout"):
+                self.fail(f"start-up timed out after {self.param('startup_timeout'):g} s: {reason}", 1)
+            return
+        if self.finished:
+            return
+        if now - self.t_last > self.param("step_timeout"):
+            self.on_timeout()
+        if now - self.t_report > 2.0:
+            self.report(now)
+
+    # --- lockstep --------------------------------------------------------------------------------------
+    def publish_sample(self) -> None:
+        st = stamp(self.k, self.period_ns)
+        if self.k % self.param("clock_every") == 0:
+            self.clock_pub.publish(Clock(clock=st))
+        msg = JointState()
+        msg.header.stamp = st
+        msg.name = list(JOINT_NAMES)
+        msg.position = self.x[0:2].tolist()
+        msg.velocity = self.x[2:4].tolist()
+        msg.effort = self.u_prev.tolist()
+        self.state_pub.publish(msg)
+
+    def on_effort(self, i: int, msg: JointState) -> None:
+        k = sample_of_stamp(msg.header.stamp, self.period_ns)
+        if self.finished or k < self.k:
+            return
+        if len(msg.effort) != 2:
+            self.fail(f"{EFFORT_TOPICS[i]} sample {k} has {len(msg.effort)} efforts, expected 2", 1)
+            return
+        self.pending.setdefault(k, {})[i] = np.array(msg.effort, dtype=float)
+        self.try_advance()
+
+    def try_advance(self) -> None:
+        got = self.pending.get(self.k)
+        if self.started and not self.finished and got is not None and len(got) == len(EFFORT_TOPICS):
+            self.advance([got[i] for i in range(len(EFFORT_TOPICS))])
+
+    def advance(self, efforts: list[np.ndarray]) -> None:
+        """Sum the contributions of sample k (in EFFORT_TOPICS order, as the offline loop), integrate one period."""
+        self.pending.pop(self.k, None)
+        self.last_effort = efforts
+        u = efforts[0] + efforts[1]
+        acc = self.plant.acceleration(self.x, u)
+        t = self.k * self.dt
+        self.acc_pub.publish(rows_message(ACCELERATION_LABELS, np.array([t, acc[0], acc[1]])))
+        x_next = self.plant.step(self.x, u)
+        if not np.all(np.abs(x_next) <= self.param("state_bound")):
+            self.fail(f"diverged at t = {t + self.dt:.4f} s: state {np.array2string(x_next, precision=3)} exceeds "
+                      f"state_bound {self.param('state_bound'):g}", 1)
+            return
+        self.x, self.u_prev = x_next, u
+        self.k += 1
+        self.t_last = time.monotonic()
+        if self.k >= self.n:
+            self.finish()
+            return
+        self.publish_sample()
+        self.try_advance()
+
+    def on_timeout(self) -> None:
+        got = self.pending.get(self.k, {})
+        missing = [i for i in range(len(EFFORT_TOPICS)) if i not in got]
+        who = []
+        for i in missing:
+            topic = self.effort_subs[i].topic_name
+            nodes = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in self.get_publishers_info_by_topic(topic))
+            who.append(f"{topic} (from {', '.join(nodes) if nodes else 'no publisher: node gone'})")
+        what = f"no contribution for sample {self.k} (t = {self.k * self.dt:.4f} s) within {self.param('step_timeout'):g} s on {'; '.join(who)}"
+        if self.param("on_timeout") == "hold":
+            for i in missing:
+                self.misses[i] += 1
+            self.get_logger().warning(what + ": holding the last torque")
+            self.advance([got.get(i, self.last_effort[i]) for i in range(len(EFFORT_TOPICS))])
+        else:
+            self.fail(what, 1)
+
+    def report(self, now: float) -> None:
+        wall = now - self.t_start
+        sim = self.k * self.dt
+        self.get_logger().info(f"progress t = {sim:.3f}/{(self.n - 1) * self.dt:.3f} s, {self.k / wall:.0f} samples/s, "
+                               f"real-time factor {sim / wall:.3f}")
+        self.t_report = now
+
+    def finish(self) -> None:
+        self.finished = True
+        wall = time.monotonic() - self.t_start
+        sim = (self.n - 1) * self.dt
+        misses = "" if not any(self.misses) else f"; held torques: {dict(zip(EFFORT_TOPICS, self.misses))}"
+        self.get_logger().info(f"run complete: {self.n} samples in {wall:.2f} s wall ({self.n / wall:.0f} samples/s, "
+                               f"real-time factor {sim / wall:.3f}){misses}")
+
+    def fail(self, what: str, code: int) -> None:
+        self.get_logger().error(what)
+        self.finished = True
+        self.exit_code = code
+
+    def done(self) -> bool:
+        """Finished, after a short linger so that reliable writers deliver what is in flight."""
+        if self.finished and self.linger_until is None:
+            self.linger_until = time.monotonic() + 0.5
+        return self.finished and time.monotonic() > self.linger_until
+
+
+def main(args=None) -> int:
+    return run(PendulumPlant, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
