@@ -1,0 +1,82 @@
+"""The parameter table (parameters.py): every default valid, bad values rejected with a reason naming the parameter."""
+
+import pytest
+
+from adaptive_pendulum.core.laws import LAWS
+from adaptive_pendulum.core.parameters import BY_NAME, FF, PD, PLANT, SPECS, TRAJ, defaults, specs_for
+
+
+def test_every_default_passes_its_own_check():
+    for spec in SPECS:
+        assert spec.check(spec.default) is None, spec.name
+        assert spec.description and spec.nodes, spec.name
+    assert len(BY_NAME) == len(SPECS)  # each name once
+
+
+def test_law_gain_parameters_match_the_laws():
+    for cls in LAWS.values():
+        spec = BY_NAME[f"{cls.name}.{cls.gain_name}"]
+        assert spec.default == list(cls.default_gains)
+        assert spec.length == len(cls.default_gains)
+
+
+def test_paper_defaults():
+    d = defaults()
+    assert d["dt"] == 1e-4 and d["duration"] == 12.0
+    assert d["kp"] == [25.0, 25.0] and d["kd"] == [10.0, 10.0] and d["psi"] == [1.0, 1.0]
+    assert d["initial_estimates"] == [1.0, 1.0, 0.8, 0.8]
+    assert d["craig.gamma"] == [1.0, 1.0, 2.0, 15.0] and d["gas_compact.gamma"] == [2.0, 2.0, 4.0, 20.0]
+    assert d["gas_neural.gamma"] == [1.0, 5.0, 100.0, 50.0, 1.0, 5.0, 50.0, 100.0]
+    assert d["delta.eta"] == [0.1] * 8
+    assert d["pendulum.inertia"] == [1.33, 1.33] and d["pendulum.gravity"] == 9.81
+
+
+@pytest.mark.parametrize("name,value,words", [
+    ("craig.gamma", [1.0, -1.0, 2.0, 15.0], ["craig.gamma", ">= 0"]),
+    ("kp", [-25.0, 25.0], ["kp", "-25"]),
+    ("learning_law", "hebb", ["learning_law", "hebb", "gas_neural"]),
+    ("integrator", "euler", ["integrator", "euler"]),
+    ("gas_neural.gamma", [1.0, 5.0, 100.0, 50.0], ["gas_neural.gamma", "8", "4"]),
+    ("kd", [10.0, 10.0, 10.0], ["kd", "2", "3"]),
+    ("initial_estimates", [1.0, 1.0, 0.8], ["initial_estimates", "4"]),
+    ("dt", 0.0, ["dt"]),
+    ("duration", 0.0, ["duration", "> 0"]),
+    ("dt", [1e-4], ["dt", "single value"]),
+    ("psi", 1.0, ["psi", "array"]),
+    ("learning_enabled", 1, ["learning_enabled", "true or false"]),
+    ("kp", [25.0, "x"], ["kp", "number"]),
+    ("kp", [25.0, float("nan")], ["kp", "finite"]),
+    ("rk4_substeps", 2.5, ["rk4_substeps", "integer"]),
+    ("craig.inertia_min", 0.0, ["craig.inertia_min"]),
+    ("trajectory.types", ["circle"], ["trajectory.types", "circle"]),
+    ("trajectory.types", [], ["trajectory.types", "empty"]),
+])
+def test_bad_values_are_rejected_with_a_reason(name, value, words):
+    reason = BY_NAME[name].check(value)
+    assert reason is not None
+    assert "\n" not in reason
+    for w in words:
+        assert w in reason
+
+
+@pytest.mark.parametrize("name,value", [
+    ("craig.gamma", [0.0, 0.0, 0.0, 0.0]), ("kp", [0.0, 100.0]), ("dt", 1e-3), ("learning_law", "delta"),
+    ("learning_stop_time", 5.0), ("learning_stop_time", -1.0), ("rk4_substeps", 4),
+])
+def test_good_values_pass(name, value):
+    assert BY_NAME[name].check(value) is None
+
+
+def test_coerce_makes_yaml_ints_doubles():
+    assert BY_NAME["kp"].coerce([25, 25]) == [25.0, 25.0] and isinstance(BY_NAME["kp"].coerce([25, 25])[0], float)
+    assert isinstance(BY_NAME["duration"].coerce(3), float)
+    assert BY_NAME["rk4_substeps"].coerce(4) == 4 and isinstance(BY_NAME["rk4_substeps"].coerce(4), int)
+    assert BY_NAME["learning_enabled"].coerce(True) is True
+
+
+def test_owning_nodes():
+    names = {n: {s.name for s in specs_for(n)} for n in (TRAJ, PLANT, PD, FF)}
+    assert {"kp", "kd"} <= names[PD] and "learning_law" not in names[PD]
+    assert "learning_law" in names[FF] and "psi" in names[FF]
+    assert "dt" in names[TRAJ] and "dt" in names[PLANT] and "dt" in names[FF]
+    assert "pendulum.damping" in names[PLANT] and "pendulum.damping" not in names[FF]  # b, k are the unknowns
