@@ -1,0 +1,127 @@
+"""Section V and VI of the paper as tests: full 12 s runs of the five scenarios at dt = 0.1 ms (Table II gains).
+
+Each claim is the paper's (Figs. 5-8), read with the project's metrics (shared/paper/notes.md): the error of I1
+relative to its true value 1.33; "within a band by t" means it stays inside the band from t to the end.
+"""
+
+import numpy as np
+import pytest
+
+from adaptive_pendulum.core import metrics
+from adaptive_pendulum.core.experiment import Experiment
+from adaptive_pendulum.core.scenario import Scenario
+
+SCENARIOS = ("paper_craig", "paper_gas_compact", "paper_gas_neural", "paper_delta", "paper_non_pe")
+CONVERGING = ("paper_craig", "paper_gas_compact", "paper_gas_neural")
+
+
+class Result:
+    def __init__(self, name, **overrides):
+        self.run = Experiment.from_scenario(Scenario.load(name, overrides or None)).run()
+        self.metrics = metrics.of_run(self.run)
+        self.t = self.run.t
+        self.i1_error = (self.run.estimates[:, 0] - 1.33) / 1.33  # I1-hat, or w11 of the network (37)
+
+    def at(self, t):
+        return int(round(t / self.run.experiment.dt))
+
+    def max_i1_error(self, a, b=None):
+        sel = (self.t >= a - 1e-9) & (self.t <= (self.t[-1] if b is None else b) + 1e-9)
+        return float(np.max(np.abs(self.i1_error[sel])))
+
+    def rms(self, window):
+        return self.metrics["tracking_rms"][window]["norm"]
+
+
+@pytest.fixture(scope="module")
+def results():
+    return {name: Result(name) for name in SCENARIOS}
+
+
+def test_full_runs(results):
+    for name, r in results.items():
+        assert r.run.diverged_at is None, name
+        assert r.t.size == 120001 and r.run.experiment.dt == 1e-4 and r.t[-1] == pytest.approx(12.0)
+
+
+@pytest.mark.parametrize("name", CONVERGING)
+def test_i1_within_5pct_by_4s_and_stays(name, results):
+    """Figs. 5, 6: "In every case except the neural network with delta rule learning, the inertia parameter
+    converges within approximately 4 s"."""
+    r = results[name]
+    settle = r.metrics["parameters"]["I1"]["settle_5pct_s"]
+    assert settle is not None and settle <= 4.0
+    assert r.max_i1_error(4.0) <= 0.05
+
+
+def test_44_reaches_2pct_no_later_than_45(results):
+    """Fig. 6: "somewhat faster convergence is achieved for ... (44) compared to ... (45)"."""
+    compact = results["paper_gas_compact"].metrics["parameters"]["I1"]["settle_2pct_s"]
+    neural = results["paper_gas_neural"].metrics["parameters"]["I1"]["settle_2pct_s"]
+    assert compact is not None and neural is not None
+    assert compact <= neural
+
+
+def test_delta_rule_i1_has_not_converged(results):
+    """Fig. 7: "The inertia parameter estimate for the neural network with conventional delta rule learning fails
+    to converge within the 12 s": it still leaves the 2 % band in the last 2 s, where the other three stay within 1 %."""
+    assert results["paper_delta"].max_i1_error(10.0) > 0.02
+    settle = results["paper_delta"].metrics["parameters"]["I1"]["settle_2pct_s"]
+    assert settle is None or settle > 10.0
+    for name in CONVERGING:
+        assert results[name].max_i1_error(10.0) < 0.01, name
+
+
+@pytest.mark.parametrize("name", SCENARIOS[:4])
+def test_pe_trajectory_is_tracked(name, results):
+    """With (47)/(48) persistently exciting, the trajectory error goes to zero (Section III, VI)."""
+    assert results[name].rms("10.0-12.0") < 1e-3
+
+
+def test_fig8_non_pe_training_leaves_a_wrong_estimate(results):
+    """Fig. 8(b): "the parameter error converges to a nonzero value"; learning stops at 5 s."""
+    r = results["paper_non_pe"]
+    e5 = r.i1_error[r.at(5.0)]
+    assert abs(e5) > 0.05
+    assert r.metrics["parameters"]["I1"]["rel_error"]["5.0"] == pytest.approx(e5, abs=1e-12)
+    frozen = r.run.estimates[r.at(5.0):]
+    assert np.all(frozen == frozen[0])  # learning off from 5 s: the weights stay where they were
+    assert r.metrics["parameters"]["I1"]["settle_5pct_s"] is None
+
+
+def test_fig8_training_trajectory_error_converges(results):
+    """Fig. 8(c): "During this period [0-5 s], the trajectory error does converge"."""
+    r = results["paper_non_pe"]
+    first = metrics.tracking_rms(r.t, r.run.desired, r.run.state, 0.0, 1.0, False)["norm"]
+    last = metrics.tracking_rms(r.t, r.run.desired, r.run.state, 4.0, 5.0, False)["norm"]
+    assert last < 0.1 * first
+
+
+def test_fig8_novel_trajectory_error_is_large(results):
+    """Fig. 8(c): after 6.28 s, on (47)/(48), "the erroneous parameter estimates ... result in significant
+    trajectory error", against the training trajectory with learning off (5-6.28 s)."""
+    r = results["paper_non_pe"]
+    assert list(r.metrics["tracking_rms"]) == ["10.0-12.0", "5.0-6.283", "6.283-12.0"]
+    assert set(r.metrics["parameters"]["I1"]["rel_error"]) == {"4.0", "5.0", "8.0", "12.0"}
+    assert r.rms("6.283-12.0") >= 10 * r.rms("5.0-6.283")
+    # the same trajectory with a PE-trained network (paper_delta) is tracked far better
+    assert r.rms("10.0-12.0") > 100 * results["paper_delta"].rms("10.0-12.0")
+
+
+def test_rk4_and_exact_integrators_give_the_same_run(results):
+    """notes 14: both integrators of the held input must agree."""
+    rk4 = Result("paper_gas_compact", integrator="rk4")
+    ref = results["paper_gas_compact"]
+    assert np.max(np.abs(rk4.run.state - ref.run.state)) < 1e-9
+    assert np.max(np.abs(rk4.run.estimates - ref.run.estimates)) < 1e-9
+
+
+def test_delta_rule_needs_the_papers_sample_time():
+    """notes 17: at a 1 ms control period the delta rule with Table II's eta = 0.1 per sample is unstable."""
+    assert Result("paper_delta", dt=1e-3).run.diverged_at is not None
+
+
+def test_craig_inertia_bound_does_not_bind(results):
+    """notes 11: the lower bound on I-hat is a safety net only; with Table II's gains it never acts."""
+    r = results["paper_craig"]
+    assert np.min(r.run.estimates[:, 0:2]) > 10 * r.run.experiment.law.inertia_min
