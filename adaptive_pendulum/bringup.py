@@ -89,8 +89,8 @@ class Bringup:
         if name == "pendulum_plant" or name == "composed" or "ERROR" in line or "error" in line or "WARN" in line:
             print(f"[{name}] {line}", file=sys.stderr, flush=True)
 
-    def start(self, name: str, module: str, extra: list[str]) -> Proc:
-        cmd = [sys.executable, "-m", module] + ros_args(self.sc, self.sc.ros_overrides(), self.namespace, extra)
+    def start(self, name: str, module: str, extra: list[str], pre: list[str] | None = None) -> Proc:
+        cmd = [sys.executable, "-m", module] + (pre or []) + ros_args(self.sc, self.sc.ros_overrides(), self.namespace, extra)
         popen = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                  start_new_session=True)
         proc = Proc(name, popen)
@@ -108,8 +108,8 @@ class Bringup:
         t0 = time.monotonic()
         recorder = None
         if self.composed:
-            extra = plant_extra + (["-p", f"output:={bag}"] if self.record else []) + (["-p", "record:=true"] if self.record else [])
-            plant = self.start("composed", "adaptive_pendulum.nodes.composed", extra)
+            extra = plant_extra + (["-p", f"output:={bag}"] if self.record else [])
+            plant = self.start("composed", "adaptive_pendulum.nodes.composed", extra, ["--record"] if self.record else [])
         else:
             if self.record:
                 recorder = self.start(RECORDER, f"adaptive_pendulum.nodes.{RECORDER}", ["-p", f"output:={bag}"])
@@ -145,8 +145,8 @@ class Bringup:
     def finish(self, plant: Proc, wall: float, interrupted: bool) -> int:
         pv = self.sc.node_values(PLANT)
         n = sample_count(pv["duration"], pv["dt"])
-        completed = plant.returncode == 0 and any("run complete" in l for l in plant.lines)
-        rate = next((float(l.split("(")[1].split()[0]) for l in plant.lines if "run complete" in l), None)
+        completed = plant.returncode == 0 and any("run complete" in line for line in plant.lines)
+        rate = next((float(line.split("(")[1].split()[0]) for line in plant.lines if "run complete" in line), None)
         stats = {"scenario": self.sc.name, "samples": n, "dt": pv["dt"], "duration": pv["duration"], "wall_s": wall,
                  "composed": self.composed, "recorded": self.record, "completed": completed,
                  "samples_per_s": rate, "real_time_factor": (rate * pv["dt"]) if rate else None,
@@ -155,7 +155,7 @@ class Bringup:
         stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in self.procs) / pv["duration"]
         failed = [p for p in self.procs if p.returncode not in (0, None)]
         for p in failed:
-            last = next((l for l in reversed(p.lines) if l.strip()), "")
+            last = next((line for line in reversed(p.lines) if line.strip()), "")
             print(f"{p.name} failed (exit code {p.returncode}): {last}", file=sys.stderr)
         (self.out / "run_stats.json").write_text(json.dumps(stats, indent=2))
         if completed and self.record and not failed:

@@ -20,7 +20,7 @@ from ..core.experiment import pendulum_from, sample_count
 from ..core.parameters import PLANT
 from ..core.plant import Plant
 from ..core.trajectory import Schedule
-from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, EFFORT_TOPICS, JOINT_NAMES, JOINT_STATES, dt_ns
+from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, JOINT_NAMES, JOINT_STATES, dt_ns
 from .common import DATA_QOS, ParametrizedNode, StartupError, rows_message, run, sample_of_stamp, stamp
 
 
@@ -64,6 +64,9 @@ class PendulumPlant(ParametrizedNode):
     # --- start-up --------------------------------------------------------------------------------------
     def _not_ready(self) -> str | None:
         """Why sample 0 cannot go out yet, or None when every peer is connected."""
+        desired = self.resolve_topic_name(DESIRED)
+        if not self.get_publishers_info_by_topic(desired):
+            return f"no publisher on {desired} (is trajectory_generator running?)"
         state_subs = {i.node_name for i in self.get_subscriptions_info_by_topic(self.state_pub.topic_name)}
         for topic, sub in zip(EFFORT_TOPICS, self.effort_subs):
             pubs = {i.node_name for i in self.get_publishers_info_by_topic(sub.topic_name)}
@@ -94,8 +97,10 @@ class PendulumPlant(ParametrizedNode):
             return
         if self.finished:
             return
-        if now - self.t_last > self.param("step_timeout"):
-            self.on_timeout()
+        # sample 0 also waits for the first desired block and first calls: allow the start-up timeout there
+        limit = self.param("step_timeout") if self.k > 0 else max(self.param("step_timeout"), self.param("startup_timeout"))
+        if now - self.t_last > limit:
+            self.on_timeout(now)
         if now - self.t_report > 2.0:
             self.report(now)
 
@@ -149,7 +154,7 @@ class PendulumPlant(ParametrizedNode):
         self.publish_sample()
         self.try_advance()
 
-    def on_timeout(self) -> None:
+    def on_timeout(self, now: float) -> None:
         got = self.pending.get(self.k, {})
         missing = [i for i in range(len(EFFORT_TOPICS)) if i not in got]
         who = []
@@ -157,7 +162,8 @@ class PendulumPlant(ParametrizedNode):
             topic = self.effort_subs[i].topic_name
             nodes = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in self.get_publishers_info_by_topic(topic))
             who.append(f"{topic} (from {', '.join(nodes) if nodes else 'no publisher: node gone'})")
-        what = f"no contribution for sample {self.k} (t = {self.k * self.dt:.4f} s) within {self.param('step_timeout'):g} s on {'; '.join(who)}"
+        what = (f"no contribution for sample {self.k} (t = {self.k * self.dt:.4f} s) within {now - self.t_last:.1f} s "
+                f"on {'; '.join(who)}")
         if self.param("on_timeout") == "hold":
             for i in missing:
                 self.misses[i] += 1

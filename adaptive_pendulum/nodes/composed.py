@@ -1,0 +1,56 @@
+"""All nodes of the graph in one process on one executor, as a component container runs them (`run --composed`).
+
+The nodes are the same classes as in the separate-process run; only the transport is intra-process, so the
+numbers are the same. `--record` adds the mcap_recorder node.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from .common import StartupError, spin
+
+
+def main(args=None) -> int:
+    argv = list(sys.argv if args is None else args)
+    record = "--record" in argv
+    argv = [a for a in argv if a != "--record"]
+    rclpy.init(args=argv)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    nodes = []
+    code = 0
+    try:
+        from .feedforward_controller import FeedforwardController
+        from .pd_controller import PdController
+        from .pendulum_plant import PendulumPlant
+        from .trajectory_generator import TrajectoryGenerator
+
+        if record:
+            from .mcap_recorder import McapRecorder
+            nodes.append(McapRecorder())
+        nodes += [TrajectoryGenerator(), PdController(), FeedforwardController()]
+        plant = PendulumPlant()
+        nodes.append(plant)
+        spin(nodes, done=plant.done, poll=plant.poll)
+        code = plant.exit_code
+    except StartupError as exc:
+        print(f"composed: error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    finally:
+        for n in reversed(nodes):
+            try:
+                n.destroy_node()
+            except Exception:  # noqa: BLE001 - the context may already be gone
+                pass
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,130 @@
+"""The distributed graph (separate processes, lockstep by stamp) against the offline core, live sets, failures."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adaptive_pendulum.core.experiment import Experiment
+from adaptive_pendulum.core.laws.gas_neural import GasNeural
+from adaptive_pendulum.core.pendulum import Pendulum, compact_to_weights
+from adaptive_pendulum.core.trajectory import Schedule
+from adaptive_pendulum.core.scenario import Scenario, resolve
+from graph_harness import NODES, Watcher, start_node, stop
+
+pytestmark = pytest.mark.timeout(180)
+
+
+def offline(scenario: str, overrides: dict) -> np.ndarray:
+    return Experiment.from_scenario(Scenario.load(scenario, overrides)).run().estimates
+
+
+WAIT_WATCHER = {"wait_for_nodes": ["test_watcher"]}
+
+
+def start_graph(f, env, overrides: dict, plant_params: dict | None = None) -> dict:
+    plant = {**WAIT_WATCHER, **(plant_params or {})}
+    return {n: start_node(n, f, env, {**overrides, **(plant if n == "pendulum_plant" else {})}) for n in NODES}
+
+
+def run_graph(scenario: str, overrides: dict, env: dict, watcher_dt: float):
+    f = resolve(scenario)
+    w = Watcher(env, watcher_dt)
+    procs = start_graph(f, env, overrides)
+    try:
+        procs["pendulum_plant"].wait(timeout=120)
+        w.wait_for(lambda: False, 0.3)
+    finally:
+        out = stop(procs)
+        w.close()
+    return procs, out, w
+
+
+@pytest.mark.parametrize("scenario,overrides", [
+    ("paper_craig", {"duration": 0.05}),
+    ("paper_gas_compact", {"duration": 0.05}),
+    ("paper_gas_neural", {"duration": 0.05}),
+    ("paper_delta", {"duration": 0.05}),
+    ("paper_non_pe", {"duration": 0.4, "dt": 0.001, "learning_stop_time": 0.2,
+                      "trajectory.starts": [0.0, 0.3]}),
+    ("paper_craig", {"duration": 0.5, "dt": 0.001}),
+])
+def test_graph_equals_offline_core(scenario, overrides, ros_env):
+    procs, out, w = run_graph(scenario, overrides, ros_env, overrides.get("dt", 1e-4))
+    assert procs["pendulum_plant"].returncode == 0, out
+    assert "run complete" in out["pendulum_plant"]
+    ref = offline(scenario, overrides)
+    assert sorted(w.estimates) == list(range(len(ref))), "every sample's estimates arrive once"
+    got = np.array([w.estimates[k][1] for k in range(len(ref))])
+    assert np.max(np.abs(got - ref)) <= 1e-9
+    assert np.any(np.abs(got[-1] - got[0]) > 1e-6) or "non_pe" in scenario, "the estimates moved"
+
+
+def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
+    f = resolve("paper_gas_compact")
+    w = Watcher(ros_env, 1e-3)
+    procs = start_graph(f, ros_env, {"duration": 30.0, "dt": 0.001})
+    try:
+        assert w.wait_for(lambda: len(w.estimates) > 200, 60), "graph did not start"
+        # bad sets are rejected with a reason, nothing changes
+        for values, word in [({"learning_law": "bogus"}, "learning_law"), ({"gas_compact.gamma": [2.0, -1.0, 4.0, 20.0]}, "gas_compact.gamma"),
+                             ({"dt": 0.01}, "read-only"), ({"kp": [25.0]}, "kp")]:
+            res = w.set_parameters("feedforward_controller", values)
+            assert not res[0].successful and word in res[0].reason, (values, res[0].reason)
+        # live switch: compact -> 8 weights through (37)
+        res = w.set_parameters("feedforward_controller", {"learning_law": "gas_neural"})
+        assert res[0].successful, res[0].reason
+        assert w.wait_for(lambda: any(lab.startswith("t,w11") for lab, _ in list(w.estimates.values())), 20)
+        ks = sorted(w.estimates)
+        first = next(k for k in ks if w.estimates[k][0].startswith("t,w11"))
+        before = w.estimates[first - 1]
+        assert before[0] == "t,I1,I2,b,k"
+        # the first 8-weight sample is (37) of the last compact estimates, adapted once with that sample's signal
+        law = GasNeural(Pendulum(), 0.001)
+        law.estimates[:] = compact_to_weights(before[1], 1.0, 9.81)
+        law.adapt(Schedule().samples(first, 1, 0.001)[0], w.states[first])
+        assert np.max(np.abs(w.estimates[first][1] - law.estimates)) < 1e-9
+        # learning off: estimates frozen
+        res = w.set_parameters("feedforward_controller", {"learning_enabled": False})
+        assert res[0].successful
+        n0 = max(w.estimates)
+        assert w.wait_for(lambda: max(w.estimates) > n0 + 300, 30)
+        tail = [w.estimates[k][1] for k in sorted(w.estimates) if k > n0 + 5]
+        assert np.all(np.array(tail) == tail[0])
+        # learning on again: they move
+        assert w.set_parameters("feedforward_controller", {"learning_enabled": True})[0].successful
+        n1 = max(w.estimates)
+        assert w.wait_for(lambda: max(w.estimates) > n1 + 300, 30)
+        assert not np.array_equal(w.estimates[max(w.estimates)][1], w.estimates[n1][1])
+    finally:
+        stop(procs)
+        w.close()
+
+
+def test_killed_controller_detected_within_timeout(ros_env):
+    f = resolve("paper_gas_compact")
+    w = Watcher(ros_env, 1e-3)
+    procs = start_graph(f, ros_env, {"duration": 60.0, "dt": 0.001}, {"step_timeout": 1.0})
+    try:
+        assert w.wait_for(lambda: len(w.estimates) > 200, 60), "graph did not start"
+        procs["feedforward_controller"].kill()
+        t0 = time.monotonic()
+        procs["pendulum_plant"].wait(timeout=30)
+        elapsed = time.monotonic() - t0
+    finally:
+        out = stop(procs)
+        w.close()
+    assert procs["pendulum_plant"].returncode == 1
+    assert elapsed < 10.0
+    assert "feedforward/effort" in out["pendulum_plant"] and "Traceback" not in out["pendulum_plant"]
+
+
+def test_bad_parameter_is_one_line_error(ros_env):
+    f = resolve("paper_gas_compact")
+    p = start_node("feedforward_controller", f, ros_env, {"learning_law": "bogus"})
+    text = p.communicate(timeout=60)[0]
+    assert p.returncode == 2
+    assert "learning_law" in text and "bogus" in text and "Traceback" not in text
