@@ -37,6 +37,12 @@ def cmd_simulate(args) -> int:
     (out / "metrics.json").write_text(json.dumps(m, indent=2))
     print(table(m))
     print(f"{ex.n_samples} samples in {wall:.3f} s wall; wrote {out / 'metrics.json'}")
+    if not getattr(args, "no_bag", False):  # the graph's bag format, so analyze/plot/replay serve both
+        from .bag.offline import write_run
+
+        t0 = time.perf_counter()
+        meta = write_run(run, sc, out / "bag")
+        print(f"wrote {out / 'bag'} ({meta['message_count']} messages, {time.perf_counter() - t0:.2f} s)")
     return 1 if run.diverged_at is not None else 0
 
 
@@ -55,6 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", required=True, help="scenario name in config/ (e.g. paper_gas_compact) or a YAML file")
     s.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     s.add_argument("--out", help="output directory (default: runs/<scenario>)")
+    s.add_argument("--no-bag", action="store_true", help="do not write the run as a bag in DIR/bag")
     s.set_defaults(func=cmd_simulate)
     r = sub.add_parser("run", help="run a scenario through the distributed ROS 2 nodes and write DIR/metrics.json")
     r.add_argument("--scenario", required=True, help="scenario name in config/ or a YAML parameter file")

@@ -1,0 +1,254 @@
+"""CDR (little endian, XCDR1 as rmw_fastrtps writes it) of the graph's messages, many at a time with numpy.
+
+JointState, Float64MultiArray and Clock have a fixed byte layout once the names and array lengths are fixed,
+so n messages are one (n, size) uint8 array; decoding reads the layout of the first message and slices the
+columns of all. Other types (ParameterEvent) go through mcap_ros2's dynamic CDR codec. `sample_time_ns`
+gives a raw message's simulated time (the bag's log time) without decoding it fully.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import BagError
+
+HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation
+JOINT_STATE = "sensor_msgs/msg/JointState"
+MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
+CLOCK = "rosgraph_msgs/msg/Clock"
+PARAMETER_EVENT = "rcl_interfaces/msg/ParameterEvent"
+
+
+class _Layout:
+    """Builds a fixed layout: where each scalar and array lives in the message (offsets after the header)."""
+
+    def __init__(self):
+        self.buf = bytearray()
+        self.fields: dict[str, tuple[int, int]] = {}  # name -> (offset of first float64, count)
+
+    def align(self, n: int):
+        self.buf += b"\x00" * (-len(self.buf) % n)
+
+    def u32(self, v: int):
+        self.align(4)
+        self.buf += struct.pack("<I", v)
+
+    def i32(self, v: int):
+        self.align(4)
+        self.buf += struct.pack("<i", v)
+
+    def string(self, s: str):
+        b = s.encode() + b"\x00"
+        self.u32(len(b))
+        self.buf += b
+
+    def f64s(self, name: str, count: int):
+        self.u32(count)
+        if count:
+            self.align(8)
+        self.fields[name] = (len(self.buf), count)
+        self.buf += b"\x00" * (8 * count)
+
+    def array(self, n: int) -> np.ndarray:
+        row = np.frombuffer(HEADER + bytes(self.buf), dtype=np.uint8)
+        return np.repeat(row[None, :], n, axis=0)
+
+
+def _put_f64(out: np.ndarray, offset: int, values: np.ndarray) -> None:
+    v = np.ascontiguousarray(values, dtype="<f8")
+    out[:, 4 + offset:4 + offset + 8 * v.shape[1]] = v.view(np.uint8).reshape(v.shape[0], -1)
+
+
+def _put_stamp(out: np.ndarray, offset: int, stamps_ns: np.ndarray) -> None:
+    s = np.asarray(stamps_ns, dtype=np.int64)
+    pair = np.empty((s.size, 2), dtype="<u4")
+    pair[:, 0] = (s // 1_000_000_000).astype(np.uint32)
+    pair[:, 1] = (s % 1_000_000_000).astype(np.uint32)
+    out[:, 4 + offset:4 + offset + 8] = pair.view(np.uint8).reshape(s.size, 8)
+
+
+def joint_states(stamps_ns, names, *, position=None, velocity=None, effort=None, frame_id: str = "") -> np.ndarray:
+    """n JointState messages (n, size) uint8: each of position/velocity/effort is (n, len(names)) or None (empty)."""
+    n = len(stamps_ns)
+    lay = _Layout()
+    lay.i32(0), lay.u32(0), lay.string(frame_id)
+    lay.u32(len(names))
+    for nm in names:
+        lay.string(nm)
+    arrays = {"position": position, "velocity": velocity, "effort": effort}
+    for key, a in arrays.items():
+        lay.f64s(key, 0 if a is None else np.shape(a)[1])
+    out = lay.array(n)
+    _put_stamp(out, 0, stamps_ns)
+    for key, a in arrays.items():
+        if a is not None:
+            _put_f64(out, lay.fields[key][0], np.asarray(a, float).reshape(n, -1))
+    return out
+
+
+def multi_arrays(data: np.ndarray, dims: list[tuple[str, int, int]]) -> np.ndarray:
+    """n Float64MultiArray messages with the same layout dims [(label, size, stride)] and data (n, count)."""
+    data = np.asarray(data, float)
+    lay = _Layout()
+    lay.u32(len(dims))
+    for label, size, stride in dims:
+        lay.string(label), lay.u32(size), lay.u32(stride)
+    lay.u32(0)  # data_offset
+    lay.f64s("data", data.shape[1])
+    out = lay.array(data.shape[0])
+    _put_f64(out, lay.fields["data"][0], data)
+    return out
+
+
+def clocks(stamps_ns) -> np.ndarray:
+    lay = _Layout()
+    lay.i32(0), lay.u32(0)
+    out = lay.array(len(stamps_ns))
+    _put_stamp(out, 0, stamps_ns)
+    return out
+
+
+# -- decoding ------------------------------------------------------------------------------------------------
+
+class _Cursor:
+    def __init__(self, mv, start: int = 4):
+        self.mv, self.p = mv, start
+
+    def align(self, n: int):
+        self.p += -(self.p - 4) % n
+
+    def u32(self) -> int:
+        self.align(4)
+        (v,) = struct.unpack_from("<I", self.mv, self.p)
+        self.p += 4
+        return v
+
+    def string(self) -> str:
+        n = self.u32()
+        s = bytes(self.mv[self.p:self.p + n - 1]).decode()
+        self.p += n
+        return s
+
+    def f64s(self) -> tuple[int, int, int]:
+        """(byte offset, count, offset of the count word) of a float64 sequence."""
+        n = self.u32()
+        at = self.p - 4
+        if n:
+            self.align(8)
+        off = self.p
+        self.p += 8 * n
+        return off, n, at
+
+
+@dataclass
+class Decoded:
+    """Columns of n same-layout messages."""
+
+    stamp_ns: np.ndarray | None = None
+    names: list[str] | None = None
+    arrays: dict[str, np.ndarray] | None = None
+    labels: list[str] | None = None  # Float64MultiArray dimension labels
+    sizes: list[int] | None = None
+
+
+def _rows(lengths: np.ndarray, blob: bytes, topic: str) -> np.ndarray:
+    if lengths.size == 0:
+        raise BagError(f"no messages on {topic}")
+    if np.any(lengths != lengths[0]):
+        raise BagError(f"messages on {topic} do not all have one layout (sizes {sorted(set(lengths.tolist()))[:4]})")
+    if len(blob) < 4 or blob[:4] != HEADER:
+        raise BagError(f"messages on {topic} are not little-endian CDR")
+    return np.frombuffer(blob, dtype=np.uint8).reshape(lengths.size, int(lengths[0]))
+
+
+def _f64(rows: np.ndarray, off: int, n: int) -> np.ndarray:
+    return np.ascontiguousarray(rows[:, off:off + 8 * n]).view("<f8").reshape(rows.shape[0], n)
+
+
+def _check_same(rows: np.ndarray, at: int, topic: str):
+    """The count word at `at` must be the same in every message (same layout, not just same size)."""
+    col = rows[:, at:at + 4]
+    if np.any(col != col[0]):
+        raise BagError(f"messages on {topic} do not all have one layout")
+
+
+def decode_joint_states(lengths: np.ndarray, blob: bytes, topic: str) -> Decoded:
+    rows = _rows(lengths, blob, topic)
+    c = _Cursor(memoryview(rows[0]))
+    c.p += 8
+    c.string()
+    names = [c.string() for _ in range(c.u32())]
+    arrays = {}
+    for key in ("position", "velocity", "effort"):
+        off, n, at = c.f64s()
+        _check_same(rows, at, topic)
+        arrays[key] = _f64(rows, off, n)
+    st = np.ascontiguousarray(rows[:, 4:12]).view("<u4").reshape(-1, 2).astype(np.int64)
+    return Decoded(stamp_ns=st[:, 0] * 1_000_000_000 + st[:, 1], names=names, arrays=arrays)
+
+
+def decode_multi_arrays(lengths: np.ndarray, blob: bytes, topic: str) -> Decoded:
+    rows = _rows(lengths, blob, topic)
+    c = _Cursor(memoryview(rows[0]))
+    labels, sizes = [], []
+    for _ in range(c.u32()):
+        labels.append(c.string())
+        sizes.append(c.u32())
+        c.u32()
+    c.u32()
+    off, n, at = c.f64s()
+    _check_same(rows, at, topic)
+    return Decoded(arrays={"data": _f64(rows, off, n)}, labels=labels, sizes=sizes)
+
+
+def sample_time_ns(type_name: str, data) -> int | None:
+    """The simulated time a raw CDR message belongs to: a stamp (JointState, Clock) or element 0 (Float64MultiArray)."""
+    try:
+        if type_name in (JOINT_STATE, CLOCK):
+            sec, nsec = struct.unpack_from("<iI", data, 4)
+            return sec * 1_000_000_000 + nsec
+        if type_name == MULTI_ARRAY:
+            c = _Cursor(data)
+            for _ in range(c.u32()):
+                c.string()
+                c.p += 8
+            c.u32()
+            off, n, _ = c.f64s()
+            if n == 0:
+                return None
+            (t,) = struct.unpack_from("<d", data, off)
+            return int(round(t * 1e9))
+    except (struct.error, UnicodeDecodeError, IndexError):
+        return None
+    return None
+
+
+# -- other types through mcap_ros2 ---------------------------------------------------------------------------
+
+def _codec(type_name: str, encode: bool):
+    from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
+
+    from .definitions import definition
+    table = (serialize_dynamic if encode else generate_dynamic)(type_name, definition(type_name))
+    return table[type_name]
+
+
+_CODECS: dict[tuple[str, bool], object] = {}
+
+
+def encode(type_name: str, msg) -> bytes:
+    """Exact CDR bytes of a message given as nested dicts (or objects with the fields as attributes)."""
+    key = (type_name, True)
+    if key not in _CODECS:
+        _CODECS[key] = _codec(type_name, True)
+    return bytes(_CODECS[key](msg))
+
+
+def decode(type_name: str, data):
+    key = (type_name, False)
+    if key not in _CODECS:
+        _CODECS[key] = _codec(type_name, False)
+    return _CODECS[key](bytes(data))
