@@ -27,7 +27,7 @@ def test_time_keys_and_report_times():
     assert time_key(4.0) == "4.0" and time_key(2 * math.pi) == "6.283" and time_key(12) == "12.0"
     assert report_times(12.0, -1.0) == [4.0, 8.0, 12.0]
     assert report_times(12.0, 5.0) == [4.0, 5.0, 8.0, 12.0]
-    assert report_times(6.0, -1.0) == [4.0]
+    assert report_times(6.0, -1.0) == [4.0, 6.0]
 
 
 def test_rms_windows():

@@ -23,7 +23,7 @@ def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> float | None:
     if outside[-1]:
         return None
     idx = np.flatnonzero(outside)
-    return 0.0 if idx.size == 0 else float(t[idx[-1] + 1])
+    return 0.0 if idx.size == 0 else round(float(t[idx[-1] + 1]), 9)
 
 
 def parameter_series(labels: tuple[str, ...], est: np.ndarray, pendulum: Pendulum) -> dict[str, tuple[float, np.ndarray]]:
@@ -44,10 +44,10 @@ def _entry(t, series, true, times) -> dict:
 
 
 def report_times(duration: float, learning_stop_time: float) -> list[float]:
-    times = [x for x in (4.0, 8.0, 12.0) if x <= duration + 1e-9]
+    times = [x for x in (4.0, 8.0, 12.0) if x <= duration + 1e-9] + [duration]
     if 0 <= learning_stop_time <= duration:
         times.append(learning_stop_time)
-    return sorted(set(times))
+    return sorted({round(x, 9) for x in times})
 
 
 def rms_windows(duration: float, learning_stop_time: float, starts) -> list[tuple[float, float]]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import array
 import os
 import signal
 import sys
@@ -12,6 +13,7 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.task import Future
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from builtin_interfaces.msg import Time
@@ -119,8 +121,15 @@ def rows_message(labels: Iterable[str], rows: np.ndarray) -> Float64MultiArray:
         n, m = rows.shape
         msg.layout.dim = [MultiArrayDimension(label="samples", size=n, stride=n * m),
                           MultiArrayDimension(label=labels, size=m, stride=m)]
-    msg.data = rows.ravel().tolist()
+    msg.data = as_array(rows)
     return msg
+
+
+def as_array(values) -> array.array:
+    """A double sequence for a message field (array.array takes rclpy's fast path)."""
+    a = array.array("d")
+    a.frombytes(np.ascontiguousarray(values, dtype=float).tobytes())
+    return a
 
 
 class DesiredBuffer:
@@ -158,9 +167,10 @@ def spin(nodes: list[Node], done: Callable[[], bool] = lambda: False, poll: Call
     executor = make_executor()
     for n in nodes:
         executor.add_node(n)
+    never = Future()  # spin in the executor's own loop for 50 ms at a time: no Python between callbacks
     try:
         while rclpy.ok() and not done():
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_until_future_complete(never, timeout_sec=0.05)
             if poll is not None:
                 poll()
     finally:
@@ -210,6 +220,7 @@ class SampleController(ParametrizedNode):
         self.period_ns = dt_ns(self.dt)
         self.desired = DesiredBuffer(self.period_ns)
         self.waiting: deque[tuple[int, np.ndarray]] = deque()
+        self._effort_msg = None
         self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, desired_qos())
         self.create_subscription(JointState, JOINT_STATES, self.on_state, DATA_QOS)
 
@@ -239,12 +250,17 @@ class SampleController(ParametrizedNode):
         raise NotImplementedError
 
     def effort_message(self, k: int, u: np.ndarray):
-        from sensor_msgs.msg import JointState
+        """A JointState stamped t_k with effort u (one message object, refilled every sample)."""
+        msg = self._effort_msg
+        if msg is None:
+            from sensor_msgs.msg import JointState
 
-        from ..topics import JOINT_NAMES
+            from ..topics import JOINT_NAMES
 
-        msg = JointState()
-        msg.header.stamp = stamp(k, self.period_ns)
-        msg.name = list(JOINT_NAMES)
-        msg.effort = [float(u[0]), float(u[1])]
+            msg = self._effort_msg = JointState()
+            msg.name = list(JOINT_NAMES)
+        ns = k * self.period_ns
+        msg.header.stamp.sec = ns // 1_000_000_000
+        msg.header.stamp.nanosec = ns % 1_000_000_000
+        msg.effort = as_array(u)
         return msg

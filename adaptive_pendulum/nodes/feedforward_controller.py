@@ -21,7 +21,7 @@ from ..core.laws import law_class
 from ..core.parameters import FF
 from ..core.trajectory import first_sample_at
 from ..topics import ACCELERATION, ESTIMATES, FF_EFFORT, sample_of
-from .common import DATA_QOS, SampleController, rows_message, run
+from .common import DATA_QOS, SampleController, as_array, rows_message, run
 
 
 class FeedforwardController(SampleController):
@@ -37,8 +37,12 @@ class FeedforwardController(SampleController):
         self.previous: tuple[int, np.ndarray, np.ndarray] | None = None  # Craig adapts sample k-1 at sample k
         self.learn_enabled = self.param("learning_enabled")
         self.stop_k = self._stop_sample()
-        self.row = np.empty(1 + len(self.law.labels))
+        self._new_rows()
         self.get_logger().info(f"learning law {self.law.name}")
+
+    def _new_rows(self) -> None:
+        self.row = np.empty(1 + len(self.law.labels))
+        self.estimates_msg = rows_message(("t",) + self.law.labels, self.row)
 
     def values(self) -> dict:
         return {name: self.param(name) for name in self._specs}
@@ -63,7 +67,7 @@ class FeedforwardController(SampleController):
             self.get_logger().info(f"learning law {self.law.name} -> {new.name} at the next sample")
             self.law = new
             self.previous = None
-            self.row = np.empty(1 + len(self.law.labels))
+            self._new_rows()
         cls = law_class(self.law.name)
         self.law.configure(gains=values[f"{cls.name}.{cls.gain_name}"], kp=values["kp"], kd=values["kd"], psi=values["psi"],
                            lump_inertia=values["lump_inertia"], inertia_min=values["craig.inertia_min"])
@@ -101,7 +105,8 @@ class FeedforwardController(SampleController):
         u = law.control(d, x)
         self.row[0] = k * self.dt
         self.row[1:] = law.estimates
-        self.estimates_pub.publish(rows_message(("t",) + law.labels, self.row))
+        self.estimates_msg.data = as_array(self.row)
+        self.estimates_pub.publish(self.estimates_msg)
         self.effort_pub.publish(self.effort_message(k, u))
         self.previous = (k, d, x) if not law.adapt_first else None
 

@@ -21,7 +21,7 @@ from ..core.parameters import PLANT
 from ..core.plant import Plant
 from ..core.trajectory import Schedule
 from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, JOINT_NAMES, JOINT_STATES, dt_ns
-from .common import DATA_QOS, ParametrizedNode, StartupError, rows_message, run, sample_of_stamp, stamp
+from .common import DATA_QOS, ParametrizedNode, StartupError, as_array, rows_message, run, sample_of_stamp, stamp
 
 
 class PendulumPlant(ParametrizedNode):
@@ -49,6 +49,10 @@ class PendulumPlant(ParametrizedNode):
         self.linger_until: float | None = None
         self.exit_code = 0
         self.wait_for = [n for n in self.param("wait_for_nodes") if n]
+        self.state_msg = JointState()
+        self.state_msg.name = list(JOINT_NAMES)
+        self.acc_msg = rows_message(ACCELERATION_LABELS, np.zeros(3))
+        self.apply_changes()
 
         self.state_pub = self.create_publisher(JointState, JOINT_STATES, DATA_QOS)
         self.acc_pub = self.create_publisher(Float64MultiArray, ACCELERATION, DATA_QOS)
@@ -60,6 +64,12 @@ class PendulumPlant(ParametrizedNode):
         self.t_report = self.t_start
         self.get_logger().info(f"waiting for {', '.join(EFFORT_TOPICS)} publishers"
                                + (f" and {', '.join(self.wait_for)}" if self.wait_for else ""))
+
+    def apply_changes(self) -> None:
+        """Live parameters, read once per change instead of once per sample."""
+        self.changed.clear()
+        self.clock_every = self.param("clock_every")
+        self.state_bound = self.param("state_bound")
 
     # --- start-up --------------------------------------------------------------------------------------
     def _not_ready(self) -> str | None:
@@ -84,6 +94,8 @@ class PendulumPlant(ParametrizedNode):
 
     def poll(self) -> None:
         now = time.monotonic()
+        if self.changed:
+            self.apply_changes()
         if not self.started:
             reason = self._not_ready()
             if reason is None:
@@ -107,14 +119,13 @@ class PendulumPlant(ParametrizedNode):
     # --- lockstep --------------------------------------------------------------------------------------
     def publish_sample(self) -> None:
         st = stamp(self.k, self.period_ns)
-        if self.k % self.param("clock_every") == 0:
+        if self.k % self.clock_every == 0:
             self.clock_pub.publish(Clock(clock=st))
-        msg = JointState()
+        msg = self.state_msg
         msg.header.stamp = st
-        msg.name = list(JOINT_NAMES)
-        msg.position = self.x[0:2].tolist()
-        msg.velocity = self.x[2:4].tolist()
-        msg.effort = self.u_prev.tolist()
+        msg.position = as_array(self.x[0:2])
+        msg.velocity = as_array(self.x[2:4])
+        msg.effort = as_array(self.u_prev)
         self.state_pub.publish(msg)
 
     def on_effort(self, i: int, msg: JointState) -> None:
@@ -139,9 +150,10 @@ class PendulumPlant(ParametrizedNode):
         u = efforts[0] + efforts[1]
         acc = self.plant.acceleration(self.x, u)
         t = self.k * self.dt
-        self.acc_pub.publish(rows_message(ACCELERATION_LABELS, np.array([t, acc[0], acc[1]])))
+        self.acc_msg.data = as_array((t, acc[0], acc[1]))
+        self.acc_pub.publish(self.acc_msg)
         x_next = self.plant.step(self.x, u)
-        if not np.all(np.abs(x_next) <= self.param("state_bound")):
+        if not np.all(np.abs(x_next) <= self.state_bound):
             self.fail(f"diverged at t = {t + self.dt:.4f} s: state {np.array2string(x_next, precision=3)} exceeds "
                       f"state_bound {self.param('state_bound'):g}", 1)
             return
