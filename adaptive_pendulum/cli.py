@@ -54,6 +54,13 @@ def cmd_run(args) -> int:
                    namespace=args.namespace, quiet=args.quiet).run()
 
 
+def cmd_parameters(args) -> int:
+    from .docs import parameter_table, topic_table
+
+    print(topic_table() if args.topics else parameter_table(args.node))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="adaptive-pendulum", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -72,6 +79,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--namespace", help="ROS namespace of this experiment (e.g. /exp2), for runs side by side")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_run)
+    t = sub.add_parser("parameters", help="print the nodes' parameters (or topics) as a markdown table")
+    t.add_argument("--node", help="only this node's parameters")
+    t.add_argument("--topics", action="store_true", help="the topic table instead")
+    t.set_defaults(func=cmd_parameters)
     try:  # analyze, plot, compare, replay (MCAP bags)
         from .bag.commands import register
     except ImportError:

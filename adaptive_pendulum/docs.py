@@ -1,0 +1,48 @@
+"""Reference tables generated from the code (parameters.py, topics.py), printed by `adaptive-pendulum parameters`."""
+
+from __future__ import annotations
+
+from .core.parameters import FF, PD, PLANT, SPECS, TRAJ, Spec
+from .topics import (ACCELERATION, CLOCK, DESIRED, ESTIMATES, FF_EFFORT, JOINT_STATES, PD_EFFORT, TYPES)
+
+#: node -> (publishes, subscribes)
+NODE_TOPICS = {
+    TRAJ: ((DESIRED,), (CLOCK,)),
+    PLANT: ((JOINT_STATES, ACCELERATION, CLOCK), (PD_EFFORT, FF_EFFORT)),
+    PD: ((PD_EFFORT,), (DESIRED, JOINT_STATES)),
+    FF: ((FF_EFFORT, ESTIMATES), (DESIRED, JOINT_STATES, ACCELERATION)),
+}
+
+
+def _range(s: Spec) -> str:
+    if s.choices:
+        return " \\| ".join(s.choices)
+    if s.low is None and s.high is None:
+        return ""
+    lo = "" if s.low is None else f"{'>' if s.low_open else '>='} {s.low:g}"
+    hi = "" if s.high is None else f"<= {s.high:g}"
+    return ", ".join(x for x in (lo, hi) if x)
+
+
+def _type(s: Spec) -> str:
+    base = {float: "double", int: "integer", bool: "bool", str: "string"}[s.kind]
+    return f"{base}[{s.length or ''}]" if isinstance(s.default, list) else base
+
+
+def parameter_table(node: str | None = None) -> str:
+    rows = ["| parameter | type | default | range | live | nodes | meaning |", "|---|---|---|---|---|---|---|"]
+    for s in SPECS:
+        if node and node not in s.nodes:
+            continue
+        default = s.default if not isinstance(s.default, list) else "[" + ", ".join(map(str, s.default)) + "]"
+        rows.append(f"| `{s.name}` | {_type(s)} | `{default}` | {_range(s)} | {'no' if s.read_only else 'yes'} | "
+                    f"{', '.join(s.nodes)} | {s.description} |")
+    return "\n".join(rows)
+
+
+def topic_table() -> str:
+    rows = ["| node | publishes | subscribes |", "|---|---|---|"]
+    for node, (pubs, subs) in NODE_TOPICS.items():
+        fmt = lambda ts: "<br>".join(f"`{t}` ({TYPES[t].replace('/msg/', '/')})" for t in ts)  # noqa: E731
+        rows.append(f"| `{node}` | {fmt(pubs)} | {fmt(subs)} |")
+    return "\n".join(rows)
