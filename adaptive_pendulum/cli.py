@@ -54,6 +54,41 @@ def cmd_run(args) -> int:
                    namespace=args.namespace, quiet=args.quiet).run()
 
 
+def cmd_paper(args) -> int:
+    """Figs. 5-8 end to end: every paper scenario, then the claims table, metrics, bags and figures."""
+    from . import claims
+
+    root = Path(args.out or "runs/paper")
+    results = {}
+    for i, name in enumerate(args.scenarios or claims.PAPER_SCENARIOS):
+        print(f"== [{i + 1}/{len(args.scenarios or claims.PAPER_SCENARIOS)}] {name}", file=sys.stderr, flush=True)
+        sub = argparse.Namespace(scenario=name, duration=args.duration, out=str(root / name), no_record=False,
+                                 composed=args.composed, namespace=None, quiet=False)
+        code = cmd_simulate(sub) if args.offline else cmd_run(sub)
+        if code != 0:
+            print(f"adaptive-pendulum paper: {name} failed (exit code {code})", file=sys.stderr)
+            return code
+        results[name] = json.loads((root / name / "metrics.json").read_text())
+    found = claims.check(results)
+    text = claims.table(found)
+    (root / "claims.md").write_text(text + "\n")
+    (root / "claims.json").write_text(json.dumps([c.__dict__ for c in found], indent=2))
+    try:
+        from .bag.analysis import load
+        from .bag.plots import plot_compare, plot_run
+    except ImportError:
+        figures = []
+    else:
+        runs = {n: load(root / n / "bag", quiet=True) for n in results}
+        figures = [f for n, r in runs.items() for f in plot_run(r, root / n / "figures")]
+        laws = [runs[n] for n in claims.PAPER_SCENARIOS[:4] if n in runs]
+        if len(laws) > 1:
+            figures += plot_compare(laws, root / "figures")
+    print(text)
+    print(f"wrote {root}/claims.md, metrics, bags and {len(figures)} figures under {root}")
+    return 0 if all(c.holds is not False for c in found) else 1
+
+
 def cmd_parameters(args) -> int:
     from .docs import parameter_table, topic_table
 
@@ -79,6 +114,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--namespace", help="ROS namespace of this experiment (e.g. /exp2), for runs side by side")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_run)
+    pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, claims table, figures")
+    pp.add_argument("--out", help="output directory (default: runs/paper)")
+    pp.add_argument("--offline", action="store_true", help="the offline core instead of the node graph (seconds, not minutes)")
+    pp.add_argument("--composed", action="store_true", help="the node graph in one process (faster)")
+    pp.add_argument("--duration", type=float, help="simulated seconds per scenario (default: 12)")
+    pp.add_argument("--scenarios", nargs="+", help="a subset of the paper scenarios")
+    pp.set_defaults(func=cmd_paper)
     t = sub.add_parser("parameters", help="print the nodes' parameters (or topics) as a markdown table")
     t.add_argument("--node", help="only this node's parameters")
     t.add_argument("--topics", action="store_true", help="the topic table instead")

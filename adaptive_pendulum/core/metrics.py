@@ -34,12 +34,19 @@ def parameter_series(labels: tuple[str, ...], est: np.ndarray, pendulum: Pendulu
     return {name: (true[name.split("(")[0]], s) for name, s in weight_mappings(est, pendulum.length, pendulum.mgl).items()}
 
 
-def _entry(t, series, true, times) -> dict:
+def _window(t, a: float, b: float, last: bool) -> np.ndarray:
+    """Samples of [a, b) (or [a, b] for the window that ends the run)."""
+    return (t >= a - 1e-9) & ((t <= b + 1e-9) if last else (t < b - 1e-9))
+
+
+def _entry(t, series, true, times, windows) -> dict:
     rel = (series - true) / true
     k_of = {time_key(x): min(first_sample_at(x, t[1] - t[0]), t.size - 1) for x in times}
     out = {"true": float(true), "final": float(series[-1]), "rel_error": {key: float(rel[k]) for key, k in k_of.items()}}
     for key, band in BANDS.items():
         out[key] = settling_time(t, rel, band)
+    out["max_abs_rel_error"] = {f"{time_key(a)}-{time_key(b)}": float(np.max(np.abs(rel[_window(t, a, b, last)])))
+                                for a, b, last in windows}
     return out
 
 
@@ -61,8 +68,7 @@ def rms_windows(duration: float, learning_stop_time: float, starts) -> list[tupl
 
 
 def tracking_rms(t, desired, state, a, b, last: bool) -> dict:
-    sel = (t >= a - 1e-9) & ((t <= b + 1e-9) if last else (t < b - 1e-9))
-    e = desired[sel, 0:2] - state[sel, 0:2]
+    e = desired[_window(t, a, b, last), 0:2] - state[_window(t, a, b, last), 0:2]
     e1, e2 = (math.sqrt(float(np.mean(e[:, i] ** 2))) for i in range(2))
     return {"E1": e1, "E2": e2, "norm": math.sqrt(e1 * e1 + e2 * e2)}
 
@@ -71,15 +77,15 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
             pendulum: Pendulum, learning_stop_time: float = -1.0, starts=(0.0,), diverged_at=None) -> dict:
     """metrics.json: the same dict for an offline run, a graph run and a bag."""
     times = report_times(duration, learning_stop_time)
+    windows = [(a, b, b >= duration - 1e-9) for a, b in rms_windows(duration, learning_stop_time, starts)]
     out = {"scenario": scenario, "law": law, "dt": dt, "duration": duration, "samples": int(t.size),
            "diverged_at_s": diverged_at, "parameters": {}}
     for name, (true, series) in parameter_series(tuple(labels), estimates, pendulum).items():
-        out["parameters"][name] = _entry(t, series, true, times)
+        out["parameters"][name] = _entry(t, series, true, times, windows)
     if tuple(labels) == WEIGHT_LABELS:
         true_w = pendulum.weights()
-        out["weights"] = {name: _entry(t, estimates[:, j], true_w[j], times) for j, name in enumerate(labels)}
-    out["tracking_rms"] = {f"{time_key(a)}-{time_key(b)}": tracking_rms(t, desired, state, a, b, b >= duration - 1e-9)
-                           for a, b in rms_windows(duration, learning_stop_time, starts)}
+        out["weights"] = {name: _entry(t, estimates[:, j], true_w[j], times, windows) for j, name in enumerate(labels)}
+    out["tracking_rms"] = {f"{time_key(a)}-{time_key(b)}": tracking_rms(t, desired, state, a, b, last) for a, b, last in windows}
     return out
 
 
