@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 EXIT_BAD_INPUT = 2
+DEFAULT_SCENARIO = "paper_gas_compact"
 
 
 def _out_dir(args) -> Path:
@@ -100,13 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="adaptive-pendulum", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("simulate", help="run a scenario offline (no ROS) and write DIR/metrics.json")
-    s.add_argument("--scenario", required=True, help="scenario name in config/ (e.g. paper_gas_compact) or a YAML file")
+    s.add_argument("--scenario", default=DEFAULT_SCENARIO, help=f"scenario name in config/ or a YAML file (default {DEFAULT_SCENARIO})")
     s.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     s.add_argument("--out", help="output directory (default: runs/<scenario>)")
     s.add_argument("--no-bag", action="store_true", help="do not write the run as a bag in DIR/bag")
     s.set_defaults(func=cmd_simulate)
     r = sub.add_parser("run", help="run a scenario through the distributed ROS 2 nodes and write DIR/metrics.json")
-    r.add_argument("--scenario", required=True, help="scenario name in config/ or a YAML parameter file")
+    r.add_argument("--scenario", default=DEFAULT_SCENARIO, help=f"scenario name in config/ or a YAML file (default {DEFAULT_SCENARIO})")
     r.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     r.add_argument("--out", help="output directory (default: runs/<scenario>)")
     r.add_argument("--no-record", action="store_true", help="do not start the MCAP recorder (no bag, no metrics)")
