@@ -14,9 +14,11 @@ import numpy as np
 NODES = ("trajectory_generator", "pd_controller", "feedforward_controller", "pendulum_plant")
 
 
-def start_node(name: str, scenario_file, env: dict, params: dict | None = None) -> subprocess.Popen:
+def start_node(name: str, scenario_file, env: dict, params: dict | None = None, namespace: str = "") -> subprocess.Popen:
     cmd = [sys.executable, "-m", f"adaptive_pendulum.nodes.{name}", "--ros-args", "--params-file", str(scenario_file),
            "-p", "use_sim_time:=true"]
+    if namespace:
+        cmd += ["-r", f"__ns:={namespace}", "-r", "/clock:=clock"]
     for k, v in (params or {}).items():
         cmd += ["-p", f"{k}:={json.dumps(v) if isinstance(v, (list, bool)) else v}"]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -56,6 +58,7 @@ class Watcher:
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = Node("test_watcher", namespace=namespace or "/", context=self.context)
+        self.namespace = namespace
         self.dt = dt
         self.estimates: dict[int, tuple[str, np.ndarray]] = {}
         self.states: dict[int, np.ndarray] = {}

@@ -13,6 +13,7 @@ from adaptive_pendulum.core.laws.gas_neural import GasNeural
 from adaptive_pendulum.core.pendulum import Pendulum, compact_to_weights
 from adaptive_pendulum.core.trajectory import Schedule
 from adaptive_pendulum.core.scenario import Scenario, resolve
+from adaptive_pendulum.docs import NODE_TOPICS
 from graph_harness import NODES, Watcher, start_node, stop
 
 pytestmark = pytest.mark.timeout(180)
@@ -25,9 +26,9 @@ def offline(scenario: str, overrides: dict) -> np.ndarray:
 WAIT_WATCHER = {"wait_for_nodes": ["test_watcher"]}
 
 
-def start_graph(f, env, overrides: dict, plant_params: dict | None = None) -> dict:
+def start_graph(f, env, overrides: dict, plant_params: dict | None = None, namespace: str = "") -> dict:
     plant = {**WAIT_WATCHER, **(plant_params or {})}
-    return {n: start_node(n, f, env, {**overrides, **(plant if n == "pendulum_plant" else {})}) for n in NODES}
+    return {n: start_node(n, f, env, {**overrides, **(plant if n == "pendulum_plant" else {})}, namespace) for n in NODES}
 
 
 def run_graph(scenario: str, overrides: dict, env: dict, watcher_dt: float):
@@ -69,6 +70,12 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
     procs = start_graph(f, ros_env, {"duration": 30.0, "dt": 0.001})
     try:
         assert w.wait_for(lambda: len(w.estimates) > 200, 60), "graph did not start"
+        # the live graph has exactly the documented topics of each node
+        for node, (pubs, subs) in NODE_TOPICS.items():
+            got_pubs = {t for t, _ in w.node.get_publisher_names_and_types_by_node(node, "/")} - {"/rosout", "/parameter_events"}
+            got_subs = {t for t, _ in w.node.get_subscriber_names_and_types_by_node(node, "/")} - {"/parameter_events", "/clock"}
+            assert got_pubs == {"/" + t for t in pubs}, (node, got_pubs)
+            assert got_subs == {"/" + t for t in subs} - {"/clock"}, (node, got_subs)
         # bad sets are rejected with a reason, nothing changes
         for values, word in [({"learning_law": "bogus"}, "learning_law"), ({"gas_compact.gamma": [2.0, -1.0, 4.0, 20.0]}, "gas_compact.gamma"),
                              ({"dt": 0.01}, "read-only"), ({"kp": [25.0]}, "kp")]:
@@ -102,6 +109,27 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
     finally:
         stop(procs)
         w.close()
+
+
+def test_two_namespaced_experiments_in_one_domain(ros_env):
+    """-r __ns:=/exp1 and /exp2 side by side: each equals its own offline run (no cross-talk)."""
+    runs = {"/exp1": ("paper_gas_neural", {"duration": 0.3, "dt": 0.001}), "/exp2": ("paper_craig", {"duration": 0.3, "dt": 0.001})}
+    watchers = {ns: Watcher(ros_env, 0.001, namespace=ns) for ns in runs}
+    procs = {ns: start_graph(resolve(sc), ros_env, ov, namespace=ns) for ns, (sc, ov) in runs.items()}
+    try:
+        for ns in runs:
+            procs[ns]["pendulum_plant"].wait(timeout=120)
+        time.sleep(0.3)
+    finally:
+        outs = {ns: stop(p) for ns, p in procs.items()}
+        for w in watchers.values():
+            w.close()
+    for ns, (sc, ov) in runs.items():
+        assert procs[ns]["pendulum_plant"].returncode == 0, outs[ns]
+        ref = offline(sc, ov)
+        w = watchers[ns]
+        assert sorted(w.estimates) == list(range(len(ref)))
+        assert np.max(np.abs(np.array([w.estimates[k][1] for k in range(len(ref))]) - ref)) <= 1e-9
 
 
 def test_killed_controller_detected_within_timeout(ros_env):
