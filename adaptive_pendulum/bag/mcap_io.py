@@ -241,7 +241,7 @@ def _decompress(chunk: Chunk) -> bytes:
 def scan(path: str, wanted=None, *, salvage: bool = False, progress=None):
     """Read an MCAP file front to back. Returns (contents, {channel id: (log times, sizes, concatenated data)}).
 
-    Only messages of topics for which `wanted(topic)` is true (wanted None: all) are kept. A file without footer is an error unless
+    Each value also carries the messages' ordinals in the file (4th element). Only messages of topics for which `wanted(topic)` is true (wanted None: all) are kept. A file without footer is an error unless
     `salvage` (then every complete chunk before the cut is read, as after a killed recorder).
     """
     size = os.path.getsize(path)
@@ -252,8 +252,9 @@ def scan(path: str, wanted=None, *, salvage: bool = False, progress=None):
         raise BagError(f"{path} is not an MCAP file (bad magic)")
     out = McapContents(path=path)
     complete = len(buf) >= 16 and buf[-8:] == MAGIC
-    msgs: dict[int, tuple[array, array, list]] = {}
+    msgs: dict[int, tuple[array, array, list, array]] = {}
     keep: dict[int, bool] = {}
+    ordinal = [0]
 
     def on_message(mv, p, end):
         cid, _, log, _ = _MSG_FIELDS.unpack_from(mv, p)
@@ -261,13 +262,15 @@ def scan(path: str, wanted=None, *, salvage: bool = False, progress=None):
         if k is None:
             ch = out.channels.get(cid)
             k = keep[cid] = ch is not None and (wanted is None or bool(wanted(ch.topic)))
+        ordinal[0] += 1
         if k:
             e = msgs.get(cid)
             if e is None:
-                e = msgs[cid] = (array("Q"), array("Q"), [])
+                e = msgs[cid] = (array("Q"), array("Q"), [], array("Q"))
             e[0].append(log)
             e[1].append(end - p - 22)
             e[2].append(mv[p + 22:end])
+            e[3].append(ordinal[0])
 
     def records(mv, start, stop, top: bool):
         p = start
@@ -320,7 +323,7 @@ def scan(path: str, wanted=None, *, salvage: bool = False, progress=None):
                            "the writer did not finish; `--salvage` reads its complete chunks")
         out.truncated_at = cut if cut is not None else len(buf)
     result = {}
-    for cid, (t, n, parts) in msgs.items():
-        result[cid] = (np.frombuffer(t, dtype=np.uint64).astype(np.int64), np.frombuffer(n, dtype=np.uint64).astype(np.int64),
-                       b"".join(parts))
+    for cid, (t, n, parts, seq) in msgs.items():
+        result[cid] = tuple(np.frombuffer(a, dtype=np.uint64).astype(np.int64) for a in (t, n)) + (b"".join(parts),) + (
+            np.frombuffer(seq, dtype=np.uint64).astype(np.int64),)
     return out, result

@@ -16,10 +16,19 @@ from .. import topics as T
 from ..core.parameters import FF, PD, PLANT, TRAJ
 from . import cdr
 from .params import parameter_event
-from .writer import BagWriter
+from .writer import BagWriter, qos_entry
 
 NODES = (TRAJ, PLANT, PD, FF)
-SOURCE_KEY = "adaptive_pendulum"
+# What the graph's publishers offer (nodes/common.py): RELIABLE KEEP_ALL data; desired blocks latched for late joiners.
+DATA_QOS = qos_entry(history="keep_all", depth=1000)
+
+
+def _offered(name: str, lookahead_blocks: int) -> list[dict]:
+    if name == T.DESIRED:
+        return [qos_entry(history="keep_last", depth=4 * lookahead_blocks + 4, durability="transient_local")]
+    if name == "/parameter_events":
+        return [qos_entry(history="keep_last", depth=1000)]
+    return [DATA_QOS]
 
 
 def _pd(kp, kd, desired, state) -> np.ndarray:
@@ -33,10 +42,14 @@ def _acceleration(plant, state, u) -> np.ndarray:
     return f * plant.minv
 
 
-def write_run(run, scenario, directory: str | Path, *, block: int = 100, clock_every: int = 1, namespace: str = "",
-              progress=None) -> dict:
-    """Write `run` (of `scenario`, a core.scenario.Scenario) as a rosbag2 bag in `directory`; returns its metadata."""
+def write_run(run, scenario, directory: str | Path, *, namespace: str = "", progress=None) -> dict:
+    """Write `run` (of `scenario`, a core.scenario.Scenario) as a rosbag2 bag in `directory`; returns its metadata.
+
+    Block size, lookahead and the /clock period are the scenario's (trajectory_generator's block_size,
+    pendulum_plant's clock_every), so the bag has the graph's message pattern."""
     ex = run.experiment
+    traj, plant = scenario.node_values(TRAJ), scenario.node_values(PLANT)
+    block, clock_every, lookahead = traj["block_size"], plant["clock_every"], traj["lookahead_blocks"]
     period = T.dt_ns(ex.dt)
     ok = np.isfinite(run.state).all(axis=1) & np.isfinite(run.torque).all(axis=1)
     n = int(np.argmin(ok)) if not ok.all() else ok.size  # samples before divergence
@@ -46,10 +59,9 @@ def write_run(run, scenario, directory: str | Path, *, block: int = 100, clock_e
     x, u, d, est = run.state[:n], run.torque[:n], run.desired[:n], run.estimates[:n]
     ns = namespace.rstrip("/") + "/"
     w = BagWriter(directory, library="adaptive_pendulum offline", custom_data={"scenario": ex.scenario, "source": "offline"})
-    topic = {name: w.add_topic(name if name.startswith("/") else ns + name, typ)
-             for name, typ in list(T.TYPES.items()) if name != T.CLOCK}
-    topic[T.CLOCK] = w.add_topic("/clock", T.TYPES[T.CLOCK])
-    events = w.add_topic("/parameter_events", cdr.PARAMETER_EVENT)
+    topic = {name: w.add_topic(ns + name, typ, _offered(name, lookahead)) for name, typ in T.TYPES.items() if name != T.CLOCK}
+    topic[T.CLOCK] = w.add_topic("/clock", T.TYPES[T.CLOCK], _offered(T.CLOCK, lookahead))
+    events = w.add_topic("/parameter_events", cdr.PARAMETER_EVENT, _offered("/parameter_events", lookahead))
     for node in NODES:
         w.write(events, 0, cdr.encode(cdr.PARAMETER_EVENT, parameter_event(ns + node, scenario.node_values(node), new=True)))
     names = list(T.JOINT_NAMES)

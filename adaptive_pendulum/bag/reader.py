@@ -26,6 +26,7 @@ class Topic:
     log_ns: np.ndarray  # log times (simulated ns), file order
     sizes: np.ndarray
     blob: bytes
+    seq: np.ndarray  # ordinal of each message in the file (file order across topics)
 
     def messages(self):
         """(log time, raw CDR bytes) per message, file order."""
@@ -106,17 +107,18 @@ class Bag:
             raise BagError(f"{self.file.name} is an MCAP file but not a ROS 2 bag (profile {c.profile!r})")
         self.types = {}
         self.topics: dict[str, Topic] = {}
-        empty = (np.zeros(0, np.int64), np.zeros(0, np.int64), b"")
+        empty = (np.zeros(0, np.int64), np.zeros(0, np.int64), b"", np.zeros(0, np.int64))
         for cid, ch in c.channels.items():
             schema = c.schemas.get(ch.schema_id)
             typ = schema.name if schema else ""
             self.types[ch.topic] = typ
             if wanted is None or wanted(ch.topic):
-                t, n, blob = msgs.get(cid, empty)
+                t, n, blob, seq = msgs.get(cid, empty)
                 prev = self.topics.get(ch.topic)
                 if prev is not None:  # one topic on two channels: concatenate
-                    t, n, blob = np.concatenate([prev.log_ns, t]), np.concatenate([prev.sizes, n]), prev.blob + blob
-                self.topics[ch.topic] = Topic(ch.topic, typ, int(t.size), t, n, blob)
+                    t, n, blob, seq = (np.concatenate([prev.log_ns, t]), np.concatenate([prev.sizes, n]), prev.blob + blob,
+                                       np.concatenate([prev.seq, seq]))
+                self.topics[ch.topic] = Topic(ch.topic, typ, int(t.size), t, n, blob, seq)
         self.info = c.metadata.get("adaptive_pendulum", {})
         rosbag2 = c.metadata.get("rosbag2", {}).get("serialized_metadata")
         self.metadata = self.metadata_yaml
@@ -148,6 +150,17 @@ class Bag:
         if type_name and t.type != type_name:
             raise BagError(f"{self.path}: {name} has type {t.type}, expected {type_name}")
         return t
+
+    def offered_qos(self, name: str) -> list[dict]:
+        """The recorded publishers' QoS of a topic (channel metadata offered_qos_profiles), [] if unknown."""
+        for ch in self.contents.channels.values():
+            if ch.topic == name:
+                try:
+                    q = yaml.safe_load(ch.metadata.get("offered_qos_profiles") or "[]")
+                except yaml.YAMLError:
+                    return []
+                return [e for e in q if isinstance(e, dict)] if isinstance(q, list) else []
+        return []
 
     def find(self, suffix: str) -> str | None:
         """The recorded topic named `suffix` in any namespace ('/x' + suffix), shortest first."""

@@ -143,7 +143,10 @@ class McapRecorder(Node):
 
     # --- subscriptions -----------------------------------------------------------------------------------
     def _subscribe(self, name: str, typ: str) -> None:
-        durability = DurabilityPolicy.TRANSIENT_LOCAL if name in LATCHED else DurabilityPolicy.VOLATILE
+        """RELIABLE, KEEP_ALL; TRANSIENT_LOCAL where the contract latches, unless a publisher up now does not offer it."""
+        offers = self.get_publishers_info_by_topic(self.resolve_topic_name(name))
+        latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in offers) if offers else name in LATCHED
+        durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1000,
                          durability=durability)
         full = self.resolve_topic_name(name)
