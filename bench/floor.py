@@ -1,11 +1,13 @@
 """Middleware floor: bare rclpy nodes (no project code) with the graph's per-sample message pattern.
 
-Five roles as in the graph (adaptive_pendulum/topics.py): a trajectory generator publishing blocks of desired
-samples ahead (RELIABLE, TRANSIENT_LOCAL, off the critical path), a plant that is the clock master (per sample
-JointState `joint_states` + Float64MultiArray `joint_accelerations`, rosgraph_msgs/Clock every 10 samples; it
-sends sample k+1 as soon as both replies stamped k are in), pd (replies JointState `pd/effort`), feedforward
-(replies JointState `feedforward/effort`, then Float64MultiArray `feedforward/estimates`) and a passive logger
-with raw subscriptions on every topic. Critical path: plant -> {pd, ff} -> plant, two hops.
+Five roles as in the graph (adaptive_pendulum/topics.py, QoS of nodes/common.py): a trajectory generator
+publishing 1000-sample blocks of desired samples 8 blocks ahead of /clock (RELIABLE, TRANSIENT_LOCAL, off the
+critical path); a plant that is the clock master (per sample rosgraph_msgs/Clock every 10 samples and JointState
+`joint_states`; once both replies stamped k are in, Float64MultiArray `joint_accelerations` of sample k and at
+once sample k+1); pd (replies JointState `pd/effort`); feedforward (also subscribed to the accelerations; replies
+JointState `feedforward/effort`, then publishes Float64MultiArray `feedforward/estimates`); and a passive logger
+with raw subscriptions on every topic. Critical path: plant -> {pd, ff} -> plant, two hops. Data topics are
+RELIABLE, KEEP_ALL, VOLATILE.
 
     python bench/floor.py --layout separate --executor events --samples 20000
 """
@@ -28,6 +30,7 @@ EXECUTORS = ("single", "events")
 DT_NS = 100_000  # 0.1 ms
 CLOCK_EVERY = 10
 BLOCK = 1000  # desired samples per block
+LOOKAHEAD = 8  # blocks published ahead of the clock
 HERE = Path(__file__).resolve()
 
 
@@ -36,8 +39,8 @@ def qos_profiles():
 
     stream = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL,
                         durability=DurabilityPolicy.VOLATILE, depth=1)
-    latched = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL, depth=1)
+    latched = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL, depth=4 * LOOKAHEAD + 4)
     return stream, latched
 
 
@@ -74,7 +77,7 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
             self.pub = self.create_publisher(Float64MultiArray, "desired", latched)
             self.create_subscription(Clock, "/clock", self.on_clock, stream)
             self.end = 0
-            for _ in range(2):
+            for _ in range(LOOKAHEAD):
                 self.publish_block()
 
         def publish_block(self):
@@ -84,7 +87,7 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
             self.end += BLOCK
 
         def on_clock(self, msg):
-            if _stamp_ns(msg.clock) // DT_NS >= self.end - BLOCK:
+            while _stamp_ns(msg.clock) // DT_NS + LOOKAHEAD * BLOCK > self.end:
                 self.publish_block()
 
     class Replier(Node):
@@ -94,7 +97,13 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
             self.est = self.create_publisher(Float64MultiArray, "feedforward/estimates", stream) if estimates else None
             self.create_subscription(JointState, "joint_states", self.on_state, stream)
             self.create_subscription(Float64MultiArray, "desired", self.on_desired, latched)
+            if estimates:  # the feedforward node also reads the plant's accelerations (Craig's W (42))
+                self.create_subscription(Float64MultiArray, "joint_accelerations", self.on_acceleration, stream)
             self.blocks = []
+            self.acc = None
+
+        def on_acceleration(self, msg):
+            self.acc = msg.data
 
         def on_desired(self, msg):
             self.blocks = (self.blocks + [msg.data])[-3:]
@@ -105,7 +114,7 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
             out.name = names
             p, v = msg.position, msg.velocity
             out.effort = [25.0 * p[0] + 10.0 * v[0], 25.0 * p[1] + 10.0 * v[1]]
-            self.pub.publish(out)
+            self.pub.publish(out)  # the reply first: the estimates are off the critical path
             if self.est is not None:
                 e = _multiarray("t,I1,I2,b,k", 1, 5)
                 e.data = [_stamp_ns(msg.header.stamp) * 1e-9, 1.0, 1.0, 0.8, 0.8]
@@ -145,7 +154,7 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
             self.started = time.perf_counter()
 
         def ready(self) -> bool:
-            return (self.js.get_subscription_count() >= 3 and self.acc.get_subscription_count() >= 1
+            return (self.js.get_subscription_count() >= 3 and self.acc.get_subscription_count() >= 2
                     and self.clock.get_subscription_count() >= 2 and all(s.get_publisher_count() >= 1 for s in self.subs)
                     and self.count_subscribers("feedforward/estimates") >= 1
                     and self.count_publishers("desired") >= 1)
@@ -170,14 +179,17 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
             msg.position = [0.1, 0.2]
             msg.velocity = [0.3, 0.4]
             msg.effort = [0.0, 0.0]
-            self.js.publish(msg)
-            a = _multiarray("t,ddth1,ddth2", 1, 3)
-            a.data = [ns * 1e-9, 0.5, 0.6]
-            self.acc.publish(a)
             if k % CLOCK_EVERY == 0:
                 c = Clock()
                 _set_stamp(c.clock, ns)
                 self.clock.publish(c)
+            self.js.publish(msg)
+
+        def send_acceleration(self):
+            """Sample k's acceleration under its torque: known once both replies are in, sent before sample k+1."""
+            a = _multiarray("t,ddth1,ddth2", 1, 3)
+            a.data = [self.k * DT_NS * 1e-9, 0.5, 0.6]
+            self.acc.publish(a)
 
         def _reply(self, i):
             def cb(msg):
@@ -190,6 +202,7 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
                         self.timer.cancel()
                     if self.k == warmup:
                         self.t_start = time.perf_counter()
+                    self.send_acceleration()
                     if self.k == warmup + samples:
                         self.t_end = time.perf_counter()
                         on_done(self)
