@@ -116,11 +116,11 @@ class McapWriter:
         """Many same-size messages on one channel: payloads is (n, size) uint8."""
         n, size = payloads.shape
         dt = _message_dtype(size)
-        per_chunk = max(1, self.chunk_size // dt.itemsize)
         log_times = np.asarray(log_times, dtype=np.uint64)
         pub = log_times if publish_times is None else np.asarray(publish_times, dtype=np.uint64)
-        for a in range(0, n, per_chunk):
-            b = min(n, a + per_chunk)
+        a = 0
+        while a < n:
+            b = min(n, a + max(1, (self.chunk_size - len(self._chunk)) // dt.itemsize))
             rec = np.empty(b - a, dtype=dt)
             rec["op"], rec["len"], rec["cid"], rec["seq"] = 0x05, 22 + size, cid, 0
             rec["log"], rec["pub"], rec["data"] = log_times[a:b], pub[a:b], payloads[a:b]
@@ -132,6 +132,7 @@ class McapWriter:
             self._times(int(log_times[a:b].min()), int(log_times[a:b].max()), b - a)
             if len(self._chunk) >= self.chunk_size:
                 self.flush()
+            a = b
 
     @property
     def pending(self) -> int:
