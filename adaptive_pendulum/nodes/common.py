@@ -12,6 +12,7 @@ from typing import Callable, Iterable
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.task import Future
 from rclpy.node import Node
@@ -179,10 +180,24 @@ def spin(nodes: list[Node], done: Callable[[], bool] = lambda: False, poll: Call
         executor.shutdown(timeout_sec=0.1)
 
 
+def init_or_exit(args, name: str) -> int | None:
+    """rclpy.init; a malformed params file or bad --ros-args is one line and exit code 2, not a traceback."""
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # noqa: BLE001 - RCLError and friends carry rcl's message
+        text = str(exc).split(", at /")[0]
+        print(f"{name}: error: {text}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    return None
+
+
 def run(factory: Callable[[], Node], args=None, finish: Callable[[Node], int] | None = None) -> int:
     """A node process: init, build, spin, clean exit on SIGINT/SIGTERM; one-line errors, exit code 2 on bad input."""
-    rclpy.init(args=args if args is not None else sys.argv)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    name = getattr(factory, "node_key", "") or getattr(factory, "__name__", "node")
+    failed = init_or_exit(args if args is not None else sys.argv, name)
+    if failed is not None:
+        return failed
     node = None
     code = 0
     try:
@@ -190,12 +205,12 @@ def run(factory: Callable[[], Node], args=None, finish: Callable[[Node], int] | 
         spin([node], done=getattr(node, "done", lambda: False), poll=getattr(node, "poll", None))
         code = finish(node) if finish else getattr(node, "exit_code", 0)
     except StartupError as exc:
-        print(f"{getattr(factory, '__name__', 'node')}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         code = getattr(node, "exit_code", 0) if node is not None else 0
-    except rclpy.exceptions.ParameterException as exc:  # type errors of parameter overrides
-        print(f"{getattr(factory, '__name__', 'node')}: error: bad parameter: {exc}", file=sys.stderr)
+    except ParameterException as exc:  # type errors of parameter overrides
+        print(f"{name}: error: bad parameter: {exc}", file=sys.stderr)
         code = 2
     finally:
         if node is not None:

@@ -6,21 +6,21 @@ numbers are the same. `--record` adds the mcap_recorder node.
 
 from __future__ import annotations
 
-import signal
 import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from .common import StartupError, spin
+from .common import StartupError, init_or_exit, spin
 
 
 def main(args=None) -> int:
     argv = list(sys.argv if args is None else args)
     record = "--record" in argv
     argv = [a for a in argv if a != "--record"]
-    rclpy.init(args=argv)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    failed = init_or_exit(argv, "composed")
+    if failed is not None:
+        return failed
     nodes = []
     code = 0
     try:
