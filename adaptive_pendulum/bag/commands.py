@@ -53,7 +53,10 @@ def cmd_compare(args) -> int:
 def cmd_replay(args) -> int:
     from ..nodes.bag_player import replay
 
-    return replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop)
+    if args.rate < 0 or args.start_offset < 0:
+        raise ValueError("--rate and --start-offset must not be negative")
+    return replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop,
+                  wait_for_subscribers=args.wait_for_subscribers)
 
 
 def register(sub) -> None:
@@ -78,4 +81,6 @@ def register(sub) -> None:
     r.add_argument("--topics", nargs="+", help="only these topics (default: all)")
     r.add_argument("--start-offset", type=float, default=0.0, help="skip the first S simulated seconds")
     r.add_argument("--loop", action="store_true", help="start over at the end (until Ctrl-C)")
+    r.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                   help="wait (10 s at most) until every topic has N subscribers before the first message")
     r.set_defaults(func=cmd_replay)
