@@ -150,9 +150,23 @@ def test_killed_controller_detected_within_timeout(ros_env):
     assert "feedforward/effort" in out["pendulum_plant"] and "Traceback" not in out["pendulum_plant"]
 
 
-def test_bad_parameter_is_one_line_error(ros_env):
-    f = resolve("paper_gas_compact")
-    p = start_node("feedforward_controller", f, ros_env, {"learning_law": "bogus"})
+@pytest.mark.parametrize("node,params,words", [
+    ("feedforward_controller", {"learning_law": "bogus"}, ("learning_law", "bogus")),
+    ("feedforward_controller", {"gas_neural.gamma": [1.0, 2.0]}, ("gas_neural.gamma", "8 values")),
+    ("pendulum_plant", {"duration": -1.0}, ("duration", "> 0")),
+    ("pd_controller", {"kd": [10.0, -1.0]}, ("kd", ">= 0")),
+])
+def test_bad_parameter_is_one_line_error(ros_env, node, params, words):
+    p = start_node(node, resolve("paper_gas_compact"), ros_env, params)
     text = p.communicate(timeout=60)[0]
     assert p.returncode == 2
-    assert "learning_law" in text and "bogus" in text and "Traceback" not in text
+    assert all(w in text for w in words) and "Traceback" not in text, text
+
+
+def test_malformed_params_file_is_one_line_error(ros_env, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    kp: [1, 2\n")
+    p = start_node("pd_controller", bad, ros_env)
+    text = p.communicate(timeout=60)[0]
+    assert p.returncode == 2
+    assert "pd_controller: error:" in text and "bad.yaml" in text and "Traceback" not in text
