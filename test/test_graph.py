@@ -153,7 +153,7 @@ def test_killed_controller_detected_within_timeout(ros_env):
 @pytest.mark.parametrize("node,params,words", [
     ("feedforward_controller", {"learning_law": "bogus"}, ("learning_law", "bogus")),
     ("feedforward_controller", {"gas_neural.gamma": [1.0, 2.0]}, ("gas_neural.gamma", "8 values")),
-    ("pendulum_plant", {"duration": -1.0}, ("duration", "> 0")),
+    ("pendulum_plant", {"duration": -1.0}, ("duration", "-1")),
     ("pd_controller", {"kd": [10.0, -1.0]}, ("kd", ">= 0")),
 ])
 def test_bad_parameter_is_one_line_error(ros_env, node, params, words):
