@@ -2,7 +2,7 @@
 
 `python test/test_bag_recorder.py N [RATE]` publishes N samples of the graph's contract topics (joint_states,
 pd/effort, feedforward/effort, feedforward/estimates, joint_accelerations, /clock every 10th, desired blocks
-of 100) as a node named pendulum_plant with dt and duration parameters, and prints the published counts as
+of 100) as a node named pendulum_plant with dt, duration and kp parameters (kp set to [30, 30] half way), and prints the published counts as
 JSON on its last line. RATE samples/s (0: as fast as possible).
 """
 
@@ -38,6 +38,7 @@ def publish(n: int, rate: float) -> None:
     node = Node("pendulum_plant")
     node.declare_parameter("dt", 1e-4)
     node.declare_parameter("duration", (n - 1) * 1e-4)
+    node.declare_parameter("kp", [25.0, 25.0])
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1000)
     latched = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1000,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -83,6 +84,9 @@ def publish(n: int, rate: float) -> None:
                 time.sleep(ahead)
         if k % 500 == 0:
             rclpy.spin_once(node, timeout_sec=0)
+        if k == n // 2:  # a set during the run: a ParameterEvent with changed_parameters
+            from rclpy.parameter import Parameter
+            node.set_parameters([Parameter("kp", value=[30.0, 30.0])])
     wall = time.monotonic() - t0
     from rclpy.duration import Duration
     for p in pubs.values():
@@ -170,6 +174,10 @@ def test_round_trip_every_published_message_is_in_the_bag(ros_env, tmp_path):
     # /parameter_events: the stand-in's declarations or the recorder's GetParameters snapshot
     params = bag.parameters()
     assert params["/pendulum_plant"]["dt"] == 1e-4
+    assert params["/pendulum_plant"]["kp"] == [30.0, 30.0]
+    changes = bag.parameter_changes()
+    assert [(node, c) for _, node, c in changes] == [("/pendulum_plant", {"kp": [30.0, 30.0]})]
+    assert 0 < changes[0][0] < 3000 * 100_000  # logged at the sample time it arrived in
     # log times are the sample times
     js = bag.topics["/joint_states"]
     assert sorted(js.log_ns.tolist()) == [k * 100_000 for k in range(3000)]

@@ -42,6 +42,7 @@ class RunData:
     starts: tuple[float, ...]
     diverged_at: float | None
     samples_recorded: int
+    changes: list = field(default_factory=list)  # (log time ns, node, {name: value}) of sets during the run
     notes: list[str] = field(default_factory=list)
 
 
@@ -156,7 +157,26 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
                    parameters=params, pendulum=pendulum_from(plant),
                    learning_stop_time=float(ff.get("learning_stop_time", -1.0)),
                    starts=tuple(float(s) for s in traj.get("trajectory.starts", [0.0])), diverged_at=diverged,
-                   samples_recorded=last + 1, notes=notes)
+                   samples_recorded=last + 1, changes=bag.parameter_changes(), notes=notes)
+
+
+def setup_lines(r: RunData) -> list[str]:
+    """How the run was made, from its recorded parameters: law and gains, period, pendulum, trajectory, changes."""
+    p = r.parameters
+    ff = p.get(node_key(p, FF) or "", {})
+    plant = p.get(node_key(p, PLANT) or "", {})
+    traj = p.get(node_key(p, TRAJ) or "", plant)
+    law = ff.get("learning_law", r.law)
+    gains = {k: v for k, v in ff.items() if k.startswith(law + ".")}
+    lines = [f"law {law}: " + ", ".join(f"{k} = {v}" for k, v in gains.items())
+             + f"; kp = {ff.get('kp')}, kd = {ff.get('kd')}, psi = {ff.get('psi')}, initial {ff.get('initial_estimates')}"
+             + (f", learning stops at {ff.get('learning_stop_time'):g} s" if ff.get("learning_stop_time", -1) >= 0 else ""),
+             f"dt {plant.get('dt')} s, duration {plant.get('duration')} s, integrator {plant.get('integrator')}",
+             "pendulum: " + ", ".join(f"{k.split('.', 1)[1]} = {v}" for k, v in plant.items() if k.startswith("pendulum.")),
+             f"trajectory {traj.get('trajectory.types')} from {traj.get('trajectory.starts')} s"]
+    for log, node, changed in r.changes:
+        lines.append(f"at t = {log * 1e-9:.4f} s {node} set " + ", ".join(f"{k} = {v}" for k, v in changed.items()))
+    return lines
 
 
 def metrics_of(r: RunData) -> dict:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 def cmd_analyze(args) -> int:
     from ..report import table
-    from .analysis import load, metrics_of
+    from .analysis import load, metrics_of, setup_lines
 
     run = load(args.bag, salvage=args.salvage)
     m = metrics_of(run)
@@ -17,6 +17,7 @@ def cmd_analyze(args) -> int:
         print(json.dumps(m, indent=2))
     else:
         print(table(m))
+        print("\n".join(setup_lines(run)))
         p = run.parameters
         print(f"bag {run.path}: {run.samples_recorded} samples recorded; parameters of {len(p)} nodes: "
               + ", ".join(sorted(p)))

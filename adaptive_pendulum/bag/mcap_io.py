@@ -99,17 +99,22 @@ class McapWriter:
         self.message_count += n
 
     def add(self, cid: int, log_time: int, data, publish_time: int = 0) -> None:
-        """One message into the open chunk; the chunk goes to the file once it holds chunk_size bytes."""
+        """One message into the open chunk; the chunk goes to the file once it holds chunk_size bytes (hot path)."""
         idx = self._index.get(cid)
         if idx is None:
             idx = self._index[cid] = (array("Q"), array("Q"))
+        chunk = self._chunk
         idx[0].append(log_time)
-        idx[1].append(len(self._chunk))
-        self._chunk += _MSG.pack(0x05, 22 + len(data), cid, 0, log_time, publish_time)
-        self._chunk += data
+        idx[1].append(len(chunk))
+        chunk += _MSG.pack(0x05, 22 + len(data), cid, 0, log_time, publish_time)
+        chunk += data
         self.counts[cid] += 1
-        self._times(log_time, log_time, 1)
-        if len(self._chunk) >= self.chunk_size:
+        self.message_count += 1
+        if log_time > self.end_time:
+            self.end_time = log_time
+        if self.start_time is None or log_time < self.start_time:
+            self.start_time = log_time
+        if len(chunk) >= self.chunk_size:
             self.flush()
 
     def add_many(self, cid: int, log_times: np.ndarray, payloads: np.ndarray, publish_times: np.ndarray | None = None):

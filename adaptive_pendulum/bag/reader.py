@@ -15,7 +15,7 @@ import yaml
 
 from . import BagError, cdr
 from .mcap_io import scan
-from .params import apply_event
+from .params import apply_event, python_value
 
 
 @dataclass
@@ -170,17 +170,30 @@ class Bag:
     def parameters(self, until_ns: int | None = None) -> dict[str, dict]:
         """{node: {parameter: value}} from /parameter_events up to `until_ns` (all if None), in log-time order."""
         state: dict[str, dict] = {}
-        t = self.topics.get("/parameter_events")
-        if t is None:
-            return state
-        order = np.argsort(t.log_ns, kind="stable")
-        msgs = list(t.messages())
-        for i in order.tolist():
-            log, data = msgs[i]
+        for log, event in self._events():
             if until_ns is not None and log > until_ns:
                 break
-            try:
-                apply_event(state, cdr.decode(cdr.PARAMETER_EVENT, data))
-            except Exception as exc:  # a corrupt event names itself
-                raise BagError(f"{self.path}: unreadable ParameterEvent at log time {log} ns ({exc})") from None
+            apply_event(state, event)
         return state
+
+    def parameter_changes(self) -> list[tuple[int, str, dict]]:
+        """(log time, node, {name: value}) of every set during the run (changed_parameters of the events)."""
+        out = []
+        for log, event in self._events():
+            changed = {p.name: python_value(p.value) for p in event.changed_parameters}
+            if changed:
+                out.append((log, event.node, changed))
+        return out
+
+    def _events(self):
+        t = self.topics.get("/parameter_events")
+        if t is None:
+            return
+        msgs = list(t.messages())
+        for i in np.argsort(t.log_ns, kind="stable").tolist():
+            log, data = msgs[i]
+            try:
+                event = cdr.decode(cdr.PARAMETER_EVENT, data)
+            except Exception as exc:  # noqa: BLE001 - a corrupt event names itself
+                raise BagError(f"{self.path}: unreadable ParameterEvent at log time {log} ns ({exc})") from None
+            yield log, event

@@ -115,6 +115,7 @@ class McapRecorder(Node):
                                     custom_data={"scenario": gp("scenario").value, "source": "graph"})
         except (BagError, OSError) as exc:
             raise RuntimeError(f"cannot write the bag: {exc}") from None
+        self.mcap = self.writer.mcap  # the hot path writes messages straight into the chunk
         self.flush_period = gp("flush_period").value
         self.counts: dict[str, int] = {}
         self.channels: dict[str, int] = {}
@@ -167,7 +168,7 @@ class McapRecorder(Node):
         now = time.monotonic()
         if self.chunk_opened is None:
             self.chunk_opened = now
-        self.writer.write(s.cid, t, data, time.time_ns())
+        self.mcap.add(s.cid, t, data, time.time_ns())
         self.counts[s.name] += 1
         self.last_rx = now
 
