@@ -1,9 +1,18 @@
-"""ament_python package adaptive_pendulum: installs with colcon on ROS 2 Jazzy and with pip into a plain venv."""
+"""ament_python package adaptive_pendulum: installs with colcon on ROS 2 Jazzy and with pip into a plain venv.
+
+`ros2 run PKG EXE` looks only in <prefix>/lib/PKG/EXE. colcon (`setup.py install --install-scripts
+$base/lib/adaptive_pendulum`, or `develop` with setup.cfg's script_dir in --symlink-install mode) puts the console
+scripts there itself. pip (a wheel) puts them in <prefix>/bin and ignores setup.cfg, so for a wheel only, the
+`install` command below adds one small sh wrapper per console script under lib/adaptive_pendulum/ that execs the
+script in <prefix>/bin. colcon never sees the wrappers (they are not in the static data_files), so they can never
+shadow its console scripts.
+"""
 
 import os
 from glob import glob
 
 from setuptools import find_packages, setup
+from setuptools.command.install import install as _install
 
 PACKAGE = "adaptive_pendulum"
 NODES = {
@@ -14,54 +23,54 @@ NODES = {
     "mcap_recorder": "adaptive_pendulum.nodes.mcap_recorder",
     "bag_player": "adaptive_pendulum.nodes.bag_player",
 }
-HERE = os.path.dirname(os.path.abspath(__file__))
+SCRIPTS = {**NODES, "adaptive-pendulum": "adaptive_pendulum.cli"}
 WRAPPER = """#!/bin/sh
-# `ros2 run {pkg} {exe}` looks only in <prefix>/lib/{pkg}/. pip puts console scripts in <prefix>/bin,
-# colcon in lib/{pkg}/ (where this file then stands instead): run whichever exists.
+# `ros2 run {pkg} {exe}` looks only in <prefix>/lib/{pkg}/; pip installed the console script in <prefix>/bin.
 bin="$(dirname "$0")/../../bin/{exe}"
 [ -x "$bin" ] && exec "$bin" "$@"
 exec python3 -m {module} "$@"
 """
 
 
-def ros2_run_wrappers():
-    """One small executable per node under lib/<pkg>/ (data_files), so ros2cli finds the nodes after pip install."""
-    out = os.path.join("build", "ros2_run_wrappers")
-    os.makedirs(os.path.join(HERE, out), exist_ok=True)
-    files = []
-    for exe, module in NODES.items():
-        path = os.path.join(out, exe)
-        with open(os.path.join(HERE, path), "w") as f:
-            f.write(WRAPPER.format(pkg=PACKAGE, exe=exe, module=module))
-        os.chmod(os.path.join(HERE, path), 0o755)
-        files.append(path)
-    return files
+class install(_install):  # noqa: N801 - the setuptools command name
+    """`install`, plus the lib/<pkg>/ wrappers when the console scripts go elsewhere (a wheel for pip)."""
+
+    def run(self):
+        lib_pkg = os.path.join(self.install_data, "lib", PACKAGE)
+        if os.path.normpath(self.install_scripts) != os.path.normpath(lib_pkg):
+            out = os.path.join(self.get_finalized_command("build").build_base, "ros2_run_wrappers")
+            os.makedirs(out, exist_ok=True)
+            files = []
+            for exe, module in SCRIPTS.items():
+                path = os.path.join(out, exe)
+                with open(path, "w") as f:
+                    f.write(WRAPPER.format(pkg=PACKAGE, exe=exe, module=module))
+                os.chmod(path, 0o755)
+                files.append(path)
+            self.distribution.data_files.append(("lib/" + PACKAGE, files))
+        super().run()
 
 
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=find_packages(exclude=["test", "bench"]),
+    packages=find_packages(exclude=["test", "test.*", "bench", "bench.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
-        ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.py"))),
-        ("lib/" + PACKAGE, ros2_run_wrappers()),
+        ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
     ],
-    # The ROS 2 Python packages (rclpy, messages) come from apt on a ROS install and from the
-    # ros-jazzy-* wheels in a plain venv (README), so they are not listed here.
-    install_requires=["numpy>=1.26", "scipy>=1.11", "numba>=0.58", "pyyaml>=6.0", "mcap>=1.1", "matplotlib>=3.6",
-                      "setuptools"],
-    extras_require={"test": ["pytest", "pytest-timeout", "rosbags>=0.10", "psutil"]},
+    cmdclass={"install": install},
+    # The ROS 2 Python packages (rclpy, messages, launch) come from apt on a ROS install (package.xml) and from
+    # the ros-jazzy-* wheels in a plain venv (README), so they are not listed here.
+    install_requires=["numpy>=1.26", "scipy>=1.11", "numba>=0.58", "pyyaml>=6.0", "mcap>=1.1", "mcap-ros2-support>=0.5",
+                      "matplotlib>=3.6", "setuptools"],
+    extras_require={"test": ["pytest", "pytest-timeout", "rosbags>=0.10", "psutil", "colcon-common-extensions"]},
     zip_safe=True,
     maintainer="adaptive_pendulum developers",
     maintainer_email="dev@adaptive-pendulum.org",
     description="Nordgren & Meckl (1993): neural-network vs. model-based adaptive control of a double pendulum, as ROS 2 nodes",
     license="Apache-2.0",
-    tests_require=["pytest"],
-    entry_points={
-        "console_scripts": [f"{exe} = {module}:main" for exe, module in NODES.items()]
-        + ["adaptive-pendulum = adaptive_pendulum.cli:main"],
-    },
+    entry_points={"console_scripts": [f"{exe} = {module}:main" for exe, module in SCRIPTS.items()]},
 )
