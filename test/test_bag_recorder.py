@@ -234,8 +234,7 @@ def test_sigkill_mid_run_keeps_every_finished_chunk(ros_env, tmp_path):
     rec = _recorder(ros_env, out, "-p", "chunk_size:=16384")
     _wait_ready(rec, out)
     pub = _publisher(ros_env, 200000, rate=2000)
-    _wait_growing(out)
-    time.sleep(0.5)
+    _wait_growing(out, 400_000)  # about 25 chunks of 16 KiB
     rec.send_signal(signal.SIGKILL)
     rec.communicate()
     pub.kill()
@@ -245,7 +244,7 @@ def test_sigkill_mid_run_keeps_every_finished_chunk(ros_env, tmp_path):
         Bag(out, quiet=True)
     bag = Bag(out, salvage=True, quiet=True)
     n = bag.topics["/joint_states"].count
-    assert n > 1000 and bag.contents.chunks_read > 10
+    assert n >= 400 and bag.contents.chunks_read >= 20
     assert sorted(bag.topics["/joint_states"].log_ns.tolist()) == [k * 100_000 for k in range(n)]
     # mcap's own stream reader gets the same messages before it hits the cut
     seen = 0
@@ -256,6 +255,18 @@ def test_sigkill_mid_run_keeps_every_finished_chunk(ros_env, tmp_path):
         except (McapError, EOFError, Exception):  # noqa: BLE001 - the cut ends the stream
             pass
     assert seen >= sum(t.count for t in bag.topics.values())
+
+
+def test_recorder_refuses_to_overwrite_a_bag(ros_env, tmp_path):
+    out = tmp_path / "bag"
+    out.mkdir()
+    (out / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    rec = _recorder(ros_env, out)
+    _, err = rec.communicate(timeout=60)
+    assert rec.returncode == 2
+    assert err.strip().splitlines() == [f"mcap_recorder: error: cannot write the bag: bag output {out} already holds a "
+                                        "bag (metadata.yaml)"]
+    assert (out / "metadata.yaml").read_text().startswith("rosbag2_bagfile_information: {}")
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ from ..bag import BagError, cdr
 from ..bag.params import parameter_event, python_value
 from ..bag.writer import BagWriter, qos_entry
 from ..core.parameters import FF, PD, PLANT, TRAJ
+from .common import StartupError, make_executor
 
 PARAMETER_EVENTS = "/parameter_events"
 GRAPH_NODES = [TRAJ, PLANT, PD, FF]
@@ -114,7 +115,7 @@ class McapRecorder(Node):
                                     library="adaptive_pendulum mcap_recorder",
                                     custom_data={"scenario": gp("scenario").value, "source": "graph"})
         except (BagError, OSError) as exc:
-            raise RuntimeError(f"cannot write the bag: {exc}") from None
+            raise StartupError(f"cannot write the bag: {exc}") from None
         self.mcap = self.writer.mcap  # the hot path writes messages straight into the chunk
         self.flush_period = gp("flush_period").value
         self.counts: dict[str, int] = {}
@@ -266,7 +267,6 @@ def main(args=None) -> int:
     code = 0
     try:
         node = McapRecorder()
-        from .common import make_executor
         executor = make_executor()
         executor.add_node(node)
         while stop["at"] is None:
@@ -277,7 +277,7 @@ def main(args=None) -> int:
         executor.remove_node(node)
         node.close()
         print(node.summary(), flush=True)
-    except RuntimeError as exc:
+    except StartupError as exc:
         print(f"mcap_recorder: error: {exc}", file=sys.stderr)
         code = 2
     except rclpy.exceptions.ParameterException as exc:
