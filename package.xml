@@ -33,6 +33,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-psutil</test_depend>
+  <test_depend>python3-pil</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
 
