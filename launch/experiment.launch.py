@@ -8,6 +8,8 @@ node gets it as --params-file, with use_sim_time true. The whole launch shuts do
 (after a 1 s drain for the recorder), or at once when another node fails. The bag goes to OUT/bag.
 """
 
+from __future__ import annotations
+
 import os
 
 from ament_index_python.packages import get_package_share_directory
@@ -18,27 +20,27 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from adaptive_pendulum.core.scenario import Scenario
+
 PACKAGE = "adaptive_pendulum"
 GRAPH = ("trajectory_generator", "pd_controller", "feedforward_controller", "pendulum_plant")
 RECORDER = "mcap_recorder"
 DRAIN_S = 1.0  # the recorder receives what is still in flight after the plant's last sample
 
 
-def scenario_file(name_or_path: str) -> str:
-    """A scenario name in the package's share/config, or a path to a ROS 2 parameter file."""
+def scenario_file(name_or_path: str, duration: float | None) -> str:
+    """A scenario name in the package's share/config, or a path to a ROS 2 parameter file; checked like the nodes do."""
     if name_or_path.endswith((".yaml", ".yml")) or os.sep in name_or_path:
         path = os.path.abspath(name_or_path)
+        if not os.path.isfile(path):
+            raise RuntimeError(f"scenario file {path} does not exist")
     else:
-        path = os.path.join(get_package_share_directory(PACKAGE), "config", name_or_path + ".yaml")
-    if not os.path.isfile(path):
         config = os.path.join(get_package_share_directory(PACKAGE), "config")
-        known = sorted(f[:-5] for f in os.listdir(config) if f.endswith(".yaml")) if os.path.isdir(config) else []
-        raise RuntimeError(f"unknown scenario {name_or_path!r}: no file {path} (known: {', '.join(known)})")
-    try:  # the same checks the nodes make, before any process starts: one line naming the problem
-        from adaptive_pendulum.core.scenario import Scenario
-    except ImportError:
-        return path
-    Scenario.load(path)
+        path = os.path.join(config, name_or_path + ".yaml")
+        if not os.path.isfile(path):
+            known = sorted(f[:-5] for f in os.listdir(config) if f.endswith(".yaml"))
+            raise RuntimeError(f"unknown scenario {name_or_path!r} (known: {', '.join(known)})")
+    Scenario.load(path, {"duration": duration} if duration is not None else {})  # one line naming the problem, before any process
     return path
 
 
@@ -50,12 +52,15 @@ def _shutdown_on_failure(event, context):
 
 def _graph(context):
     arg = lambda name: LaunchConfiguration(name).perform(context)  # noqa: E731
-    params = scenario_file(arg("scenario"))
-    record = arg("record").strip().lower() in ("true", "1", "yes", "on")
-    out = arg("out") or os.path.join("runs", os.path.splitext(os.path.basename(params))[0])
-    common = {"use_sim_time": True}
-    if arg("duration"):
-        common["duration"] = float(arg("duration"))
+    try:
+        duration = float(arg("duration")) if arg("duration") else None
+    except ValueError:
+        raise RuntimeError(f"duration:={arg('duration')} is not a number of seconds") from None
+    params = scenario_file(arg("scenario"), duration)
+    name = os.path.splitext(os.path.basename(params))[0]
+    record = arg("record") == "true"
+    out = arg("out") or os.path.join("runs", name)
+    common = {"use_sim_time": True, **({"duration": duration} if duration is not None else {})}
     node = lambda exe, extra=None: Node(  # noqa: E731
         package=PACKAGE, executable=exe, name=exe, namespace=arg("namespace"), output="screen",
         parameters=[params, {**common, **(extra or {})}],
@@ -67,7 +72,7 @@ def _graph(context):
         if os.path.exists(bag):
             raise RuntimeError(f"{bag} exists already: choose another out:= or remove it")
         os.makedirs(os.path.dirname(bag), exist_ok=True)
-        actions.append(node(RECORDER, {"output": bag}))
+        actions.append(node(RECORDER, {"output": bag, "scenario": name}))
     actions += [node(exe) for exe in GRAPH[:-1]]
     plant = node(GRAPH[-1], {"wait_for_nodes": [RECORDER] if record else [""]})
     actions.append(plant)

@@ -1,0 +1,148 @@
+"""launch/experiment.launch.py on a ROS install (skips where launch / launch_ros are absent, as with the PyPI wheels)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+import yaml
+
+launch = pytest.importorskip("launch")
+pytest.importorskip("launch_ros")
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler  # noqa: E402
+from launch.launch_description_sources import get_launch_description_from_python_launch_file  # noqa: E402
+from launch.utilities import perform_substitutions  # noqa: E402
+from launch_ros.actions import Node  # noqa: E402
+
+from adaptive_pendulum.core.scenario import ScenarioError  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH_FILE = ROOT / "launch" / "experiment.launch.py"
+SCENARIO = ROOT / "config" / "paper_gas_compact.yaml"
+GRAPH = {"trajectory_generator", "pd_controller", "feedforward_controller", "pendulum_plant"}
+
+
+def installed() -> bool:
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    try:
+        get_package_share_directory("adaptive_pendulum")
+    except PackageNotFoundError:
+        return False
+    return True
+
+
+def expand(**arguments: str):
+    """The actions the launch file produces for these arguments (defaults for the rest)."""
+    description = get_launch_description_from_python_launch_file(str(LAUNCH_FILE))
+    context = launch.LaunchContext()
+    context.launch_configurations.update(arguments)
+    actions = []
+    for entity in description.entities:
+        if isinstance(entity, DeclareLaunchArgument):
+            entity.execute(context)
+        elif isinstance(entity, OpaqueFunction):
+            actions += entity.execute(context) or []
+    return context, actions
+
+
+def command_line(context, node: Node) -> list[str]:
+    node._perform_substitutions(context)  # what Node.execute does before it starts the process
+    name, ns = node.node_name.rsplit("/", 1)[-1], node.expanded_node_namespace
+    context.extend_locals({"ros_specific_arguments": {"name": f"__node:={name}", "ns": f"__ns:={ns}"}})
+    return [perform_substitutions(context, part) for part in node.cmd]
+
+
+class ParamsLoader(yaml.SafeLoader):
+    """launch_ros dumps list parameters as !!python/tuple; rcl reads them as sequences, and so does this."""
+
+
+ParamsLoader.add_constructor("tag:yaml.org,2002:python/tuple", lambda loader, node: loader.construct_sequence(node))
+
+
+def extra_parameters(cmd: list[str]) -> dict:
+    """The parameters launch_ros wrote to files for the node (every --params-file but the scenario's)."""
+    values = {}
+    for f in (cmd[i + 1] for i, part in enumerate(cmd) if part == "--params-file"):
+        if f != str(SCENARIO):
+            for section in yaml.load(Path(f).read_text(), ParamsLoader).values():
+                values.update(section["ros__parameters"])
+    return values
+
+
+def test_declares_the_scenario_and_the_run_options():
+    description = get_launch_description_from_python_launch_file(str(LAUNCH_FILE))
+    args = {a.name: a for a in description.entities if isinstance(a, DeclareLaunchArgument)}
+    assert set(args) == {"scenario", "duration", "record", "out", "namespace"}
+    assert perform_substitutions(launch.LaunchContext(), args["scenario"].default_value) == "paper_gas_compact"
+    assert perform_substitutions(launch.LaunchContext(), args["record"].default_value) == "true"
+
+
+def test_starts_the_graph_with_the_scenario_file_and_sim_time(tmp_path):
+    context, actions = expand(scenario=str(SCENARIO), record="false", namespace="exp1", duration="0.5",
+                              out=str(tmp_path))
+    nodes = [a for a in actions if isinstance(a, Node)]
+    assert {n.node_executable for n in nodes} == GRAPH
+    assert {n.node_package for n in nodes} == {"adaptive_pendulum"}
+    handlers = [a for a in actions if isinstance(a, RegisterEventHandler)]
+    assert len(handlers) == len(nodes)  # shut down when the plant exits, or when any other node fails
+    for node in nodes:
+        cmd = command_line(context, node)
+        assert cmd[cmd.index("--params-file") + 1] == str(SCENARIO), cmd
+        extra = extra_parameters(cmd)
+        assert extra["use_sim_time"] is True and extra["duration"] == 0.5, extra
+        assert "__ns:=/exp1" in cmd and "/clock:=clock" in cmd, cmd
+
+
+def test_records_into_out_bag_and_the_plant_waits_for_the_recorder(tmp_path):
+    context, actions = expand(scenario=str(SCENARIO), out=str(tmp_path / "run"))
+    nodes = {a.node_executable: a for a in actions if isinstance(a, Node)}
+    assert set(nodes) == GRAPH | {"mcap_recorder"}
+    recorder = extra_parameters(command_line(context, nodes["mcap_recorder"]))
+    assert recorder["output"] == str(tmp_path / "run" / "bag") and recorder["scenario"] == "paper_gas_compact", recorder
+    plant = extra_parameters(command_line(context, nodes["pendulum_plant"]))
+    assert plant["wait_for_nodes"] == ["mcap_recorder"], plant
+
+
+def test_bad_scenarios_fail_before_any_node_starts(tmp_path):
+    with pytest.raises(RuntimeError, match="does not exist"):
+        expand(scenario=str(tmp_path / "missing.yaml"), record="false")
+    if installed():
+        with pytest.raises(RuntimeError, match="unknown scenario 'no_such_scenario' \\(known: .*paper_gas_compact"):
+            expand(scenario="no_such_scenario", record="false")
+    with pytest.raises(RuntimeError, match="not a number"):
+        expand(scenario=str(SCENARIO), record="false", duration="soon")
+    with pytest.raises(ScenarioError, match="duration"):
+        expand(scenario=str(SCENARIO), record="false", duration="-1")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    learning_law: bogus\n")
+    with pytest.raises(ScenarioError, match="learning_law"):
+        expand(scenario=str(bad), record="false")
+    (tmp_path / "run" / "bag").mkdir(parents=True)
+    with pytest.raises(RuntimeError, match="exists already"):
+        expand(scenario=str(SCENARIO), out=str(tmp_path / "run"))
+
+
+@pytest.mark.skipif(not installed(), reason="adaptive_pendulum is not in the ament index (AMENT_PREFIX_PATH)")
+def test_scenario_by_name_comes_from_the_package_share():
+    context, actions = expand(scenario="paper_craig", record="false")
+    from ament_index_python.packages import get_package_share_directory
+    share = os.path.join(get_package_share_directory("adaptive_pendulum"), "config", "paper_craig.yaml")
+    plant = next(a for a in actions if isinstance(a, Node) and a.node_executable == "pendulum_plant")
+    assert share in command_line(context, plant)
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.skipif(not installed() or shutil.which("ros2") is None, reason="needs ros2 and an installed package")
+def test_ros2_launch_runs_the_graph_to_the_end(tmp_path, ros_env):
+    proc = subprocess.run(["ros2", "launch", "adaptive_pendulum", "experiment.launch.py", "scenario:=paper_gas_compact",
+                           "duration:=0.05", f"out:={tmp_path}"], env=ros_env, capture_output=True, text=True,
+                          timeout=170)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-3000:]
+    assert "run complete" in out, out[-3000:]
+    for exe in GRAPH | {"mcap_recorder"}:
+        assert f"[{exe}-" in out and "process has died" not in out, out[-3000:]
+    assert (tmp_path / "bag" / "metadata.yaml").is_file()
