@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-launch = pytest.importorskip("launch")
-pytest.importorskip("launch_ros")
+pytest.importorskip("launch_ros")  # first: from the repository root, `launch` alone finds our launch/ directory
+import launch  # noqa: E402
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler  # noqa: E402
 from launch.launch_description_sources import get_launch_description_from_python_launch_file  # noqa: E402
 from launch.utilities import perform_substitutions  # noqa: E402
