@@ -201,8 +201,9 @@ def test_pip_install_puts_a_ros2_run_wrapper_for_every_console_script_in_lib(tmp
     src = tmp_path / "src"
     shutil.copytree(ROOT, src, ignore=COPY_IGNORE)
     prefix = tmp_path / "prefix"
-    proc = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-compile", "--prefix",
-                           str(prefix), "--disable-pip-version-check", "-q", str(src)],
+    # --ignore-installed: without it pip first uninstalls the package from this venv (the editable install).
+    proc = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--ignore-installed", "--no-compile",
+                           "--prefix", str(prefix), "--disable-pip-version-check", "-q", str(src)],
                           capture_output=True, text=True, timeout=110)
     if proc.returncode and "Could not find a version that satisfies the requirement setuptools" in proc.stderr:
         pytest.skip("pip cannot reach an index for the build dependencies")
