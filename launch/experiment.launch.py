@@ -78,9 +78,9 @@ def _graph(context):
     actions.append(plant)
     others = [a for a in actions if a is not plant]
     actions += [
-        RegisterEventHandler(OnProcessExit(target_action=plant, on_exit=[
-            TimerAction(period=DRAIN_S if record else 0.0,
-                        actions=[EmitEvent(event=Shutdown(reason="pendulum_plant exited"))])])),
+        RegisterEventHandler(OnProcessExit(target_action=plant, on_exit=lambda event, _: [
+            TimerAction(period=DRAIN_S if record else 0.0, actions=[EmitEvent(event=Shutdown(
+                reason=f"pendulum_plant exited with code {event.returncode}"))])])),
         *[RegisterEventHandler(OnProcessExit(target_action=a, on_exit=_shutdown_on_failure)) for a in others],
     ]
     return actions
