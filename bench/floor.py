@@ -27,6 +27,7 @@ from pathlib import Path
 
 ROLES = ("trajectory", "pd", "feedforward", "logger", "plant")  # plant last: it waits for the others
 EXECUTORS = ("single", "events")
+SPINS = ("once", "loop")  # spin_once(timeout) per callback, or spin_until_future_complete(never, timeout): the C++ loop
 DT_NS = 100_000  # 0.1 ms
 CLOCK_EVERY = 10
 BLOCK = 1000  # desired samples per block
@@ -228,9 +229,10 @@ def executor_of(kind: str):
     return rclpy.executors.SingleThreadedExecutor()
 
 
-def serve(role: str, executor: str, samples: int, warmup: int, result: str | None) -> int:
+def serve(role: str, executor: str, samples: int, warmup: int, result: str | None, spin: str = "once") -> int:
     """Run one role (or 'all' in this process) until the plant is done or SIGINT; write the result JSON."""
     import rclpy
+    import rclpy.task
     from rclpy.executors import ExternalShutdownException
 
     out: dict = {}
@@ -249,9 +251,13 @@ def serve(role: str, executor: str, samples: int, warmup: int, result: str | Non
         ex = executor_of(executor)
         for n in nodes:
             ex.add_node(n)
+        never = rclpy.task.Future()
         try:
             while not out.get("done"):
-                ex.spin_once(timeout_sec=0.1)
+                if spin == "loop":
+                    ex.spin_until_future_complete(never, timeout_sec=0.05)
+                else:
+                    ex.spin_once(timeout_sec=0.1)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         logger = next((n for n in nodes if n.get_name() == "recorder"), None)
@@ -278,7 +284,8 @@ def ros_env(domain: int) -> dict:
     return env
 
 
-def measure(layout: str, executor: str, samples: int, domain: int, warmup: int = 1000, timeout: float = 300.0) -> dict:
+def measure(layout: str, executor: str, samples: int, domain: int, warmup: int = 1000, timeout: float = 300.0,
+            spin: str = "once") -> dict:
     """One floor run: 'separate' (one process per role) or 'one' (every node in one process, one executor)."""
     import psutil
 
@@ -288,7 +295,7 @@ def measure(layout: str, executor: str, samples: int, domain: int, warmup: int =
         procs = {}
         for role in roles:
             cmd = [sys.executable, str(HERE), "--serve", role, "--executor", executor, "--samples", str(samples),
-                   "--warmup", str(warmup), "--result", f"{tmp}/{role}.json"]
+                   "--warmup", str(warmup), "--result", f"{tmp}/{role}.json", "--spin", spin]
             procs[role] = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         master = procs["plant" if layout == "separate" else "all"]
         ps = {r: psutil.Process(p.pid) for r, p in procs.items()}
@@ -319,7 +326,7 @@ def measure(layout: str, executor: str, samples: int, domain: int, warmup: int =
     if "samples_per_s" not in top:
         raise RuntimeError(f"floor {layout}/{executor}: no result ({top.get('error') or errs})")
     logger = res.get("logger" if layout == "separate" else "all", {})
-    return {"layout": layout, "executor": executor, "samples": samples, "samples_per_s": top["samples_per_s"],
+    return {"layout": layout, "executor": executor, "spin": spin, "samples": samples, "samples_per_s": top["samples_per_s"],
             "seconds": top["seconds"], "discovery_s": top["discovery_s"],
             "cpu_s": {r: v.get("cpu_s") for r, v in res.items()}, "peak_rss_mb": {r: v / 2**20 for r, v in peak.items()},
             "logger_counts": logger.get("logger_counts")}
@@ -333,11 +340,12 @@ def main(argv=None) -> int:
     p.add_argument("--executor", choices=EXECUTORS, default="events")
     p.add_argument("--samples", type=int, default=20000)
     p.add_argument("--warmup", type=int, default=1000)
+    p.add_argument("--spin", choices=SPINS, default="once")
     p.add_argument("--domain", type=int, default=160)
     a = p.parse_args(argv)
     if a.serve:
-        return serve(a.serve, a.executor, a.samples, a.warmup, a.result)
-    print(json.dumps(measure(a.layout, a.executor, a.samples, a.domain, a.warmup), indent=2))
+        return serve(a.serve, a.executor, a.samples, a.warmup, a.result, a.spin)
+    print(json.dumps(measure(a.layout, a.executor, a.samples, a.domain, a.warmup, spin=a.spin), indent=2))
     return 0
 
 

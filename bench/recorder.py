@@ -35,6 +35,7 @@ def available() -> str | None:
 def stream(samples: int, rate: float, result: str) -> int:
     """The streamer process: wait for the recorder on every topic, then publish `samples` samples' messages."""
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
@@ -95,8 +96,10 @@ def stream(samples: int, rate: float, result: str) -> int:
             counts["joint_accelerations"] += 1
             counts["feedforward/estimates"] += 1
         seconds = time.perf_counter() - t0
-        Path(result).write_text(json.dumps({"published": counts, "seconds": seconds}))
-        time.sleep(1.0)  # reliable writers deliver what is in flight
+        # reliable writers still hold what the recorder has not acknowledged: wait for it before exiting
+        acked = all(p.wait_for_all_acked(Duration(seconds=60)) for p in pubs.values())
+        drain = time.perf_counter() - t0 - seconds
+        Path(result).write_text(json.dumps({"published": counts, "seconds": seconds, "all_acked": acked, "drain_s": drain}))
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
@@ -189,6 +192,7 @@ def measure(samples: int, rate: float, domain: int) -> dict:
         slope = float(np.polyfit([t for t, _ in late], [m for _, m in late], 1)[0]) * 60.0
     return {"rate_samples_per_s": rate or None, "samples": samples, "messages": total, "seconds": st["seconds"],
             "messages_per_s": total / st["seconds"], "samples_per_s": samples / st["seconds"],
+            "all_acked": st.get("all_acked"), "ack_wait_s": st.get("drain_s"),
             "recorded": sum(recorded.values()), "drops": drops, "zero_drops": not drops, "recorder_exit": rec.returncode,
             "recorder_cpu_s": cpu, "bag_mb": bag_mb,
             "rss_mb": {"idle": idle, **at, "peak": max(mem) if mem else None,

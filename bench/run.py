@@ -25,6 +25,8 @@ sys.path.insert(0, str(HERE))
 import floor  # noqa: E402
 
 PARTS = ("floor", "graph", "core", "recorder", "scaling")
+FLOOR_ROLE = {"trajectory_generator": "trajectory", "pd_controller": "pd", "feedforward_controller": "feedforward",
+              "pendulum_plant": "plant", "mcap_recorder": "logger", "composed": "all"}
 GRAPH_SCENARIO = "paper_gas_compact"
 
 
@@ -46,23 +48,30 @@ class Bench:
 
     # --- 1 ----------------------------------------------------------------------------------------------
     def floor_configs(self):
-        return [(layout, ex) for layout in ("separate", "one") for ex in floor.EXECUTORS]
+        """(layout, executor, spin): SingleThreadedExecutor with spin_once; EventsExecutor with spin_once and with
+        spin_until_future_complete(never, timeout) (the executor's own loop, as the project's nodes spin)."""
+        return [(layout, ex, spin) for layout in ("separate", "one")
+                for ex, spin in (("single", "once"), ("events", "once"), ("events", "loop"))]
 
     def part_floor(self, configs=None, reps=None) -> dict:
         configs = configs or self.floor_configs()
-        runs = {f"{l}/{e}": [] for l, e in configs}
+        runs = {"/".join(c): [] for c in configs}
         for rep in range(reps or self.a.reps):
-            for layout, ex in configs:  # interleaved, so slow phases of the machine hit every config
-                r = floor.measure(layout, ex, self.a.samples, next(self.domains))
-                self.log(f"floor {layout}/{ex} run {rep + 1}: {r['samples_per_s']:.0f} samples/s")
-                runs[f"{layout}/{ex}"].append(r)
+            for layout, ex, spin in configs:  # interleaved, so slow phases of the machine hit every config
+                r = floor.measure(layout, ex, self.a.samples, next(self.domains), spin=spin)
+                self.log(f"floor {layout}/{ex}/{spin} run {rep + 1}: {r['samples_per_s']:.0f} samples/s")
+                runs[f"{layout}/{ex}/{spin}"].append(r)
+        startup = {}  # CPU of start-up, discovery and shutdown alone: a 100-sample run per layout
+        for layout in ("separate", "one"):
+            startup[layout] = floor.measure(layout, "events", 100, next(self.domains), warmup=0, spin="loop")["cpu_s"]
         out = {}
         for key, rs in runs.items():
             cpu = {role: median([r["cpu_s"][role] for r in rs]) for role in rs[0]["cpu_s"]}
             n = rs[0]["samples"] + 1000
+            base = startup[key.split("/")[0]]
             out[key] = {"samples_per_s": median([r["samples_per_s"] for r in rs]), "runs": [r["samples_per_s"] for r in rs],
-                        "samples": rs[0]["samples"], "cpu_s": cpu,
-                        "cpu_us_per_sample": {role: c / n * 1e6 for role, c in cpu.items()},
+                        "samples": rs[0]["samples"], "cpu_s": cpu, "startup_cpu_s": base,
+                        "cpu_us_per_sample": {role: (c - base[role]) / n * 1e6 for role, c in cpu.items()},
                         "peak_rss_mb": {role: max(r["peak_rss_mb"][role] for r in rs) for role in rs[0]["peak_rss_mb"]},
                         "logger_counts": rs[-1]["logger_counts"]}
         return out
@@ -117,19 +126,31 @@ class Bench:
             out["profile_composed"] = graph.profile_composed(GRAPH_SCENARIO, min(self.a.duration, 1.0), next(self.domains))
         return out
 
+    @staticmethod
+    def best_floor(fl: dict, layout: str) -> tuple[str, dict] | tuple[None, None]:
+        """The faster EventsExecutor floor of a layout ('separate' or 'one'): the floor the graph is held to."""
+        cands = [(k, v) for k, v in fl.items() if k.startswith(f"{layout}/events")]
+        return max(cands, key=lambda kv: kv[1]["samples_per_s"]) if cands else (None, None)
+
     def graph_ratios(self) -> dict:
         fl, gr = self.res.get("floor"), self.res.get("graph")
         if not fl or not gr:
             return {}
         out = {}
+        one_key, one = self.best_floor(fl, "one")
         for key, g in gr["configs"].items():
             layout = key.split("/")[0]
-            same = fl.get(f"{'one' if layout == 'composed' else 'separate'}/events")
-            one = fl.get("one/events")
+            same_key, same = self.best_floor(fl, "one" if layout == "composed" else "separate")
             out[key] = {
+                "floor": same_key,
                 "vs_floor_same_layout": g["samples_per_s"] / same["samples_per_s"] if same else None,
                 # the paper's run: graph wall time for its samples over the one-process floor's time for as many
+                "one_process_floor": one_key,
                 "time_vs_one_process_floor": one["samples_per_s"] / g["samples_per_s"] if one else None,
+                # marginal CPU per sample, graph process against the floor role that stands for it
+                "cpu_us_per_sample": {p: {"graph": v["cpu_us_per_sample"],
+                                          "floor": same["cpu_us_per_sample"].get(FLOOR_ROLE.get(p, p)) if same else None}
+                                      for p, v in g["processes"].items()},
             }
         return out
 
