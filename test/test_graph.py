@@ -170,3 +170,28 @@ def test_malformed_params_file_is_one_line_error(ros_env, tmp_path):
     text = p.communicate(timeout=60)[0]
     assert p.returncode == 2
     assert "pd_controller: error:" in text and "bad.yaml" in text and "Traceback" not in text
+
+
+def test_malformed_message_stops_the_node_with_one_error_line(ros_env):
+    """A JointState without positions: the node reports it and exits 1 (no crash of the EventsExecutor)."""
+    from sensor_msgs.msg import JointState
+
+    from adaptive_pendulum.nodes.common import DATA_QOS
+
+    w = Watcher(ros_env, 1e-4)
+    p = start_node("pd_controller", resolve("paper_gas_compact"), ros_env)
+    try:
+        pub = w.node.create_publisher(JointState, "joint_states", DATA_QOS)
+        assert w.wait_for(lambda: pub.get_subscription_count() >= 2, 60), "pd_controller did not subscribe"  # + the watcher
+        time.sleep(0.3)
+        pub.publish(JointState())
+        try:
+            p.wait(timeout=30)
+        except Exception:  # noqa: BLE001 - reported below with the node's output
+            pass
+    finally:
+        text = stop({"pd": p})["pd"]
+        w.close()
+    assert p.returncode == 1, text
+    assert "joint_states callback" in text and "IndexError" in text
+    assert "Segmentation" not in text and "Traceback" not in text

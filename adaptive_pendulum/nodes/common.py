@@ -74,6 +74,24 @@ class ParametrizedNode(Node):
                 raise StartupError(f"bad parameter: {reason}")
         self.add_on_set_parameters_callback(self._on_set)
         self.changed: set[str] = set()
+        self.error: str | None = None
+        self.exit_code = 0
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        """Every callback guarded: an exception stops the node with one error line (EventsExecutor would crash)."""
+        def guarded(msg, fn=callback):
+            if self.error is not None:
+                return
+            try:
+                fn(msg)
+            except Exception as exc:  # noqa: BLE001 - reported, then the node stops with exit code 1
+                self.error = f"{type(exc).__name__}: {exc}"
+                self.exit_code = 1
+                self.get_logger().error(f"stopping on an error in the {topic} callback: {self.error}")
+        return super().create_subscription(msg_type, topic, guarded, qos_profile, **kwargs)
+
+    def done(self) -> bool:
+        return self.error is not None
 
     def param(self, name: str):
         return self._specs[name].coerce(self.get_parameter(name).value)

@@ -35,8 +35,8 @@ def main(args=None) -> int:
         nodes += [TrajectoryGenerator(), PdController(), FeedforwardController()]
         plant = PendulumPlant()
         nodes.append(plant)
-        spin(nodes, done=plant.done, poll=plant.poll)
-        code = plant.exit_code
+        spin(nodes, done=lambda: plant.done() or any(n.done() for n in nodes if hasattr(n, "error")), poll=plant.poll)
+        code = max(getattr(n, "exit_code", 0) for n in nodes)
     except StartupError as exc:
         print(f"composed: error: {exc}", file=sys.stderr)
         code = 2

@@ -206,6 +206,8 @@ class PendulumPlant(ParametrizedNode):
 
     def done(self) -> bool:
         """Finished, after a short linger so that reliable writers deliver what is in flight."""
+        if self.error is not None:
+            self.finished = True
         if self.finished and self.linger_until is None:
             self.linger_until = time.monotonic() + 0.5
         return self.finished and time.monotonic() > self.linger_until
