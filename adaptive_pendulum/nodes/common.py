@@ -198,10 +198,10 @@ def spin(nodes: list[Node], done: Callable[[], bool] = lambda: False, poll: Call
         executor.shutdown(timeout_sec=0.1)
 
 
-def init_or_exit(args, name: str) -> int | None:
+def init_or_exit(args, name: str, **init_kwargs) -> int | None:
     """rclpy.init; a malformed params file or bad --ros-args is one line and exit code 2, not a traceback."""
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, **init_kwargs)
     except Exception as exc:  # noqa: BLE001 - RCLError and friends carry rcl's message
         text = str(exc).split(", at /")[0]
         print(f"{name}: error: {text}", file=sys.stderr)

@@ -22,13 +22,14 @@ from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from .. import topics as T
 from ..bag import BagError, cdr
-from ..bag.params import parameter_event, python_value
+from ..bag.params import apply_event, parameter_event, python_value
 from ..bag.writer import BagWriter, qos_entry
 from ..core.parameters import FF, PD, PLANT, TRAJ
-from .common import StartupError, make_executor
+from .common import StartupError, init_or_exit, make_executor
 
 PARAMETER_EVENTS = "/parameter_events"
 GRAPH_NODES = [TRAJ, PLANT, PD, FF]
@@ -91,12 +92,19 @@ class _Stream:
         self.recorder, self.cid, self.name, self.type, self.clock_like = recorder, None, name, typ, clock_like
 
     def __call__(self, data: bytes) -> None:
-        self.recorder.record(self, data)
+        if self.recorder.error is not None:
+            return
+        try:
+            self.recorder.record(self, data)
+        except Exception as exc:  # noqa: BLE001 - EventsExecutor would crash; stop with what is written so far
+            self.recorder.error = f"recording {self.name} failed: {type(exc).__name__}: {exc}"
+            self.recorder.get_logger().error(self.recorder.error)
 
 
 class McapRecorder(Node):
     def __init__(self, **kwargs):
         super().__init__("mcap_recorder", **kwargs)
+        self.error: str | None = None
         p = self.declare_parameter
         p("output", "bag", _desc("Bag directory to write (<dir>/metadata.yaml and <dir>/<dir>_0.mcap)"))
         p("topics", default_topics(), _desc("Topics to record (relative names resolve in the recorder's namespace); "
@@ -133,6 +141,7 @@ class McapRecorder(Node):
                 self._subscribe(name, typ)
         self.to_snapshot = {n for n in gp("nodes").value if n}
         self.snapshots: dict[str, str] = {}  # node fqn -> state
+        self.seen_while_asking: dict[str, dict] = {}  # node fqn -> parameters set while its snapshot is pending
         self.create_timer(0.25, self._housekeeping)
         self.get_logger().info(f"recording {len(self.subs)} topics to {self.writer.dir}"
                                + (f" (waiting for the types of {', '.join(self.pending_types)})" if self.pending_types else ""))
@@ -161,6 +170,8 @@ class McapRecorder(Node):
         """Write one raw message; its log time is the sample time it carries (or the latest seen)."""
         if s.cid is None:
             s.cid = self._channel(s.name, s.type)
+        if s.type == cdr.PARAMETER_EVENT and self.seen_while_asking:
+            self._note_event(data)
         t = cdr.sample_time_ns(s.type, data) if s.type != cdr.PARAMETER_EVENT else None
         if t is None:
             t = self.latest_ns
@@ -172,6 +183,12 @@ class McapRecorder(Node):
         self.mcap.add(s.cid, t, data, time.time_ns())
         self.counts[s.name] += 1
         self.last_rx = now
+
+    def _note_event(self, data: bytes) -> None:
+        """A set that lands while a node's snapshot is being asked for: its value wins over the reply's."""
+        event = cdr.decode(cdr.PARAMETER_EVENT, data)
+        if event.node in self.seen_while_asking:
+            apply_event(self.seen_while_asking, event)
 
     def _channel(self, full: str, typ: str) -> int:
         offered = [_qos_of(i.qos_profile) for i in self.get_publishers_info_by_topic(full)]
@@ -201,10 +218,12 @@ class McapRecorder(Node):
             fqn = f"{ns}/{name}"
             if fqn in up and fqn not in self.snapshots:
                 self.snapshots[fqn] = "listing"
+                self.seen_while_asking[fqn] = {}
                 cli = self.create_client(ListParameters, f"{fqn}/list_parameters")
                 if not cli.service_is_ready():
                     self.destroy_client(cli)
                     del self.snapshots[fqn]
+                    self.seen_while_asking.pop(fqn, None)
                     continue
                 fut = cli.call_async(ListParameters.Request(depth=0))
                 fut.add_done_callback(lambda f, fqn=fqn, cli=cli: self._on_list(fqn, cli, f))
@@ -221,8 +240,10 @@ class McapRecorder(Node):
         res = fut.result()
         if res is None:
             self.snapshots.pop(fqn, None)  # ask again at the next round
+            self.seen_while_asking.pop(fqn, None)
             return
         values = {n: python_value(v) for n, v in zip(names, res.values)}
+        values.update(self.seen_while_asking.pop(fqn, {}))  # sets that crossed the reply (notes in _note_event)
         event = parameter_event(fqn, {k: v for k, v in values.items() if v is not None}, new=True, stamp_ns=self.latest_ns)
         self.record(self._events_stream(), cdr.encode(cdr.PARAMETER_EVENT, event))
         self.snapshots[fqn] = "done"
@@ -253,7 +274,9 @@ class McapRecorder(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    failed = init_or_exit(args if args is not None else sys.argv, "mcap_recorder", signal_handler_options=SignalHandlerOptions.NO)
+    if failed is not None:
+        return failed
     stop = {"at": None, "hard": False}
 
     def on_signal(signum, _frame):
@@ -269,14 +292,16 @@ def main(args=None) -> int:
         node = McapRecorder()
         executor = make_executor()
         executor.add_node(node)
-        while stop["at"] is None:
-            executor.spin_once(timeout_sec=0.05)
+        never = Future()  # spin inside the executor for 50 ms at a time: no Python loop between messages
+        while stop["at"] is None and node.error is None:
+            executor.spin_until_future_complete(never, timeout_sec=0.05)
         idle, longest = node.get_parameter("drain_idle").value, node.get_parameter("drain_max").value
         while not stop["hard"] and time.monotonic() - stop["at"] < longest and time.monotonic() - node.last_rx < idle:
             executor.spin_once(timeout_sec=0.02)
         executor.remove_node(node)
         node.close()
         print(node.summary(), flush=True)
+        code = 1 if node.error is not None else 0
     except StartupError as exc:
         print(f"mcap_recorder: error: {exc}", file=sys.stderr)
         code = 2
