@@ -35,7 +35,7 @@ def main(args=None) -> int:
         nodes += [TrajectoryGenerator(), PdController(), FeedforwardController()]
         plant = PendulumPlant()
         nodes.append(plant)
-        spin(nodes, done=lambda: plant.done() or any(n.done() for n in nodes if hasattr(n, "error")), poll=plant.poll)
+        spin(nodes, done=lambda: plant.done() or any(getattr(n, "error", None) is not None for n in nodes), poll=plant.poll)
         code = max(getattr(n, "exit_code", 0) for n in nodes)
     except StartupError as exc:
         print(f"composed: error: {exc}", file=sys.stderr)
