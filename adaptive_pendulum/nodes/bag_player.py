@@ -23,6 +23,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..bag import BagError
 from ..bag.reader import Bag
+from .common import init_or_exit
 
 CLOCK = "/clock"
 
@@ -150,7 +151,9 @@ def replay(bag: str, *, rate: float = 1.0, topics=None, start_offset: float = 0.
 
 
 def main(args=None, prog: str = "bag_player") -> int:
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    failed = init_or_exit(args if args is not None else sys.argv, prog, signal_handler_options=SignalHandlerOptions.NO)
+    if failed is not None:
+        return failed
     stopped = {"now": False}
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stopped.update(now=True))

@@ -295,6 +295,8 @@ def main(args=None) -> int:
         never = Future()  # spin inside the executor for 50 ms at a time: no Python loop between messages
         while stop["at"] is None and node.error is None:
             executor.spin_until_future_complete(never, timeout_sec=0.05)
+        if stop["at"] is None:  # stopped by an error, not a signal
+            stop["at"] = time.monotonic()
         idle, longest = node.get_parameter("drain_idle").value, node.get_parameter("drain_max").value
         while not stop["hard"] and time.monotonic() - stop["at"] < longest and time.monotonic() - node.last_rx < idle:
             executor.spin_once(timeout_sec=0.02)
