@@ -41,7 +41,7 @@ def _child(scenario: str, reps: int, durations: list[float]) -> dict:
     metrics.of_run(run)
     t_metrics = time.perf_counter() - a
     out = {"scenario": scenario, "samples": ex.n_samples, "import_s": t1 - t0, "setup_s": t2 - t1, "first_run_s": t3 - t2,
-           "warm_run_s": statistics.median(warm), "warm_runs_s": warm, "metrics_s": t_metrics,
+           "warm_run_s": statistics.median(warm), "warm_min_s": min(warm), "warm_runs_s": warm, "metrics_s": t_metrics,
            "samples_per_s": ex.n_samples / statistics.median(warm), "scaling": []}
     for d in durations:
         exd = Experiment.from_scenario(Scenario.load(scenario, {"duration": d}))
@@ -51,7 +51,8 @@ def _child(scenario: str, reps: int, durations: list[float]) -> dict:
             exd.run()
             times.append(time.perf_counter() - a)
         out["scaling"].append({"duration_s": d, "samples": exd.n_samples, "run_s": statistics.median(times),
-                               "samples_per_s": exd.n_samples / statistics.median(times)})
+                               "min_s": min(times), "samples_per_s": exd.n_samples / statistics.median(times),
+                               "samples_per_s_best": exd.n_samples / min(times)})
     return out
 
 

@@ -159,7 +159,7 @@ class Bench:
         import core
 
         self.log("core: per-law runs, baselines, sweep")
-        return core.measure(quick=self.a.quick, scaling="scaling" in self.parts)
+        return core.measure(quick=self.a.quick)
 
     # --- 4 ----------------------------------------------------------------------------------------------
     def part_recorder(self) -> dict | None:
@@ -304,6 +304,7 @@ def table(res: dict) -> str:
                      + " samples/s", ""))
     if sc.get("core"):
         rows.append(("scaling", "core gas_compact", ", ".join(f"{r['duration_s']:g} s: {r['samples_per_s'] / 1e6:.1f}M"
+                                                              + (f" (best {r['samples_per_s_best'] / 1e6:.1f}M)" if "samples_per_s_best" in r else "")
                                                               for r in sc["core"]) + " samples/s", ""))
     for k, v in (res.get("skipped") or {}).items():
         rows.append(("skipped", k, v, ""))
