@@ -193,5 +193,5 @@ def test_malformed_message_stops_the_node_with_one_error_line(ros_env):
         text = stop({"pd": p})["pd"]
         w.close()
     assert p.returncode == 1, text
-    assert "joint_states callback" in text and "IndexError" in text
+    assert "joint_states callback" in text and "0 positions" in text
     assert "Segmentation" not in text and "Traceback" not in text

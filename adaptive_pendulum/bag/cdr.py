@@ -252,3 +252,36 @@ def decode(type_name: str, data):
     if key not in _CODECS:
         _CODECS[key] = _codec(type_name, False)
     return _CODECS[key](bytes(data))
+
+
+# -- one raw message, for the nodes' hot path (no message object) -------------------------------------------
+
+def joint_state_fields(data) -> tuple[int, tuple, tuple, tuple]:
+    """A raw JointState: (stamp ns, position, velocity, effort) read straight from its CDR bytes."""
+    try:
+        sec, nsec = struct.unpack_from("<iI", data, 4)
+        c = _Cursor(data, 12)
+        c.string()  # header.frame_id
+        for _ in range(c.u32()):
+            c.string()
+        fields = []
+        for _ in range(3):
+            off, n, _ = c.f64s()
+            fields.append(struct.unpack_from(f"<{n}d", data, off))
+    except (struct.error, UnicodeDecodeError, IndexError):
+        raise ValueError(f"malformed JointState ({len(data)} bytes)") from None
+    return sec * 1_000_000_000 + nsec, fields[0], fields[1], fields[2]
+
+
+def multi_array_data(data) -> tuple:
+    """The data of a raw Float64MultiArray, read straight from its CDR bytes."""
+    try:
+        c = _Cursor(data)
+        for _ in range(c.u32()):
+            c.string()
+            c.p += 8
+        c.u32()
+        off, n, _ = c.f64s()
+        return struct.unpack_from(f"<{n}d", data, off)
+    except (struct.error, UnicodeDecodeError, IndexError):
+        raise ValueError(f"malformed Float64MultiArray ({len(data)} bytes)") from None

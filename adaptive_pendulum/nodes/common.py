@@ -20,6 +20,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from ..bag.cdr import joint_state_fields
 from ..core.parameters import Spec, specs_for
 from ..topics import sample_of
 
@@ -123,10 +124,6 @@ class ParametrizedNode(Node):
 def stamp(k: int, period_ns: int) -> Time:
     ns = k * period_ns
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def sample_of_stamp(t: Time, period_ns: int) -> int:
-    return sample_of(t.sec * 1_000_000_000 + t.nanosec, period_ns)
 
 
 def rows_message(labels: Iterable[str], rows: np.ndarray) -> Float64MultiArray:
@@ -255,15 +252,19 @@ class SampleController(ParametrizedNode):
         self.waiting: deque[tuple[int, np.ndarray]] = deque()
         self._effort_msg = None
         self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, desired_qos())
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, DATA_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, DATA_QOS, raw=True)
 
     def on_desired(self, msg: Float64MultiArray) -> None:
         self.desired.add(msg)
         self.drain()
 
-    def on_state(self, msg) -> None:
-        x = np.array([msg.position[0], msg.position[1], msg.velocity[0], msg.velocity[1]], dtype=float)
-        self.waiting.append((sample_of(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, self.period_ns), x))
+    def on_state(self, data: bytes) -> None:
+        """joint_states arrive raw: the CDR fields are read without building a message (hot path)."""
+        ns, position, velocity, _ = joint_state_fields(data)
+        if len(position) != 2 or len(velocity) != 2:
+            raise ValueError(f"a joint_states message has {len(position)} positions and {len(velocity)} velocities, expected 2 each")
+        x = np.array(position[0:2] + velocity[0:2], dtype=float)
+        self.waiting.append((sample_of(ns, self.period_ns), x))
         self.drain()
 
     def drain(self) -> None:

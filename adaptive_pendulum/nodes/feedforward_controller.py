@@ -16,6 +16,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from ..bag.cdr import multi_array_data
 from ..core.experiment import law_from, pendulum_from
 from ..core.laws import law_class
 from ..core.parameters import FF
@@ -32,7 +33,7 @@ class FeedforwardController(SampleController):
         self.law = law_from(self.values(), self.pendulum())
         self.effort_pub = self.create_publisher(JointState, FF_EFFORT, DATA_QOS)
         self.estimates_pub = self.create_publisher(Float64MultiArray, ESTIMATES, DATA_QOS)
-        self.create_subscription(Float64MultiArray, ACCELERATION, self.on_acceleration, DATA_QOS)
+        self.create_subscription(Float64MultiArray, ACCELERATION, self.on_acceleration, DATA_QOS, raw=True)
         self.accelerations: deque[tuple[int, np.ndarray]] = deque()
         self.previous: tuple[int, np.ndarray, np.ndarray] | None = None  # Craig adapts sample k-1 at sample k
         self.learn_enabled = self.param("learning_enabled")
@@ -74,9 +75,12 @@ class FeedforwardController(SampleController):
         self.learn_enabled = values["learning_enabled"]
         self.stop_k = self._stop_sample()
 
-    def on_acceleration(self, msg: Float64MultiArray) -> None:
-        k = sample_of(int(round(msg.data[0] * 1e9)), self.period_ns)
-        self.accelerations.append((k, np.array(msg.data[1:3], dtype=float)))
+    def on_acceleration(self, data: bytes) -> None:
+        """Measured accelerations arrive raw; only Craig's law uses them, the others let them go at once."""
+        row = multi_array_data(data)
+        k = sample_of(int(round(row[0] * 1e9)), self.period_ns)
+        if self.law.needs_acceleration:
+            self.accelerations.append((k, np.array(row[1:3], dtype=float)))
         self.drain()
 
     def _acceleration(self, k: int) -> np.ndarray | None:
@@ -105,10 +109,11 @@ class FeedforwardController(SampleController):
         u = law.control(d, x)
         self.row[0] = k * self.dt
         self.row[1:] = law.estimates
+        self.effort_pub.publish(self.effort_message(k, u))  # the plant waits for this one: first
         self.estimates_msg.data = as_array(self.row)
         self.estimates_pub.publish(self.estimates_msg)
-        self.effort_pub.publish(self.effort_message(k, u))
         self.previous = (k, d, x) if not law.adapt_first else None
+        self._acceleration(k)  # drop what no sample will ask for any more
 
 
 def main(args=None) -> int:

@@ -20,8 +20,9 @@ from ..core.experiment import pendulum_from, sample_count
 from ..core.parameters import PLANT
 from ..core.plant import Plant
 from ..core.trajectory import Schedule
-from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, JOINT_NAMES, JOINT_STATES, dt_ns
-from .common import DATA_QOS, ParametrizedNode, StartupError, as_array, rows_message, run, sample_of_stamp, stamp
+from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, JOINT_NAMES, JOINT_STATES, dt_ns, sample_of
+from ..bag.cdr import joint_state_fields
+from .common import DATA_QOS, ParametrizedNode, StartupError, as_array, rows_message, run, stamp
 
 
 class PendulumPlant(ParametrizedNode):
@@ -57,7 +58,7 @@ class PendulumPlant(ParametrizedNode):
         self.state_pub = self.create_publisher(JointState, JOINT_STATES, DATA_QOS)
         self.acc_pub = self.create_publisher(Float64MultiArray, ACCELERATION, DATA_QOS)
         self.clock_pub = self.create_publisher(Clock, CLOCK, DATA_QOS)
-        self.effort_subs = [self.create_subscription(JointState, topic, lambda m, i=i: self.on_effort(i, m), DATA_QOS)
+        self.effort_subs = [self.create_subscription(JointState, topic, lambda m, i=i: self.on_effort(i, m), DATA_QOS, raw=True)
                             for i, topic in enumerate(EFFORT_TOPICS)]
         self.t_start = time.monotonic()
         self.t_last = self.t_start
@@ -128,14 +129,16 @@ class PendulumPlant(ParametrizedNode):
         msg.effort = as_array(self.u_prev)
         self.state_pub.publish(msg)
 
-    def on_effort(self, i: int, msg: JointState) -> None:
-        k = sample_of_stamp(msg.header.stamp, self.period_ns)
+    def on_effort(self, i: int, data: bytes) -> None:
+        """Contributions arrive raw: stamp and efforts are read from the CDR bytes (hot path)."""
+        ns, _, _, effort = joint_state_fields(data)
+        k = sample_of(ns, self.period_ns)
         if self.finished or k < self.k:
             return
-        if len(msg.effort) != 2:
-            self.fail(f"{EFFORT_TOPICS[i]} sample {k} has {len(msg.effort)} efforts, expected 2", 1)
+        if len(effort) != 2:
+            self.fail(f"{EFFORT_TOPICS[i]} sample {k} has {len(effort)} efforts, expected 2", 1)
             return
-        self.pending.setdefault(k, {})[i] = np.array(msg.effort, dtype=float)
+        self.pending.setdefault(k, {})[i] = np.array(effort, dtype=float)
         self.try_advance()
 
     def try_advance(self) -> None:
