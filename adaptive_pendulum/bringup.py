@@ -78,7 +78,6 @@ class Bringup:
         self.namespace = namespace
         self.quiet = quiet
         self.procs: list[Proc] = []
-        self.recorder_nice = int(os.environ.get("AP_RECORDER_NICE", "0"))
         self.env = dict(os.environ)
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.env["PYTHONUNBUFFERED"] = "1"
@@ -90,10 +89,10 @@ class Bringup:
         if name == "pendulum_plant" or name == "composed" or "ERROR" in line or "error" in line or "WARN" in line:
             print(f"[{name}] {line}", file=sys.stderr, flush=True)
 
-    def start(self, name: str, module: str, extra: list[str], pre: list[str] | None = None, nice: int = 0) -> Proc:
+    def start(self, name: str, module: str, extra: list[str], pre: list[str] | None = None) -> Proc:
         cmd = [sys.executable, "-m", module] + (pre or []) + ros_args(self.sc, self.sc.ros_overrides(), self.namespace, extra)
         popen = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                 start_new_session=True, preexec_fn=(lambda: os.nice(nice)) if nice else None)
+                                 start_new_session=True)
         proc = Proc(name, popen)
         threading.Thread(target=_pump, args=(proc, self.echo), daemon=True).start()
         self.procs.append(proc)
@@ -113,9 +112,8 @@ class Bringup:
             plant = self.start("composed", "adaptive_pendulum.nodes.composed", extra, ["--record"] if self.record else [])
         else:
             if self.record:
-                # the recorder is off the critical path and buffers (KEEP_ALL): let the lockstep nodes go first
                 recorder = self.start(RECORDER, f"adaptive_pendulum.nodes.{RECORDER}",
-                                      ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"], nice=self.recorder_nice)
+                                      ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"])
             for name in GRAPH[:-1]:
                 self.start(name, f"adaptive_pendulum.nodes.{name}", [])
             plant = self.start("pendulum_plant", "adaptive_pendulum.nodes.pendulum_plant", plant_extra)

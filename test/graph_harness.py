@@ -62,17 +62,29 @@ class Watcher:
         self.dt = dt
         self.estimates: dict[int, tuple[str, np.ndarray]] = {}
         self.states: dict[int, np.ndarray] = {}
-        self.node.create_subscription(Float64MultiArray, "feedforward/estimates", self._on_est, DATA_QOS)
-        self.node.create_subscription(JointState, "joint_states", self._on_state, DATA_QOS)
+        # joint_states (what the plant waits for, wait_for_nodes) only once the estimates are matched to their
+        # publisher: then no estimate of the run can go out before this watcher hears it
+        self._est_sub = self.node.create_subscription(Float64MultiArray, "feedforward/estimates", self._on_est, DATA_QOS)
+        self._state_sub = None
+        self._make_state_sub = lambda: self.node.create_subscription(JointState, "joint_states", self._on_state, DATA_QOS)
+        self.matched_after = None
+        self._t0 = time.monotonic()
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._stop = False
+        self.failure = None
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
     def _spin(self):
-        while not self._stop and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
+        try:
+            while not self._stop and self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+                if self._state_sub is None and self._est_sub.get_publisher_count() >= 1:
+                    self.matched_after = time.monotonic() - self._t0
+                    self._state_sub = self._make_state_sub()
+        except Exception as exc:  # noqa: BLE001 - reported by the tests
+            self.failure = repr(exc)
 
     def _k(self, t: float) -> int:
         return int(round(t / self.dt))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -58,7 +57,7 @@ def test_graph_equals_offline_core(scenario, overrides, ros_env):
     assert procs["pendulum_plant"].returncode == 0, out
     assert "run complete" in out["pendulum_plant"]
     ref = offline(scenario, overrides)
-    assert sorted(w.estimates) == list(range(len(ref))), "every sample's estimates arrive once"
+    assert sorted(w.estimates) == list(range(len(ref))), f"every sample's estimates arrive once ({len(w.states)} states, {w.failure}, estimates matched after {w.matched_after} s)"
     got = np.array([w.estimates[k][1] for k in range(len(ref))])
     assert np.max(np.abs(got - ref)) <= 1e-9
     assert np.any(np.abs(got[-1] - got[0]) > 1e-6) or "non_pe" in scenario, "the estimates moved"

@@ -13,7 +13,6 @@ import struct
 import zlib
 from array import array
 from dataclasses import dataclass, field
-from typing import Iterator
 
 import numpy as np
 from mcap.data_stream import ReadDataStream, RecordBuilder

@@ -97,9 +97,15 @@ class ParametrizedNode(Node):
     def param(self, name: str):
         return self._specs[name].coerce(self.get_parameter(name).value)
 
-    def check_set(self, values: dict) -> str | None:
-        """Cross-parameter checks of a node; None if fine."""
-        return None
+    def schedule(self):
+        """The control period in ns and the trajectory schedule from this node's parameters."""
+        from ..core.trajectory import Schedule
+        from ..topics import dt_ns
+
+        try:
+            return dt_ns(self.param("dt")), Schedule(tuple(self.param("trajectory.types")), tuple(self.param("trajectory.starts")))
+        except ValueError as exc:
+            raise StartupError(f"bad parameter: {exc}") from None
 
     def _on_set(self, params) -> SetParametersResult:
         values = {}
@@ -114,9 +120,6 @@ class ParametrizedNode(Node):
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
             values[p.name] = value
-        reason = self.check_set(values)
-        if reason:
-            return SetParametersResult(successful=False, reason=reason)
         self.changed.update(values)  # applied at the next sample
         return SetParametersResult(successful=True)
 
@@ -250,6 +253,7 @@ class SampleController(ParametrizedNode):
         self.period_ns = dt_ns(self.dt)
         self.desired = DesiredBuffer(self.period_ns)
         self.waiting: deque[tuple[int, np.ndarray]] = deque()
+        self.started = False
         self._effort_msg = None
         self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, desired_qos())
         self.create_subscription(JointState, JOINT_STATES, self.on_state, DATA_QOS, raw=True)
@@ -267,7 +271,25 @@ class SampleController(ParametrizedNode):
         self.waiting.append((sample_of(ns, self.period_ns), x))
         self.drain()
 
+    def _publishers_matched(self) -> bool:
+        """Before sample 0: every subscriber discovery has shown is matched to our publishers (none misses it)."""
+        for pub in self.publishers:
+            topic = pub.topic_name
+            if topic.endswith(("/rosout", "/parameter_events")):
+                continue
+            if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(topic)):
+                return False
+        return True
+
+    def poll(self) -> None:
+        if self.waiting:
+            self.drain()
+
     def drain(self) -> None:
+        if self.waiting and not self.started:
+            if not self._publishers_matched():
+                return
+            self.started = True
         while self.waiting:
             k, x = self.waiting[0]
             d = self.desired.get(k)

@@ -19,10 +19,9 @@ from std_msgs.msg import Float64MultiArray
 from ..core.experiment import pendulum_from, sample_count
 from ..core.parameters import PLANT
 from ..core.plant import Plant
-from ..core.trajectory import Schedule
-from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, JOINT_NAMES, JOINT_STATES, dt_ns, sample_of
+from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, ESTIMATES, JOINT_NAMES, JOINT_STATES, sample_of
 from ..bag.cdr import joint_state_fields
-from .common import DATA_QOS, ParametrizedNode, StartupError, as_array, rows_message, run, stamp
+from .common import DATA_QOS, ParametrizedNode, as_array, rows_message, run, stamp
 
 
 class PendulumPlant(ParametrizedNode):
@@ -31,11 +30,7 @@ class PendulumPlant(ParametrizedNode):
     def __init__(self, **kwargs):
         super().__init__("pendulum_plant", **kwargs)
         self.dt = self.param("dt")
-        try:
-            self.period_ns = dt_ns(self.dt)
-            schedule = Schedule(tuple(self.param("trajectory.types")), tuple(self.param("trajectory.starts")))
-        except ValueError as exc:
-            raise StartupError(f"bad parameter: {exc}") from None
+        self.period_ns, schedule = self.schedule()
         values = {name: self.param(name) for name in self._specs}
         self.plant = Plant(pendulum_from(values), self.dt, self.param("integrator"), self.param("rk4_substeps"))
         self.n = sample_count(self.param("duration"), self.dt)
@@ -48,7 +43,6 @@ class PendulumPlant(ParametrizedNode):
         self.started = False
         self.finished = False
         self.linger_until: float | None = None
-        self.exit_code = 0
         self.wait_for = [n for n in self.param("wait_for_nodes") if n]
         self.state_msg = JointState()
         self.state_msg.name = list(JOINT_NAMES)
@@ -85,9 +79,11 @@ class PendulumPlant(ParametrizedNode):
                 return f"no publisher on {sub.topic_name}"
             if not pubs <= state_subs:
                 return f"{', '.join(sorted(pubs - state_subs))} not subscribed to {self.state_pub.topic_name}"
-        for name in self.wait_for:
-            if name not in state_subs:
-                return f"{name} not subscribed to {self.state_pub.topic_name}"
+        estimates = self.resolve_topic_name(ESTIMATES)
+        estimate_subs = {i.node_name for i in self.get_subscriptions_info_by_topic(estimates)}
+        for name in self.wait_for:  # loggers (the recorder): they need both from sample 0 on
+            if name not in state_subs or name not in estimate_subs:
+                return f"{name} not subscribed to {self.state_pub.topic_name} and {estimates}"
         for pub in (self.state_pub, self.acc_pub):
             if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(pub.topic_name)):
                 return f"matching subscribers of {pub.topic_name}"

@@ -14,9 +14,8 @@ from std_msgs.msg import Float64MultiArray
 
 from ..core.experiment import sample_count
 from ..core.parameters import TRAJ
-from ..core.trajectory import Schedule
-from ..topics import CLOCK, DESIRED, DESIRED_LABELS, dt_ns
-from .common import DATA_QOS, ParametrizedNode, StartupError, desired_qos, rows_message, run
+from ..topics import CLOCK, DESIRED, DESIRED_LABELS
+from .common import DATA_QOS, ParametrizedNode, desired_qos, rows_message, run
 
 
 class TrajectoryGenerator(ParametrizedNode):
@@ -25,11 +24,7 @@ class TrajectoryGenerator(ParametrizedNode):
     def __init__(self, **kwargs):
         super().__init__("trajectory_generator", **kwargs)
         self.dt = self.param("dt")
-        try:
-            self.period_ns = dt_ns(self.dt)
-            self.schedule = Schedule(tuple(self.param("trajectory.types")), tuple(self.param("trajectory.starts")))
-        except ValueError as exc:
-            raise StartupError(f"bad parameter: {exc}") from None
+        self.period_ns, self.trajectory = self.schedule()
         self.n = sample_count(self.param("duration"), self.dt)
         self.block = self.param("block_size")
         self.lookahead = self.param("lookahead_blocks")
@@ -37,14 +32,14 @@ class TrajectoryGenerator(ParametrizedNode):
         self.pub = self.create_publisher(Float64MultiArray, DESIRED, desired_qos(self.lookahead))
         self.create_subscription(Clock, CLOCK, self.on_clock, DATA_QOS)
         self.publish_until(0)
-        self.get_logger().info(f"{self.n} samples of {'+'.join(self.schedule.types)} at dt {self.dt:g} s, "
+        self.get_logger().info(f"{self.n} samples of {'+'.join(self.trajectory.types)} at dt {self.dt:g} s, "
                                f"{self.block} per block")
 
     def publish_until(self, k_now: int) -> None:
         """Keep lookahead_blocks blocks published beyond sample k_now."""
         while self.next_k < self.n and self.next_k < k_now + self.lookahead * self.block:
             n = min(self.block, self.n - self.next_k)
-            rows = self.schedule.samples(self.next_k, n, self.dt)
+            rows = self.trajectory.samples(self.next_k, n, self.dt)
             t = (self.next_k + np.arange(n)) * self.dt
             self.pub.publish(rows_message(DESIRED_LABELS, np.column_stack([t, rows])))
             self.next_k += n
