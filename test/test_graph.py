@@ -181,7 +181,8 @@ def test_malformed_message_stops_the_node_with_one_error_line(ros_env):
     p = start_node("pd_controller", resolve("paper_gas_compact"), ros_env)
     try:
         pub = w.node.create_publisher(JointState, "joint_states", DATA_QOS)
-        assert w.wait_for(lambda: pub.get_subscription_count() >= 2, 60), "pd_controller did not subscribe"  # + the watcher
+        subscribed = lambda: any(i.node_name == "pd_controller" for i in w.node.get_subscriptions_info_by_topic("/joint_states"))  # noqa: E731
+        assert w.wait_for(lambda: subscribed() and pub.get_subscription_count() >= 1, 60), "pd_controller did not subscribe"
         time.sleep(0.3)
         pub.publish(JointState())
         try:
