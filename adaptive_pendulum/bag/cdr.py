@@ -204,6 +204,17 @@ def decode_multi_arrays(lengths: np.ndarray, blob: bytes, topic: str) -> Decoded
     return Decoded(arrays={"data": _f64(rows, off, n)}, labels=labels, sizes=sizes)
 
 
+def _multi_array_data_at(data) -> tuple[int, int]:
+    """(byte offset, count) of a raw Float64MultiArray's data: past the layout's dims and data_offset."""
+    c = _Cursor(data)
+    for _ in range(c.u32()):
+        c.string()
+        c.p += 8
+    c.u32()
+    off, n, _ = c.f64s()
+    return off, n
+
+
 def sample_time_ns(type_name: str, data) -> int | None:
     """The simulated time a raw CDR message belongs to: a stamp (JointState, Clock) or element 0 (Float64MultiArray)."""
     try:
@@ -211,12 +222,7 @@ def sample_time_ns(type_name: str, data) -> int | None:
             sec, nsec = struct.unpack_from("<iI", data, 4)
             return sec * 1_000_000_000 + nsec
         if type_name == MULTI_ARRAY:
-            c = _Cursor(data)
-            for _ in range(c.u32()):
-                c.string()
-                c.p += 8
-            c.u32()
-            off, n, _ = c.f64s()
+            off, n = _multi_array_data_at(data)
             if n == 0:
                 return None
             (t,) = struct.unpack_from("<d", data, off)
@@ -276,12 +282,7 @@ def joint_state_fields(data) -> tuple[int, tuple, tuple, tuple]:
 def multi_array_data(data) -> tuple:
     """The data of a raw Float64MultiArray, read straight from its CDR bytes."""
     try:
-        c = _Cursor(data)
-        for _ in range(c.u32()):
-            c.string()
-            c.p += 8
-        c.u32()
-        off, n, _ = c.f64s()
+        off, n = _multi_array_data_at(data)
         return struct.unpack_from(f"<{n}d", data, off)
     except (struct.error, UnicodeDecodeError, IndexError):
         raise ValueError(f"malformed Float64MultiArray ({len(data)} bytes)") from None

@@ -23,7 +23,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..bag import BagError
 from ..bag.reader import Bag
-from .common import init_or_exit
+from .common import init_or_exit, shutdown
 
 CLOCK = "/clock"
 
@@ -175,9 +175,7 @@ def main(args=None, prog: str = "bag_player") -> int:
         print(f"{prog}: error: bad parameter: {exc}", file=sys.stderr)
         code = 2
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown([node] if node is not None else [])
     return code
 
 

@@ -231,13 +231,18 @@ def run(factory: Callable[[], Node], args=None, finish: Callable[[Node], int] | 
         print(f"{name}: error: bad parameter: {exc}", file=sys.stderr)
         code = 2
     finally:
-        if node is not None:
-            try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001 - the context may already be gone
-                pass
-        rclpy.try_shutdown()
+        shutdown([node] if node is not None else [])
     return code
+
+
+def shutdown(nodes) -> None:
+    """Destroy the nodes (last first; the recorder closes its bag here) and shut rclpy down."""
+    for n in reversed(list(nodes)):
+        try:
+            n.destroy_node()
+        except Exception as exc:  # noqa: BLE001 - one line, and the other nodes still stop
+            print(f"error while stopping {n.get_name()}: {exc}", file=sys.stderr)
+    rclpy.try_shutdown()
 
 
 class SampleController(ParametrizedNode):

@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from .common import StartupError, init_or_exit, spin
+from .common import StartupError, init_or_exit, shutdown, spin
 
 
 def main(args=None) -> int:
@@ -43,12 +42,7 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
     finally:
-        for n in reversed(nodes):
-            try:
-                n.destroy_node()
-            except Exception:  # noqa: BLE001 - the context may already be gone
-                pass
-        rclpy.try_shutdown()
+        shutdown(nodes)
     return code
 
 

@@ -29,7 +29,7 @@ from ..bag import BagError, cdr
 from ..bag.params import apply_event, parameter_event, python_value
 from ..bag.writer import BagWriter, qos_entry
 from ..core.parameters import FF, PD, PLANT, TRAJ
-from .common import StartupError, init_or_exit, make_executor
+from .common import StartupError, init_or_exit, make_executor, shutdown
 
 PARAMETER_EVENTS = "/parameter_events"
 GRAPH_NODES = [TRAJ, PLANT, PD, FF]
@@ -311,9 +311,7 @@ def main(args=None) -> int:
         print(f"mcap_recorder: error: bad parameter: {exc}", file=sys.stderr)
         code = 2
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown([node] if node is not None else [])
     return code
 
 
