@@ -70,6 +70,7 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
     try:
         assert w.wait_for(lambda: len(w.estimates) > 200, 60), "graph did not start"
         # the live graph has exactly the documented topics of each node
+        assert w.wait_for(lambda: set(NODE_TOPICS) <= set(w.node.get_node_names()), 30), w.node.get_node_names()
         for node, (pubs, subs) in NODE_TOPICS.items():
             got_pubs = {t for t, _ in w.node.get_publisher_names_and_types_by_node(node, "/")} - {"/rosout", "/parameter_events"}
             got_subs = {t for t, _ in w.node.get_subscriber_names_and_types_by_node(node, "/")} - {"/parameter_events", "/clock"}
