@@ -209,3 +209,60 @@ def test_lost_messages_are_reported_not_analysed(sims, tmp_path):
     w.close()
     with pytest.raises(BagError, match="1 samples missing .* lost"):
         metrics_from_bag(tmp_path / "gap")
+
+
+def test_sample_time_reader_follows_each_rows_layout_and_rejects_bad_times():
+    """The recorder's log times: a stream's cached row head must not outlive a change of layout."""
+    from adaptive_pendulum.bag import cdr
+
+    def row(values, label="t,I1,I2,b,k"):
+        values = np.asarray(values, dtype=float)
+        return cdr.multi_arrays(values[None, :], [(label, values.size, values.size)])[0].tobytes()
+
+    time_of = cdr.sample_time_reader(T.TYPES[T.ESTIMATES])
+    assert time_of(row([0.1, 1, 1, 0.8, 0.8])) == 100_000_000
+    assert time_of(row([0.2, 1, 1, 0.8, 0.8])) == 200_000_000  # cached head
+    assert time_of(row([0.3, 2.0, 3.0])) == 300_000_000  # fewer elements: a new head
+    assert time_of(row([0.4, 2.0, 3.0], label="t,x,y")) == 400_000_000  # another label, same length
+    assert time_of(row([0.5, 1, 1, 0.8, 0.8])) == 500_000_000
+    for bad in (row([float("nan"), 1.0]), row([-0.1, 1.0]), row([float("inf")]), row([0.6, 1.0])[:-12], b"\x00\x01"):
+        assert time_of(bad) is None
+    assert time_of(row([0.7, 1.0])) == 700_000_000
+    stamp_of = cdr.sample_time_reader(T.TYPES[T.JOINT_STATES])
+    js = cdr.joint_states(np.array([12_345_678_901]), T.JOINT_NAMES, position=np.zeros((1, 2)))[0].tobytes()
+    assert stamp_of(js) == 12_345_678_901
+    assert stamp_of(js[:8]) is None
+    assert cdr.sample_time_reader(cdr.PARAMETER_EVENT)(js) is None
+
+
+def test_writer_counts_and_times_span_written_and_open_chunks(tmp_path):
+    from mcap.reader import make_reader
+
+    from adaptive_pendulum.bag.mcap_io import McapWriter
+
+    w = McapWriter(tmp_path / "x.mcap", chunk_size=4096)
+    a = w.register_channel("/a", "cdr", 0, {})
+    b = w.register_channel("/b", "cdr", 0, {})
+    put_a, put_b = w.appender(a), w.appender(b)
+    assert (w.message_count, w.start_time, w.end_time, w.last_time(a)) == (0, None, 0, None)
+    for k in range(1000):
+        put_a(5_000 + k, bytes(40), 7)
+        if k % 3 == 0:
+            put_b(10 * k, bytes(8))
+    assert w.chunk_count > 5 and w.pending > 0  # some messages written, some still open
+    assert w.counts == {a: 1000, b: 334}
+    assert (w.message_count, w.start_time, w.end_time, w.last_time(a), w.last_time(b)) == (1334, 0, 9990, 5999, 9990)
+    w.flush()
+    assert w.last_time(a) == 5999 and w.pending == 0
+    w.add(a, 1, b"z")
+    w.finish()
+    with open(tmp_path / "x.mcap", "rb") as f:
+        r = make_reader(f)
+        st = r.get_summary().statistics
+        assert (st.message_count, st.message_start_time, st.message_end_time) == (1335, 0, 9990)
+        assert st.channel_message_counts == {a: 1001, b: 334}
+        got = collections.defaultdict(list)
+        for _, ch, m in r.iter_messages(log_time_order=False):
+            got[ch.topic].append(m.log_time)
+    assert got["/a"] == [5_000 + k for k in range(1000)] + [1]
+    assert got["/b"] == [10 * k for k in range(0, 1000, 3)]

@@ -2,7 +2,7 @@
 
 JointState, Float64MultiArray and Clock have a fixed byte layout once the names and array lengths are fixed,
 so n messages are one (n, size) uint8 array; decoding reads the layout of the first message and slices the
-columns of all. Other types (ParameterEvent) go through mcap_ros2's dynamic CDR codec. `sample_time_ns`
+columns of all. Other types (ParameterEvent) go through mcap_ros2's dynamic CDR codec. `sample_time_reader`
 gives a raw message's simulated time (the bag's log time) without decoding it fully.
 """
 
@@ -215,21 +215,47 @@ def _multi_array_data_at(data) -> tuple[int, int]:
     return off, n
 
 
-def sample_time_ns(type_name: str, data) -> int | None:
-    """The simulated time a raw CDR message belongs to: a stamp (JointState, Clock) or element 0 (Float64MultiArray)."""
+_STAMP = struct.Struct("<iI")
+_F64 = struct.Struct("<d")
+
+
+def _stamp_time(data) -> int | None:
     try:
-        if type_name in (JOINT_STATE, CLOCK):
-            sec, nsec = struct.unpack_from("<iI", data, 4)
-            return sec * 1_000_000_000 + nsec
-        if type_name == MULTI_ARRAY:
-            off, n = _multi_array_data_at(data)
-            if n == 0:
-                return None
-            (t,) = struct.unpack_from("<d", data, off)
-            return int(round(t * 1e9))
-    except (struct.error, UnicodeDecodeError, IndexError):
+        sec, nsec = _STAMP.unpack_from(data, 4)
+    except struct.error:
         return None
-    return None
+    t = sec * 1_000_000_000 + nsec
+    return t if t >= 0 else None
+
+
+def _row_time_reader():
+    """Element 0 of a Float64MultiArray; a stream's rows share their layout, so its head is parsed once and compared."""
+    head, off = b"", 0
+
+    def time_of(data) -> int | None:
+        nonlocal head, off
+        try:
+            if not (off and data.startswith(head)):
+                at, n = _multi_array_data_at(data)
+                if n == 0:
+                    return None
+                head, off = bytes(data[:at]), at
+            t = int(round(_F64.unpack_from(data, off)[0] * 1e9))
+        except (struct.error, UnicodeDecodeError, IndexError, ValueError, OverflowError):
+            return None
+        return t if t >= 0 else None
+
+    return time_of
+
+
+def sample_time_reader(type_name: str):
+    """A function giving the simulated time (ns) a raw CDR message belongs to: a stamp (JointState, Clock) or
+    element 0 (Float64MultiArray); None where the message has no valid (non-negative) one. One per stream."""
+    if type_name in (JOINT_STATE, CLOCK):
+        return _stamp_time
+    if type_name == MULTI_ARRAY:
+        return _row_time_reader()
+    return lambda data: None
 
 
 # -- other types through mcap_ros2 ---------------------------------------------------------------------------

@@ -44,12 +44,12 @@ class McapWriter:
         self.chunk_size = chunk_size
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
-        self.counts: dict[int, int] = {}
-        self.message_count = 0
-        self.start_time: int | None = None
-        self.end_time = 0
-        self._chunk = bytearray()
-        self._index: dict[int, tuple[array, array]] = {}
+        self._flushed: dict[int, int] = {}  # channel id -> messages in written chunks
+        self._span: tuple[int, int] | None = None  # (first, last) log time in written chunks
+        self._chunk = bytearray()  # the open chunk; cleared in place, so appenders keep their reference
+        self._index: dict[int, tuple[array, array]] = {}  # channel id -> (log times, offsets) in the open chunk
+        self._put: dict[int, object] = {}
+        self._last: dict[int, int] = {}  # channel id -> log time of its last message in written chunks
         self._chunk_indexes: list[ChunkIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
         self._closed = False
@@ -83,7 +83,9 @@ class McapWriter:
         cid = len(self.channels) + 1
         self.channels[cid] = Channel(id=cid, topic=topic, message_encoding=message_encoding, schema_id=schema_id,
                                      metadata=dict(metadata))
-        self.counts[cid] = 0
+        self._flushed[cid] = 0
+        self._index[cid] = (array("Q"), array("Q"))
+        self._put[cid] = self.appender(cid)
         self._record(self.channels[cid])
         return cid
 
@@ -92,29 +94,59 @@ class McapWriter:
         self._metadata_indexes.append(MetadataIndex(offset=start, length=length, name=name))
 
     # -- messages
-    def _times(self, lo: int, hi: int, n: int) -> None:
-        self.start_time = lo if self.start_time is None else min(self.start_time, lo)
-        self.end_time = max(self.end_time, hi)
-        self.message_count += n
+    def appender(self, cid: int):
+        """put(log_time, data, publish_time=0): one message into the open chunk, written to the file once the
+        chunk holds chunk_size bytes. The recorder's hot path: everything it needs is bound here."""
+        times, offsets = self._index[cid]
+        chunk, pack, limit, flush = self._chunk, _MSG.pack, self.chunk_size, self.flush
+
+        def put(log_time: int, data, publish_time: int = 0) -> None:
+            times.append(log_time)
+            offsets.append(len(chunk))
+            chunk.extend(pack(0x05, 22 + len(data), cid, 0, log_time, publish_time))
+            chunk.extend(data)
+            if len(chunk) >= limit:
+                flush()
+
+        return put
 
     def add(self, cid: int, log_time: int, data, publish_time: int = 0) -> None:
-        """One message into the open chunk; the chunk goes to the file once it holds chunk_size bytes (hot path)."""
-        idx = self._index.get(cid)
-        if idx is None:
-            idx = self._index[cid] = (array("Q"), array("Q"))
-        chunk = self._chunk
-        idx[0].append(log_time)
-        idx[1].append(len(chunk))
-        chunk += _MSG.pack(0x05, 22 + len(data), cid, 0, log_time, publish_time)
-        chunk += data
-        self.counts[cid] += 1
-        self.message_count += 1
-        if log_time > self.end_time:
-            self.end_time = log_time
-        if self.start_time is None or log_time < self.start_time:
-            self.start_time = log_time
-        if len(chunk) >= self.chunk_size:
-            self.flush()
+        self._put[cid](log_time, data, publish_time)
+
+    @property
+    def counts(self) -> dict[int, int]:
+        """Messages per channel id, written or in the open chunk."""
+        return {cid: n + len(self._index[cid][0]) for cid, n in self._flushed.items()}
+
+    @property
+    def message_count(self) -> int:
+        return sum(self.counts.values())
+
+    def _open_span(self) -> tuple[int, int] | None:
+        times = [np.frombuffer(t, dtype=np.uint64) for t, _ in self._index.values() if len(t)]
+        if not times:
+            return None
+        return int(min(t.min() for t in times)), int(max(t.max() for t in times))
+
+    @property
+    def start_time(self) -> int | None:
+        spans = [s for s in (self._span, self._open_span()) if s is not None]
+        return min(s[0] for s in spans) if spans else None
+
+    @property
+    def end_time(self) -> int:
+        spans = [s for s in (self._span, self._open_span()) if s is not None]
+        return max(s[1] for s in spans) if spans else 0
+
+    def last_time(self, cid: int) -> int | None:
+        """Log time of the last message added on a channel (None before its first)."""
+        times = self._index[cid][0]
+        return times[-1] if len(times) else self._last.get(cid)
+
+    @property
+    def chunk_count(self) -> int:
+        """Chunks written to the file so far."""
+        return len(self._chunk_indexes)
 
     def add_many(self, cid: int, log_times: np.ndarray, payloads: np.ndarray, publish_times: np.ndarray | None = None):
         """Many same-size messages on one channel: payloads is (n, size) uint8."""
@@ -128,12 +160,10 @@ class McapWriter:
             rec = np.empty(b - a, dtype=dt)
             rec["op"], rec["len"], rec["cid"], rec["seq"] = 0x05, 22 + size, cid, 0
             rec["log"], rec["pub"], rec["data"] = log_times[a:b], pub[a:b], payloads[a:b]
-            idx = self._index.setdefault(cid, (array("Q"), array("Q")))
+            idx = self._index[cid]
             idx[0].frombytes(log_times[a:b].tobytes())
             idx[1].frombytes((len(self._chunk) + np.arange(b - a, dtype=np.uint64) * dt.itemsize).tobytes())
-            self._chunk += rec.tobytes()
-            self.counts[cid] += b - a
-            self._times(int(log_times[a:b].min()), int(log_times[a:b].max()), b - a)
+            self._chunk.extend(rec.tobytes())
             if len(self._chunk) >= self.chunk_size:
                 self.flush()
             a = b
@@ -148,8 +178,9 @@ class McapWriter:
         if not self._chunk:
             return
         data = bytes(self._chunk)
-        times = np.concatenate([np.frombuffer(t, dtype=np.uint64) for t, _ in self._index.values()])
-        chunk = Chunk(compression="", data=data, message_start_time=int(times.min()), message_end_time=int(times.max()),
+        lo, hi = self._open_span()
+        self._span = (lo, hi) if self._span is None else (min(lo, self._span[0]), max(hi, self._span[1]))
+        chunk = Chunk(compression="", data=data, message_start_time=lo, message_end_time=hi,
                       uncompressed_crc=zlib.crc32(data), uncompressed_size=len(data))
         start, length = self._record(chunk)
         index_start = self._pos
@@ -157,6 +188,8 @@ class McapWriter:
         parts = []
         pos = index_start
         for cid, (t, off) in self._index.items():
+            if not len(t):
+                continue
             t = np.frombuffer(t, dtype=np.uint64)
             order = np.argsort(t, kind="stable")
             pairs = np.empty((t.size, 2), dtype="<u8")
@@ -170,8 +203,12 @@ class McapWriter:
             message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time, chunk_start_offset=start,
             chunk_length=length, message_index_offsets=offsets, message_index_length=pos - index_start, compression="",
             compressed_size=len(data), uncompressed_size=len(data)))
-        self._chunk = bytearray()
-        self._index = {}
+        for cid, (t, off) in self._index.items():
+            if len(t):
+                self._flushed[cid] += len(t)
+                self._last[cid] = t[-1]
+                del t[:], off[:]
+        del self._chunk[:]
 
     def finish(self) -> None:
         """Last chunk, data end, summary (schemas, channels, statistics, chunk and metadata indexes), footer."""

@@ -1,7 +1,8 @@
 """mcap_recorder: records the graph's topics, as they arrive (raw CDR), into a rosbag2 (Jazzy) MCAP bag directory.
 
 Each message's log time is the simulated time of the sample it belongs to (stamp, or element 0 of a
-Float64MultiArray row; /parameter_events: the latest sample time seen), so a bag's analysis is deterministic.
+Float64MultiArray row; /parameter_events: the latest sample time seen), so a bag's analysis is deterministic;
+the node's clock is never read (use_sim_time is forced false: no /clock TimeSource on the hot path).
 Subscriptions are RELIABLE and KEEP_ALL; chunks go to the file as soon as they are full (or `flush_period`
 old), so a killed recorder leaves every finished chunk readable. The parameters of nodes already up are
 queried (rcl_interfaces GetParameters) and stored as one ParameterEvent per node on /parameter_events.
@@ -20,6 +21,7 @@ import rclpy
 from rcl_interfaces.msg import IntegerRange, FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
@@ -84,26 +86,21 @@ def _qos_of(profile) -> dict:
 
 
 class _Stream:
-    """One recorded topic: the subscription callback and its channel."""
+    """One recorded topic: its name, type and channel, and the subscription callback that writes it."""
 
-    __slots__ = ("recorder", "cid", "name", "type", "clock_like")
+    __slots__ = ("name", "type", "cid", "clock_like", "callback")
 
-    def __init__(self, recorder, name: str, typ: str, clock_like: bool):
-        self.recorder, self.cid, self.name, self.type, self.clock_like = recorder, None, name, typ, clock_like
-
-    def __call__(self, data: bytes) -> None:
-        if self.recorder.error is not None:
-            return
-        try:
-            self.recorder.record(self, data)
-        except Exception as exc:  # noqa: BLE001 - EventsExecutor would crash; stop with what is written so far
-            self.recorder.error = f"recording {self.name} failed: {type(exc).__name__}: {exc}"
-            self.recorder.get_logger().error(self.recorder.error)
+    def __init__(self, recorder: "McapRecorder", name: str, typ: str, clock_like: bool):
+        self.name, self.type, self.cid, self.clock_like = name, typ, None, clock_like
+        self.callback = recorder.stream_callback(self)
 
 
 class McapRecorder(Node):
     def __init__(self, **kwargs):
-        super().__init__("mcap_recorder", **kwargs)
+        # Log times come from the messages, never from the node's clock: no /clock TimeSource (its callback costs
+        # CPU every clock_every samples) even where the graph's common arguments set use_sim_time.
+        overrides = [Parameter("use_sim_time", value=False)] + list(kwargs.pop("parameter_overrides", None) or [])
+        super().__init__("mcap_recorder", parameter_overrides=overrides, **kwargs)
         self.error: str | None = None
         p = self.declare_parameter
         p("output", "bag", _desc("Bag directory to write (<dir>/metadata.yaml and <dir>/<dir>_0.mcap)"))
@@ -124,14 +121,9 @@ class McapRecorder(Node):
                                     custom_data={"scenario": gp("scenario").value, "source": "graph"})
         except (BagError, OSError) as exc:
             raise StartupError(f"cannot write the bag: {exc}") from None
-        self.mcap = self.writer.mcap  # the hot path writes messages straight into the chunk
         self.flush_period = gp("flush_period").value
-        self.counts: dict[str, int] = {}
-        self.channels: dict[str, int] = {}
-        self.latest_ns = 0
-        self.last_rx = time.monotonic()
-        self.chunk_opened = None
-        self.subs = {}
+        self.chunk_opened: tuple[float, int] | None = None  # (wall time, chunks written) when housekeeping saw data
+        self.subs: dict[str, _Stream] = {}
         self.pending_types: dict[str, None] = {}
         for name in gp("topics").value:
             typ = _type_of(name)
@@ -163,26 +155,43 @@ class McapRecorder(Node):
         full = self.resolve_topic_name(name)
         stream = _Stream(self, full, typ, clock_like=typ != cdr.PARAMETER_EVENT and name != T.DESIRED)
         self.subs[full] = stream
-        self.counts[full] = 0
-        self.create_subscription(_msg_class(typ), full, stream, qos, raw=True)
+        self.create_subscription(_msg_class(typ), full, stream.callback, qos, raw=True)
 
-    def record(self, s: _Stream, data: bytes) -> None:
-        """Write one raw message; its log time is the sample time it carries (or the latest seen)."""
-        if s.cid is None:
-            s.cid = self._channel(s.name, s.type)
-        if s.type == cdr.PARAMETER_EVENT and self.seen_while_asking:
-            self._note_event(data)
-        t = cdr.sample_time_ns(s.type, data) if s.type != cdr.PARAMETER_EVENT else None
-        if t is None:
-            t = self.latest_ns
-        elif s.clock_like and t > self.latest_ns:
-            self.latest_ns = t
-        now = time.monotonic()
-        if self.chunk_opened is None:
-            self.chunk_opened = now
-        self.mcap.add(s.cid, t, data, time.time_ns())
-        self.counts[s.name] += 1
-        self.last_rx = now
+    def stream_callback(self, s: _Stream):
+        """The callback writing one topic's raw messages; log time = the sample time each carries (or the latest).
+
+        The hot path of the recorder: everything is bound once, and the channel is opened at the first message
+        (when its publishers' QoS is known)."""
+        events = s.type == cdr.PARAMETER_EVENT
+        time_of = cdr.sample_time_reader(s.type)
+        wall_ns = time.time_ns
+        put = None
+
+        def callback(data: bytes) -> None:
+            nonlocal put
+            if self.error is not None:
+                return
+            try:
+                if put is None:
+                    s.cid = self._channel(s.name, s.type)
+                    put = self.writer.mcap.appender(s.cid)
+                if events and self.seen_while_asking:
+                    self._note_event(data)
+                t = time_of(data)
+                put(self.latest_time() if t is None else t, data, wall_ns())
+            except Exception as exc:  # noqa: BLE001 - EventsExecutor would crash; stop with what is written so far
+                self.error = f"recording {s.name} failed: {type(exc).__name__}: {exc}"
+                self.get_logger().error(self.error)
+
+        return callback
+
+    def latest_time(self) -> int:
+        """The newest sample time of the clock-like streams: the log time of messages that carry none."""
+        times = [self.writer.mcap.last_time(s.cid) for s in self.subs.values() if s.clock_like and s.cid is not None]
+        return max([0] + [t for t in times if t is not None])
+
+    def message_count(self) -> int:
+        return self.writer.mcap.message_count
 
     def _note_event(self, data: bytes) -> None:
         """A set that lands while a node's snapshot is being asked for: its value wins over the reply's."""
@@ -196,10 +205,15 @@ class McapRecorder(Node):
 
     # --- periodic work: partial chunks, late topic types, parameter snapshots ---------------------------
     def _housekeeping(self) -> None:
-        if self.writer.mcap.pending == 0:
+        """Every 0.25 s; a chunk is written once housekeeping has seen it open for flush_period."""
+        mcap, now = self.writer.mcap, time.monotonic()
+        chunks = mcap.chunk_count
+        if mcap.pending == 0:
             self.chunk_opened = None
-        elif self.chunk_opened is not None and time.monotonic() - self.chunk_opened > self.flush_period:
-            self.writer.mcap.flush()
+        elif self.chunk_opened is None or self.chunk_opened[1] != chunks:
+            self.chunk_opened = (now, chunks)  # a new chunk since the last look
+        elif now - self.chunk_opened[0] > self.flush_period:
+            mcap.flush()
             self.chunk_opened = None
         if self.pending_types:
             known = dict(self.get_topic_names_and_types())
@@ -244,8 +258,8 @@ class McapRecorder(Node):
             return
         values = {n: python_value(v) for n, v in zip(names, res.values)}
         values.update(self.seen_while_asking.pop(fqn, {}))  # sets that crossed the reply (notes in _note_event)
-        event = parameter_event(fqn, {k: v for k, v in values.items() if v is not None}, new=True, stamp_ns=self.latest_ns)
-        self.record(self._events_stream(), cdr.encode(cdr.PARAMETER_EVENT, event))
+        event = parameter_event(fqn, {k: v for k, v in values.items() if v is not None}, new=True, stamp_ns=self.latest_time())
+        self._events_stream().callback(cdr.encode(cdr.PARAMETER_EVENT, event))
         self.snapshots[fqn] = "done"
         self.to_snapshot.discard(fqn.rsplit("/", 1)[-1])
         self.get_logger().info(f"parameters of {fqn}: {len(values)} stored")
@@ -255,13 +269,14 @@ class McapRecorder(Node):
         full = self.resolve_topic_name(PARAMETER_EVENTS)
         if full not in self.subs:
             self.subs[full] = _Stream(self, full, cdr.PARAMETER_EVENT, False)
-            self.counts[full] = 0
         return self.subs[full]
 
     # --- stop ---------------------------------------------------------------------------------------------
     def summary(self) -> str:
-        total = sum(self.counts.values())
-        per = ", ".join(f"{k} {v}" for k, v in self.counts.items())
+        counts = self.writer.mcap.counts
+        per = {name: counts.get(s.cid, 0) for name, s in self.subs.items()}
+        total = sum(per.values())
+        per = ", ".join(f"{k} {v}" for k, v in per.items())
         return f"mcap_recorder: wrote {total} messages to {self.writer.dir} ({per})"
 
     def close(self) -> dict:
@@ -298,8 +313,11 @@ def main(args=None) -> int:
         if stop["at"] is None:  # stopped by an error, not a signal
             stop["at"] = time.monotonic()
         idle, longest = node.get_parameter("drain_idle").value, node.get_parameter("drain_max").value
-        while not stop["hard"] and time.monotonic() - stop["at"] < longest and time.monotonic() - node.last_rx < idle:
+        seen, last_rx = node.message_count(), time.monotonic()
+        while not stop["hard"] and time.monotonic() - stop["at"] < longest and time.monotonic() - last_rx < idle:
             executor.spin_once(timeout_sec=0.02)
+            if node.message_count() != seen:
+                seen, last_rx = node.message_count(), time.monotonic()
         executor.remove_node(node)
         node.close()
         print(node.summary(), flush=True)

@@ -116,14 +116,14 @@ class PendulumPlant(ParametrizedNode):
     # --- lockstep --------------------------------------------------------------------------------------
     def publish_sample(self) -> None:
         st = stamp(self.k, self.period_ns)
-        if self.k % self.clock_every == 0:
-            self.clock_pub.publish(Clock(clock=st))
         msg = self.state_msg
         msg.header.stamp = st
         msg.position = as_array(self.x[0:2])
         msg.velocity = as_array(self.x[2:4])
         msg.effort = as_array(self.u_prev)
-        self.state_pub.publish(msg)
+        self.state_pub.publish(msg)  # the controllers wait for this one: first
+        if self.k % self.clock_every == 0:
+            self.clock_pub.publish(Clock(clock=st))  # off the critical path (the generator publishes blocks ahead)
 
     def on_effort(self, i: int, data: bytes) -> None:
         """Contributions arrive raw: stamp and efforts are read from the CDR bytes (hot path)."""
