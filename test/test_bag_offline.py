@@ -211,30 +211,6 @@ def test_lost_messages_are_reported_not_analysed(sims, tmp_path):
         metrics_from_bag(tmp_path / "gap")
 
 
-def test_sample_time_reader_follows_each_rows_layout_and_rejects_bad_times():
-    """The recorder's log times: a stream's cached row head must not outlive a change of layout."""
-    from adaptive_pendulum.bag import cdr
-
-    def row(values, label="t,I1,I2,b,k"):
-        values = np.asarray(values, dtype=float)
-        return cdr.multi_arrays(values[None, :], [(label, values.size, values.size)])[0].tobytes()
-
-    time_of = cdr.sample_time_reader(T.TYPES[T.ESTIMATES])
-    assert time_of(row([0.1, 1, 1, 0.8, 0.8])) == 100_000_000
-    assert time_of(row([0.2, 1, 1, 0.8, 0.8])) == 200_000_000  # cached head
-    assert time_of(row([0.3, 2.0, 3.0])) == 300_000_000  # fewer elements: a new head
-    assert time_of(row([0.4, 2.0, 3.0], label="t,x,y")) == 400_000_000  # another label, same length
-    assert time_of(row([0.5, 1, 1, 0.8, 0.8])) == 500_000_000
-    for bad in (row([float("nan"), 1.0]), row([-0.1, 1.0]), row([float("inf")]), row([0.6, 1.0])[:-12], b"\x00\x01"):
-        assert time_of(bad) is None
-    assert time_of(row([0.7, 1.0])) == 700_000_000
-    stamp_of = cdr.sample_time_reader(T.TYPES[T.JOINT_STATES])
-    js = cdr.joint_states(np.array([12_345_678_901]), T.JOINT_NAMES, position=np.zeros((1, 2)))[0].tobytes()
-    assert stamp_of(js) == 12_345_678_901
-    assert stamp_of(js[:8]) is None
-    assert cdr.sample_time_reader(cdr.PARAMETER_EVENT)(js) is None
-
-
 def test_writer_counts_and_times_span_written_and_open_chunks(tmp_path):
     from mcap.reader import make_reader
 

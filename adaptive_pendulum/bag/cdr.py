@@ -70,17 +70,32 @@ def _put_stamp(out: np.ndarray, offset: int, stamps_ns: np.ndarray) -> None:
     out[:, 4 + offset:4 + offset + 8] = pair.view(np.uint8).reshape(s.size, 8)
 
 
-def joint_states(stamps_ns, names, *, position=None, velocity=None, effort=None, frame_id: str = "") -> np.ndarray:
-    """n JointState messages (n, size) uint8: each of position/velocity/effort is (n, len(names)) or None (empty)."""
-    n = len(stamps_ns)
+def _joint_state_layout(names, counts: dict[str, int], frame_id: str = "") -> _Layout:
     lay = _Layout()
     lay.i32(0), lay.u32(0), lay.string(frame_id)
     lay.u32(len(names))
     for nm in names:
         lay.string(nm)
+    for key in ("position", "velocity", "effort"):
+        lay.f64s(key, counts[key])
+    return lay
+
+
+def _multi_array_layout(dims: list[tuple[str, int, int]], count: int) -> _Layout:
+    lay = _Layout()
+    lay.u32(len(dims))
+    for label, size, stride in dims:
+        lay.string(label), lay.u32(size), lay.u32(stride)
+    lay.u32(0)  # data_offset
+    lay.f64s("data", count)
+    return lay
+
+
+def joint_states(stamps_ns, names, *, position=None, velocity=None, effort=None, frame_id: str = "") -> np.ndarray:
+    """n JointState messages (n, size) uint8: each of position/velocity/effort is (n, len(names)) or None (empty)."""
+    n = len(stamps_ns)
     arrays = {"position": position, "velocity": velocity, "effort": effort}
-    for key, a in arrays.items():
-        lay.f64s(key, 0 if a is None else np.shape(a)[1])
+    lay = _joint_state_layout(names, {k: 0 if a is None else np.shape(a)[1] for k, a in arrays.items()}, frame_id)
     out = lay.array(n)
     _put_stamp(out, 0, stamps_ns)
     for key, a in arrays.items():
@@ -92,12 +107,7 @@ def joint_states(stamps_ns, names, *, position=None, velocity=None, effort=None,
 def multi_arrays(data: np.ndarray, dims: list[tuple[str, int, int]]) -> np.ndarray:
     """n Float64MultiArray messages with the same layout dims [(label, size, stride)] and data (n, count)."""
     data = np.asarray(data, float)
-    lay = _Layout()
-    lay.u32(len(dims))
-    for label, size, stride in dims:
-        lay.string(label), lay.u32(size), lay.u32(stride)
-    lay.u32(0)  # data_offset
-    lay.f64s("data", data.shape[1])
+    lay = _multi_array_layout(dims, data.shape[1])
     out = lay.array(data.shape[0])
     _put_f64(out, lay.fields["data"][0], data)
     return out
@@ -109,6 +119,47 @@ def clocks(stamps_ns) -> np.ndarray:
     out = lay.array(len(stamps_ns))
     _put_stamp(out, 0, stamps_ns)
     return out
+
+
+# -- one message at a time, for publishing raw (the nodes' hot path: no message object, no conversion) ----------
+
+_STAMP_OUT = struct.Struct("<iI")
+
+
+def joint_state_packer(names, *, position: int = 0, velocity: int = 0, effort: int = 0, frame_id: str = ""):
+    """pack(stamp_ns, *arrays) -> CDR bytes of a JointState with these names and sequence lengths; `arrays` are
+    the non-empty ones of position, velocity, effort, in that order."""
+    lay = _joint_state_layout(names, {"position": position, "velocity": velocity, "effort": effort}, frame_id)
+    template = HEADER + bytes(lay.buf)
+    slots = [(4 + off, struct.Struct(f"<{n}d")) for off, n in lay.fields.values() if n]
+
+    def pack(stamp_ns: int, *arrays) -> bytes:
+        buf = bytearray(template)
+        _STAMP_OUT.pack_into(buf, 4, *divmod(stamp_ns, 1_000_000_000))
+        for (off, st), values in zip(slots, arrays):
+            st.pack_into(buf, off, *values)
+        return bytes(buf)
+
+    return pack
+
+
+def multi_array_packer(dims: list[tuple[str, int, int]], count: int):
+    """pack(values) -> CDR bytes of a Float64MultiArray with this layout and `count` data elements."""
+    lay = _multi_array_layout(dims, count)
+    template = HEADER + bytes(lay.buf)
+    off, st = 4 + lay.fields["data"][0], struct.Struct(f"<{count}d")
+
+    def pack(values) -> bytes:
+        buf = bytearray(template)
+        st.pack_into(buf, off, *values)
+        return bytes(buf)
+
+    return pack
+
+
+def clock_bytes(stamp_ns: int) -> bytes:
+    """CDR bytes of a rosgraph_msgs/Clock."""
+    return HEADER + _STAMP_OUT.pack(*divmod(stamp_ns, 1_000_000_000))
 
 
 # -- decoding ------------------------------------------------------------------------------------------------

@@ -20,9 +20,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..bag.cdr import joint_state_fields
+from ..bag.cdr import joint_state_fields, joint_state_packer
 from ..core.parameters import Spec, specs_for
-from ..topics import sample_of
+from ..topics import JOINT_NAMES, sample_of
 
 
 class StartupError(RuntimeError):
@@ -259,7 +259,7 @@ class SampleController(ParametrizedNode):
         self.desired = DesiredBuffer(self.period_ns)
         self.waiting: deque[tuple[int, np.ndarray]] = deque()
         self.started = False
-        self._effort_msg = None
+        self._effort_pack = joint_state_packer(JOINT_NAMES, effort=2)
         self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, desired_qos())
         self.create_subscription(JointState, JOINT_STATES, self.on_state, DATA_QOS, raw=True)
 
@@ -310,18 +310,6 @@ class SampleController(ParametrizedNode):
     def compute(self, k: int, d: np.ndarray, x: np.ndarray) -> None:
         raise NotImplementedError
 
-    def effort_message(self, k: int, u: np.ndarray):
-        """A JointState stamped t_k with effort u (one message object, refilled every sample)."""
-        msg = self._effort_msg
-        if msg is None:
-            from sensor_msgs.msg import JointState
-
-            from ..topics import JOINT_NAMES
-
-            msg = self._effort_msg = JointState()
-            msg.name = list(JOINT_NAMES)
-        ns = k * self.period_ns
-        msg.header.stamp.sec = ns // 1_000_000_000
-        msg.header.stamp.nanosec = ns % 1_000_000_000
-        msg.effort = as_array(u)
-        return msg
+    def effort_message(self, k: int, u: np.ndarray) -> bytes:
+        """The CDR bytes of a JointState stamped t_k with effort u, published raw (no message object)."""
+        return self._effort_pack(k * self.period_ns, u)

@@ -16,13 +16,13 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..bag.cdr import multi_array_data
+from ..bag.cdr import multi_array_data, multi_array_packer
 from ..core.experiment import law_from, pendulum_from
 from ..core.laws import law_class
 from ..core.parameters import FF
 from ..core.trajectory import first_sample_at
 from ..topics import ACCELERATION, ESTIMATES, FF_EFFORT, sample_of
-from .common import DATA_QOS, SampleController, as_array, rows_message, run
+from .common import DATA_QOS, SampleController, run
 
 
 class FeedforwardController(SampleController):
@@ -43,7 +43,8 @@ class FeedforwardController(SampleController):
 
     def _new_rows(self) -> None:
         self.row = np.empty(1 + len(self.law.labels))
-        self.estimates_msg = rows_message(("t",) + self.law.labels, self.row)
+        n = self.row.size
+        self.estimates_pack = multi_array_packer([(",".join(("t",) + self.law.labels), n, n)], n)  # rows_message's layout
 
     def values(self) -> dict:
         return {name: self.param(name) for name in self._specs}
@@ -110,8 +111,7 @@ class FeedforwardController(SampleController):
         self.row[0] = k * self.dt
         self.row[1:] = law.estimates
         self.effort_pub.publish(self.effort_message(k, u))  # the plant waits for this one: first (measured +12 %)
-        self.estimates_msg.data = as_array(self.row)
-        self.estimates_pub.publish(self.estimates_msg)  # off the critical path
+        self.estimates_pub.publish(self.estimates_pack(self.row))  # off the critical path
         self.previous = (k, d, x) if not law.adapt_first else None
         self._acceleration(k)  # drop what no sample will ask for any more
 

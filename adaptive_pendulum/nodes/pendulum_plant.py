@@ -20,8 +20,8 @@ from ..core.experiment import pendulum_from, sample_count
 from ..core.parameters import PLANT
 from ..core.plant import Plant
 from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, ESTIMATES, JOINT_NAMES, JOINT_STATES, sample_of
-from ..bag.cdr import joint_state_fields
-from .common import DATA_QOS, ParametrizedNode, as_array, rows_message, run, stamp
+from ..bag.cdr import clock_bytes, joint_state_fields, joint_state_packer, multi_array_packer
+from .common import DATA_QOS, ParametrizedNode, run
 
 
 class PendulumPlant(ParametrizedNode):
@@ -44,9 +44,9 @@ class PendulumPlant(ParametrizedNode):
         self.finished = False
         self.linger_until: float | None = None
         self.wait_for = [n for n in self.param("wait_for_nodes") if n]
-        self.state_msg = JointState()
-        self.state_msg.name = list(JOINT_NAMES)
-        self.acc_msg = rows_message(ACCELERATION_LABELS, np.zeros(3))
+        # outgoing messages as CDR bytes, published raw (rows_message's layout for the accelerations)
+        self.state_pack = joint_state_packer(JOINT_NAMES, position=2, velocity=2, effort=2)
+        self.acc_pack = multi_array_packer([(",".join(ACCELERATION_LABELS), 3, 3)], 3)
         self.apply_changes()
 
         self.state_pub = self.create_publisher(JointState, JOINT_STATES, DATA_QOS)
@@ -115,15 +115,11 @@ class PendulumPlant(ParametrizedNode):
 
     # --- lockstep --------------------------------------------------------------------------------------
     def publish_sample(self) -> None:
-        st = stamp(self.k, self.period_ns)
-        msg = self.state_msg
-        msg.header.stamp = st
-        msg.position = as_array(self.x[0:2])
-        msg.velocity = as_array(self.x[2:4])
-        msg.effort = as_array(self.u_prev)
-        self.state_pub.publish(msg)  # the controllers wait for this one: first
+        ns = self.k * self.period_ns
+        x = self.x
+        self.state_pub.publish(self.state_pack(ns, x[0:2], x[2:4], self.u_prev))  # the controllers wait for it: first
         if self.k % self.clock_every == 0:
-            self.clock_pub.publish(Clock(clock=st))  # off the critical path (the generator publishes blocks ahead)
+            self.clock_pub.publish(clock_bytes(ns))  # off the critical path (the generator publishes blocks ahead)
 
     def on_effort(self, i: int, data: bytes) -> None:
         """Contributions arrive raw: stamp and efforts are read from the CDR bytes (hot path)."""
@@ -149,8 +145,7 @@ class PendulumPlant(ParametrizedNode):
         u = efforts[0] + efforts[1]
         acc = self.plant.acceleration(self.x, u)
         t = self.k * self.dt
-        self.acc_msg.data = as_array((t, acc[0], acc[1]))
-        self.acc_pub.publish(self.acc_msg)
+        self.acc_pub.publish(self.acc_pack((t, acc[0], acc[1])))
         x_next = self.plant.step(self.x, u)
         if not np.all(np.abs(x_next) <= self.state_bound):
             self.fail(f"diverged at t = {t + self.dt:.4f} s: state {np.array2string(x_next, precision=3)} exceeds "
