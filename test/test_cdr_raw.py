@@ -79,3 +79,21 @@ def test_sample_time_reader_follows_each_rows_layout_and_rejects_bad_times():
     assert stamp_of(js[:8]) is None
     assert cdr.sample_time_reader(cdr.PARAMETER_EVENT)(js) is None
 
+
+
+def test_joint_state_reader_equals_the_full_parse_across_layout_changes():
+    """The nodes' cached reader: any change of names, lengths or padding falls back to the full parse."""
+    read = cdr.joint_state_reader()
+    rng = np.random.default_rng(7)
+    streams = [(T.JOINT_NAMES, (2, 2, 2)), (T.JOINT_NAMES, (0, 0, 2)), (("a", "bee"), (2, 2, 2)), (T.JOINT_NAMES, (3, 1, 0))]
+    for names, counts in streams + streams[:1]:
+        pack = cdr.joint_state_packer(names, position=counts[0], velocity=counts[1], effort=counts[2])
+        for k in range(3):
+            raw = pack(k * 100_000 + 7, *[rng.normal(size=n) for n in counts if n])
+            assert read(raw) == cdr.joint_state_fields(raw)
+    junk = bytearray(raw)
+    junk[17] = 0x90  # a padding byte (as rclpy's serializer leaves them): the same values
+    assert read(bytes(junk)) == cdr.joint_state_fields(raw)
+    assert read(raw) == cdr.joint_state_fields(raw)
+    with pytest.raises(ValueError, match="malformed JointState"):
+        read(raw[:30])

@@ -356,6 +356,42 @@ def joint_state_fields(data) -> tuple[int, tuple, tuple, tuple]:
     return sec * 1_000_000_000 + nsec, fields[0], fields[1], fields[2]
 
 
+def _joint_state_layout_of(data):
+    """(length, constant segments [(at, bytes)], values Struct from byte 4, counts) of one raw JointState."""
+    c = _Cursor(data, 12)
+    c.string()
+    for _ in range(c.u32()):
+        c.string()
+    segments, fmt, start, counts = [], "<iI", 12, []
+    for _ in range(3):
+        off, n, _ = c.f64s()
+        segments.append((start, bytes(data[start:off])))
+        fmt += f"{off - start}x{n}d"
+        start = off + 8 * n
+        counts.append(n)
+    return len(data), tuple(segments), struct.Struct(fmt), tuple(counts)
+
+
+def joint_state_reader():
+    """A joint_state_fields for one stream: its messages share names and sequence lengths, so the layout is parsed
+    once and later messages are checked byte for byte against its constant parts and read with one Struct."""
+    layout = None
+
+    def fields(data) -> tuple[int, tuple, tuple, tuple]:
+        nonlocal layout
+        if layout is not None and len(data) == layout[0]:
+            (a0, b0), (a1, b1), (a2, b2) = layout[1]
+            if data.startswith(b0, a0) and data.startswith(b1, a1) and data.startswith(b2, a2):
+                v = layout[2].unpack_from(data, 4)
+                np_, nv, _ = layout[3]
+                return v[0] * 1_000_000_000 + v[1], v[2:2 + np_], v[2 + np_:2 + np_ + nv], v[2 + np_ + nv:]
+        out = joint_state_fields(data)  # raises ValueError on a malformed message
+        layout = _joint_state_layout_of(data)
+        return out
+
+    return fields
+
+
 def multi_array_data(data) -> tuple:
     """The data of a raw Float64MultiArray, read straight from its CDR bytes."""
     try:

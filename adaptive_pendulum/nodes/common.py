@@ -20,7 +20,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..bag.cdr import joint_state_fields, joint_state_packer
+from ..bag.cdr import joint_state_packer, joint_state_reader
 from ..core.parameters import Spec, specs_for
 from ..topics import JOINT_NAMES, sample_of
 
@@ -260,6 +260,7 @@ class SampleController(ParametrizedNode):
         self.waiting: deque[tuple[int, np.ndarray]] = deque()
         self.started = False
         self._effort_pack = joint_state_packer(JOINT_NAMES, effort=2)
+        self._state_fields = joint_state_reader()
         self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, desired_qos())
         self.create_subscription(JointState, JOINT_STATES, self.on_state, DATA_QOS, raw=True)
 
@@ -269,7 +270,7 @@ class SampleController(ParametrizedNode):
 
     def on_state(self, data: bytes) -> None:
         """joint_states arrive raw: the CDR fields are read without building a message (hot path)."""
-        ns, position, velocity, _ = joint_state_fields(data)
+        ns, position, velocity, _ = self._state_fields(data)
         if len(position) != 2 or len(velocity) != 2:
             raise ValueError(f"a joint_states message has {len(position)} positions and {len(velocity)} velocities, expected 2 each")
         x = np.array(position[0:2] + velocity[0:2], dtype=float)

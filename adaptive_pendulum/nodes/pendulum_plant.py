@@ -20,7 +20,7 @@ from ..core.experiment import pendulum_from, sample_count
 from ..core.parameters import PLANT
 from ..core.plant import Plant
 from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, ESTIMATES, JOINT_NAMES, JOINT_STATES, sample_of
-from ..bag.cdr import clock_bytes, joint_state_fields, joint_state_packer, multi_array_packer
+from ..bag.cdr import clock_bytes, joint_state_packer, joint_state_reader, multi_array_packer
 from .common import DATA_QOS, ParametrizedNode, run
 
 
@@ -47,6 +47,7 @@ class PendulumPlant(ParametrizedNode):
         # outgoing messages as CDR bytes, published raw (rows_message's layout for the accelerations)
         self.state_pack = joint_state_packer(JOINT_NAMES, position=2, velocity=2, effort=2)
         self.acc_pack = multi_array_packer([(",".join(ACCELERATION_LABELS), 3, 3)], 3)
+        self.effort_fields = [joint_state_reader() for _ in EFFORT_TOPICS]  # one per contribution stream
         self.apply_changes()
 
         self.state_pub = self.create_publisher(JointState, JOINT_STATES, DATA_QOS)
@@ -123,7 +124,7 @@ class PendulumPlant(ParametrizedNode):
 
     def on_effort(self, i: int, data: bytes) -> None:
         """Contributions arrive raw: stamp and efforts are read from the CDR bytes (hot path)."""
-        ns, _, _, effort = joint_state_fields(data)
+        ns, _, _, effort = self.effort_fields[i](data)
         k = sample_of(ns, self.period_ns)
         if self.finished or k < self.k:
             return
