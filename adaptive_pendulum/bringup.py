@@ -18,11 +18,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .core.experiment import sample_count
-from .core.parameters import PLANT
+from .core.parameters import BY_NAME, PLANT
 from .core.scenario import Scenario
 
 GRAPH = ("trajectory_generator", "pd_controller", "feedforward_controller", "pendulum_plant")
 RECORDER = "mcap_recorder"
+WAITERS = BY_NAME["wait_for_nodes"].nodes  # the nodes that hold sample 0 until the recorder subscribes
 
 
 @dataclass
@@ -114,8 +115,8 @@ class Bringup:
             if self.record:
                 recorder = self.start(RECORDER, f"adaptive_pendulum.nodes.{RECORDER}",
                                       ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"])
-            for name in GRAPH[:-1]:
-                self.start(name, f"adaptive_pendulum.nodes.{name}", [])
+            for name in GRAPH[:-1]:  # the controllers wait for the recorder on their topics too
+                self.start(name, f"adaptive_pendulum.nodes.{name}", plant_extra if name in WAITERS else [])
             plant = self.start("pendulum_plant", "adaptive_pendulum.nodes.pendulum_plant", plant_extra)
         interrupted = False
         try:

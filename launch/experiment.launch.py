@@ -73,8 +73,9 @@ def _graph(context):
             raise RuntimeError(f"{bag} exists already: choose another out:= or remove it")
         os.makedirs(os.path.dirname(bag), exist_ok=True)
         actions.append(node(RECORDER, {"output": bag, "scenario": name}))
-    actions += [node(exe) for exe in GRAPH[:-1]]
-    plant = node(GRAPH[-1], {"wait_for_nodes": [RECORDER] if record else [""]})
+    waits = {"wait_for_nodes": [RECORDER] if record else [""]}  # the plant and the controllers wait for the recorder
+    actions += [node(exe, waits if exe in ("pd_controller", "feedforward_controller") else None) for exe in GRAPH[:-1]]
+    plant = node(GRAPH[-1], waits)
     actions.append(plant)
     others = [a for a in actions if a is not plant]
     actions += [

@@ -98,9 +98,12 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
         res = w.set_parameters("feedforward_controller", {"learning_enabled": False})
         assert res[0].successful
         n0 = max(w.estimates)
-        assert w.wait_for(lambda: max(w.estimates) > n0 + 300, 30)
-        tail = [w.estimates[k][1] for k in sorted(w.estimates) if k > n0 + 5]
-        assert np.all(np.array(tail) == tail[0])
+        assert w.wait_for(lambda: max(w.estimates) > n0 + 600, 30)
+        ks = [k for k in sorted(w.estimates) if k > n0 - 100]
+        moved = [b for a, b in zip(ks, ks[1:]) if not np.array_equal(w.estimates[a][1], w.estimates[b][1])]
+        assert moved and moved[0] <= n0  # learning was on up to the set
+        # then frozen for good (the watcher may lag the graph, so the set lands a little after n0)
+        assert ks[-1] - moved[-1] >= 300, (n0, moved[-1], ks[-1])
         # learning on again: they move
         assert w.set_parameters("feedforward_controller", {"learning_enabled": True})[0].successful
         n1 = max(w.estimates)

@@ -136,7 +136,9 @@ SPECS += (
     Spec("lookahead_blocks", 8, "Blocks published ahead of the plant's clock", (TRAJ,), 1, 1000, read_only=True),
     Spec("clock_every", 10, "Publish /clock every this many samples", (PLANT,), 1, 1000000),
     Spec("startup_timeout", 60.0, "Wall seconds the plant waits for the controllers to connect", (PLANT,), 0.0, 3600.0, low_open=True),
-    Spec("wait_for_nodes", [""], "Further nodes (e.g. mcap_recorder) that must subscribe before sample 0", (PLANT,), read_only=True),
+    Spec("wait_for_nodes", [""], "Further nodes (e.g. mcap_recorder) that must subscribe before sample 0: the plant waits "
+         "for them on joint_states and feedforward/estimates, a controller on every topic it publishes", (PLANT, PD, FF),
+         read_only=True),
 )
 BY_NAME: dict[str, Spec] = {s.name: s for s in SPECS}
 

@@ -261,6 +261,7 @@ class SampleController(ParametrizedNode):
         self.started = False
         self._effort_pack = joint_state_packer(JOINT_NAMES, effort=2)
         self._state_fields = joint_state_reader()
+        self.wait_for = [n for n in self.param("wait_for_nodes") if n]
         self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, desired_qos())
         self.create_subscription(JointState, JOINT_STATES, self.on_state, DATA_QOS, raw=True)
 
@@ -278,12 +279,16 @@ class SampleController(ParametrizedNode):
         self.drain()
 
     def _publishers_matched(self) -> bool:
-        """Before sample 0: every subscriber discovery has shown is matched to our publishers (none misses it)."""
+        """Before sample 0: the wait_for_nodes subscribe to each of our topics, and every subscriber discovery has
+        shown is matched to our publishers (none misses the first messages)."""
         for pub in self.publishers:
             topic = pub.topic_name
             if topic.endswith(("/rosout", "/parameter_events")):
                 continue
-            if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(topic)):
+            subs = self.get_subscriptions_info_by_topic(topic)
+            if any(n not in {i.node_name for i in subs} for n in self.wait_for):
+                return False
+            if pub.get_subscription_count() < len(subs):
                 return False
         return True
 
