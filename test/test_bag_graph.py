@@ -82,3 +82,18 @@ def test_replay_bad_input(ros_env, tmp_path):
     assert s.returncode == 0
     p = _cli(ros_env, "replay", str(tmp_path / "sim" / "bag"), "--topics", "/nothing_here")
     assert p.returncode == 2 and "none of the topics /nothing_here" in p.stderr, p.stderr
+
+
+def test_player_qos_never_overwrites_an_unacknowledged_sample():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+    from adaptive_pendulum.bag.writer import qos_entry
+    from adaptive_pendulum.nodes.bag_player import _qos
+
+    stream = _qos([qos_entry(history="keep_last", depth=1000)])
+    assert (stream.reliability, stream.durability, stream.history) == (
+        ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, HistoryPolicy.KEEP_ALL)
+    latched = _qos([qos_entry(durability="transient_local", depth=36)])
+    assert (latched.durability, latched.history, latched.depth) == (DurabilityPolicy.TRANSIENT_LOCAL, HistoryPolicy.KEEP_LAST, 1000)
+    lossy = _qos([qos_entry(reliability="best_effort"), qos_entry()])
+    assert (lossy.reliability, lossy.history) == (ReliabilityPolicy.BEST_EFFORT, HistoryPolicy.KEEP_LAST)

@@ -37,13 +37,16 @@ def _msg_class(type_name: str):
 
 
 def _qos(offered: list[dict]) -> QoSProfile:
-    """Reliable unless a recorded publisher was best effort; transient local if every one was; deep history."""
+    """Reliable unless a recorded publisher was best effort; transient local if every one was. A reliable volatile
+    stream is KEEP_ALL: played as fast as possible, a KEEP_LAST history would overwrite samples a slow subscriber
+    has not acknowledged yet (a replay into a recorder once lost messages so)."""
     best_effort = any(q.get("reliability") == "best_effort" for q in offered)
     latched = bool(offered) and all(q.get("durability") == "transient_local" for q in offered)
     depth = max([int(q.get("depth") or 0) for q in offered] + [1000])
+    keep_all = not best_effort and not latched
     return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-                      history=HistoryPolicy.KEEP_LAST, depth=depth)
+                      history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST, depth=depth)
 
 
 class BagPlayer(Node):
