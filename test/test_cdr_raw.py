@@ -45,11 +45,11 @@ def test_multi_array_packer_and_clock_bytes_are_rclpys_serialization():
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
 
-    from adaptive_pendulum.nodes.common import rows_message
+    from adaptive_pendulum.nodes.common import row_packer, rows_message
 
     row = np.array([0.25, 1.5, -2.0, 0.8, 1e-9])
     labels = ("t", "I1", "I2", "b", "k")
-    raw = cdr.multi_array_packer([(",".join(labels), 5, 5)], 5)(row)
+    raw = row_packer(labels)(row)  # cdr.multi_array_packer with rows_message's layout
     assert np.array_equal(_strict(raw, T.TYPES[T.ESTIMATES]).data, row)
     back, want = deserialize_message(raw, Float64MultiArray), rows_message(labels, row)
     assert back.layout == want.layout and np.array_equal(back.data, row)  # the layout the analysis reads

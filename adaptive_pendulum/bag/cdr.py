@@ -123,7 +123,7 @@ def clocks(stamps_ns) -> np.ndarray:
 
 # -- one message at a time, for publishing raw (the nodes' hot path: no message object, no conversion) ----------
 
-_STAMP_OUT = struct.Struct("<iI")
+_STAMP = struct.Struct("<iI")  # header.stamp / Clock: sec (int32), nanosec (uint32)
 
 
 def joint_state_packer(names, *, position: int = 0, velocity: int = 0, effort: int = 0, frame_id: str = ""):
@@ -135,7 +135,7 @@ def joint_state_packer(names, *, position: int = 0, velocity: int = 0, effort: i
 
     def pack(stamp_ns: int, *arrays) -> bytes:
         buf = bytearray(template)
-        _STAMP_OUT.pack_into(buf, 4, *divmod(stamp_ns, 1_000_000_000))
+        _STAMP.pack_into(buf, 4, *divmod(stamp_ns, 1_000_000_000))
         for (off, st), values in zip(slots, arrays):
             st.pack_into(buf, off, *values)
         return bytes(buf)
@@ -159,7 +159,7 @@ def multi_array_packer(dims: list[tuple[str, int, int]], count: int):
 
 def clock_bytes(stamp_ns: int) -> bytes:
     """CDR bytes of a rosgraph_msgs/Clock."""
-    return HEADER + _STAMP_OUT.pack(*divmod(stamp_ns, 1_000_000_000))
+    return HEADER + _STAMP.pack(*divmod(stamp_ns, 1_000_000_000))
 
 
 # -- decoding ------------------------------------------------------------------------------------------------
@@ -266,7 +266,6 @@ def _multi_array_data_at(data) -> tuple[int, int]:
     return off, n
 
 
-_STAMP = struct.Struct("<iI")
 _F64 = struct.Struct("<d")
 
 
@@ -339,55 +338,51 @@ def decode(type_name: str, data):
 
 # -- one raw message, for the nodes' hot path (no message object) -------------------------------------------
 
-def joint_state_fields(data) -> tuple[int, tuple, tuple, tuple]:
-    """A raw JointState: (stamp ns, position, velocity, effort) read straight from its CDR bytes."""
+def _joint_state_shape(data):
+    """(length, constant segments [(at, bytes)], values Struct from byte 4, counts) of one raw JointState."""
     try:
-        sec, nsec = struct.unpack_from("<iI", data, 4)
         c = _Cursor(data, 12)
         c.string()  # header.frame_id
         for _ in range(c.u32()):
             c.string()
-        fields = []
+        segments, fmt, start, counts = [], "<iI", 12, []
         for _ in range(3):
             off, n, _ = c.f64s()
-            fields.append(struct.unpack_from(f"<{n}d", data, off))
+            segments.append((start, bytes(data[start:off])))
+            fmt += f"{off - start}x{n}d"
+            start = off + 8 * n
+            counts.append(n)
+        if start > len(data):
+            raise IndexError
     except (struct.error, UnicodeDecodeError, IndexError):
         raise ValueError(f"malformed JointState ({len(data)} bytes)") from None
-    return sec * 1_000_000_000 + nsec, fields[0], fields[1], fields[2]
-
-
-def _joint_state_layout_of(data):
-    """(length, constant segments [(at, bytes)], values Struct from byte 4, counts) of one raw JointState."""
-    c = _Cursor(data, 12)
-    c.string()
-    for _ in range(c.u32()):
-        c.string()
-    segments, fmt, start, counts = [], "<iI", 12, []
-    for _ in range(3):
-        off, n, _ = c.f64s()
-        segments.append((start, bytes(data[start:off])))
-        fmt += f"{off - start}x{n}d"
-        start = off + 8 * n
-        counts.append(n)
     return len(data), tuple(segments), struct.Struct(fmt), tuple(counts)
+
+
+def _joint_state_values(shape, data) -> tuple[int, tuple, tuple, tuple]:
+    v = shape[2].unpack_from(data, 4)
+    np_, nv, _ = shape[3]
+    return v[0] * 1_000_000_000 + v[1], v[2:2 + np_], v[2 + np_:2 + np_ + nv], v[2 + np_ + nv:]
+
+
+def joint_state_fields(data) -> tuple[int, tuple, tuple, tuple]:
+    """A raw JointState: (stamp ns, position, velocity, effort) read straight from its CDR bytes."""
+    return _joint_state_values(_joint_state_shape(data), data)
 
 
 def joint_state_reader():
     """A joint_state_fields for one stream: its messages share names and sequence lengths, so the layout is parsed
     once and later messages are checked byte for byte against its constant parts and read with one Struct."""
-    layout = None
+    shape = None
 
     def fields(data) -> tuple[int, tuple, tuple, tuple]:
-        nonlocal layout
-        if layout is not None and len(data) == layout[0]:
-            (a0, b0), (a1, b1), (a2, b2) = layout[1]
+        nonlocal shape
+        if shape is not None and len(data) == shape[0]:
+            (a0, b0), (a1, b1), (a2, b2) = shape[1]
             if data.startswith(b0, a0) and data.startswith(b1, a1) and data.startswith(b2, a2):
-                v = layout[2].unpack_from(data, 4)
-                np_, nv, _ = layout[3]
-                return v[0] * 1_000_000_000 + v[1], v[2:2 + np_], v[2 + np_:2 + np_ + nv], v[2 + np_ + nv:]
-        out = joint_state_fields(data)  # raises ValueError on a malformed message
-        layout = _joint_state_layout_of(data)
-        return out
+                return _joint_state_values(shape, data)
+        shape = _joint_state_shape(data)  # raises ValueError on a malformed message
+        return _joint_state_values(shape, data)
 
     return fields
 

@@ -128,15 +128,19 @@ class McapWriter:
             return None
         return int(min(t.min() for t in times)), int(max(t.max() for t in times))
 
+    def _whole_span(self) -> tuple[int, int] | None:
+        spans = [s for s in (self._span, self._open_span()) if s is not None]
+        return (min(s[0] for s in spans), max(s[1] for s in spans)) if spans else None
+
     @property
     def start_time(self) -> int | None:
-        spans = [s for s in (self._span, self._open_span()) if s is not None]
-        return min(s[0] for s in spans) if spans else None
+        span = self._whole_span()
+        return span[0] if span else None
 
     @property
     def end_time(self) -> int:
-        spans = [s for s in (self._span, self._open_span()) if s is not None]
-        return max(s[1] for s in spans) if spans else 0
+        span = self._whole_span()
+        return span[1] if span else 0
 
     def last_time(self, cid: int) -> int | None:
         """Log time of the last message added on a channel (None before its first)."""

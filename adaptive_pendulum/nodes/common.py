@@ -20,7 +20,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..bag.cdr import joint_state_packer, joint_state_reader
+from ..bag.cdr import joint_state_packer, joint_state_reader, multi_array_packer
 from ..core.parameters import Spec, specs_for
 from ..topics import JOINT_NAMES, sample_of
 
@@ -142,6 +142,12 @@ def rows_message(labels: Iterable[str], rows: np.ndarray) -> Float64MultiArray:
                           MultiArrayDimension(label=labels, size=m, stride=m)]
     msg.data = as_array(rows)
     return msg
+
+
+def row_packer(labels: Iterable[str]):
+    """pack(row) -> CDR bytes of rows_message(labels, row) for one row (published raw on the hot path)."""
+    labels = tuple(labels)
+    return multi_array_packer([(",".join(labels), len(labels), len(labels))], len(labels))
 
 
 def as_array(values) -> array.array:

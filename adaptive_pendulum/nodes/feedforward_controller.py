@@ -16,13 +16,13 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..bag.cdr import multi_array_data, multi_array_packer
+from ..bag.cdr import multi_array_data
 from ..core.experiment import law_from, pendulum_from
 from ..core.laws import law_class
 from ..core.parameters import FF
 from ..core.trajectory import first_sample_at
 from ..topics import ACCELERATION, ESTIMATES, FF_EFFORT, sample_of
-from .common import DATA_QOS, SampleController, run
+from .common import DATA_QOS, SampleController, row_packer, run
 
 
 class FeedforwardController(SampleController):
@@ -43,8 +43,7 @@ class FeedforwardController(SampleController):
 
     def _new_rows(self) -> None:
         self.row = np.empty(1 + len(self.law.labels))
-        n = self.row.size
-        self.estimates_pack = multi_array_packer([(",".join(("t",) + self.law.labels), n, n)], n)  # rows_message's layout
+        self.estimates_pack = row_packer(("t",) + self.law.labels)
 
     def values(self) -> dict:
         return {name: self.param(name) for name in self._specs}

@@ -20,8 +20,8 @@ from ..core.experiment import pendulum_from, sample_count
 from ..core.parameters import PLANT
 from ..core.plant import Plant
 from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, ESTIMATES, JOINT_NAMES, JOINT_STATES, sample_of
-from ..bag.cdr import clock_bytes, joint_state_packer, joint_state_reader, multi_array_packer
-from .common import DATA_QOS, ParametrizedNode, run
+from ..bag.cdr import clock_bytes, joint_state_packer, joint_state_reader
+from .common import DATA_QOS, ParametrizedNode, row_packer, run
 
 
 class PendulumPlant(ParametrizedNode):
@@ -44,9 +44,9 @@ class PendulumPlant(ParametrizedNode):
         self.finished = False
         self.linger_until: float | None = None
         self.wait_for = [n for n in self.param("wait_for_nodes") if n]
-        # outgoing messages as CDR bytes, published raw (rows_message's layout for the accelerations)
+        # outgoing messages as CDR bytes, published raw
         self.state_pack = joint_state_packer(JOINT_NAMES, position=2, velocity=2, effort=2)
-        self.acc_pack = multi_array_packer([(",".join(ACCELERATION_LABELS), 3, 3)], 3)
+        self.acc_pack = row_packer(ACCELERATION_LABELS)
         self.effort_fields = [joint_state_reader() for _ in EFFORT_TOPICS]  # one per contribution stream
         self.apply_changes()
 
