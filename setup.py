@@ -9,21 +9,15 @@ shadow its console scripts.
 """
 
 import os
+import runpy
 from glob import glob
 
 from setuptools import find_packages, setup
 from setuptools.command.install import install as _install
 
 PACKAGE = "adaptive_pendulum"
-NODES = {
-    "trajectory_generator": "adaptive_pendulum.nodes.trajectory_generator",
-    "pendulum_plant": "adaptive_pendulum.nodes.pendulum_plant",
-    "pd_controller": "adaptive_pendulum.nodes.pd_controller",
-    "feedforward_controller": "adaptive_pendulum.nodes.feedforward_controller",
-    "mcap_recorder": "adaptive_pendulum.nodes.mcap_recorder",
-    "bag_player": "adaptive_pendulum.nodes.bag_player",
-}
-SCRIPTS = {**NODES, "adaptive-pendulum": "adaptive_pendulum.cli"}
+GRAPH = runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), PACKAGE, "graph.py"))  # the node list
+SCRIPTS = {**{exe: GRAPH["module"](exe) for exe in GRAPH["NODES"]}, GRAPH["CLI"]: "adaptive_pendulum.cli"}
 WRAPPER = """#!/bin/sh
 # `ros2 run {pkg} {exe}` looks only in <prefix>/lib/{pkg}/; pip installed the console script in <prefix>/bin.
 bin="$(dirname "$0")/../../bin/{exe}"

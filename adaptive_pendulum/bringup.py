@@ -1,12 +1,17 @@
 """`adaptive-pendulum run`: the graph of Fig. 1 / Fig. 2 as separate OS processes (or one, --composed).
 
-Starts the recorder (unless --no-record), the four nodes, shows the plant's progress, stops every process cleanly
-at the end or on Ctrl-C, returns non-zero if any node failed, and writes DIR/metrics.json (from the recorded bag)
-and DIR/run_stats.json (per process: exit code, CPU seconds, peak RSS; samples/s, real-time factor).
+Starts the recorder (unless --no-record), the four nodes, shows the plant's progress (its reports on diagnostics,
+read as data), and stops every process in order: the plant first (the clock master: no sample after it), then
+the controllers and the trajectory generator, the recorder last (it drains until the bag holds the last sample
+of every topic, then closes it). SIGINT, SIGTERM and SIGHUP stop the run that way within a few seconds and end
+with 128 + the signal; a node that dies stops the run and is named. Writes DIR/metrics.json (from the bag: for
+the part that ran, with `stopped_early` when it ended early) and DIR/run_stats.json (how the run ended, held
+torques, refused parameter sets, and per process: exit code, CPU seconds, peak RSS).
 """
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import signal
@@ -17,13 +22,20 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .core.experiment import sample_count
-from .core.parameters import BY_NAME, PLANT
+from .core import config
+from .core.parameters import PLANT, RECORDER
 from .core.scenario import Scenario
+from .graph import CONTROLLERS, GRAPH, PENDULUM_PLANT, module
+from .wire import status
 
-GRAPH = ("trajectory_generator", "pd_controller", "feedforward_controller", "pendulum_plant")
-RECORDER = "mcap_recorder"
-WAITERS = BY_NAME["wait_for_nodes"].nodes  # the nodes that hold sample 0 until the recorder subscribes
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+STOP_S = 5.0  # every process gone within this after a signal
+_LIBC = ctypes.CDLL(None, use_errno=True)
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:  # runs in the child between fork and exec: a C call only
+    _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 @dataclass
@@ -35,10 +47,25 @@ class Proc:
     peak_rss_mb: float = 0.0
     lines: list[str] = field(default_factory=list)
 
+    @property
+    def alive(self) -> bool:
+        return self.returncode is None
 
-def ros_args(sc: Scenario, overrides: dict, namespace: str | None, extra: list[str] | None = None) -> list[str]:
+    def how(self) -> str:
+        c = self.returncode
+        return f"killed by {signal.Signals(-c).name}" if c is not None and c < 0 else f"exit code {c}"
+
+    def signal(self, sig: int) -> None:
+        if self.alive:
+            try:
+                self.popen.send_signal(sig)
+            except ProcessLookupError:
+                pass
+
+
+def ros_args(sc: Scenario, namespace: str | None, extra: list[str] | None = None) -> list[str]:
     args = ["--ros-args", "--params-file", str(sc.path), "-p", "use_sim_time:=true"]
-    for k, v in overrides.items():
+    for k, v in sc.ros_overrides().items():
         args += ["-p", f"{k}:={json.dumps(v) if isinstance(v, list) else v}"]
     if namespace:
         args += ["-r", f"__ns:={namespace}", "-r", "/clock:=clock"]
@@ -57,9 +84,13 @@ def _reap(proc: Proc, timeout: float) -> None:
     """Wait for one child with wait4, so its own CPU time and peak RSS are known."""
     deadline = time.monotonic() + timeout
     while proc.returncode is None:
-        pid, status, ru = os.wait4(proc.popen.pid, os.WNOHANG)
+        try:
+            pid, wstatus, ru = os.wait4(proc.popen.pid, os.WNOHANG)
+        except ChildProcessError:
+            proc.returncode = proc.popen.returncode if proc.popen.returncode is not None else -9
+            return
         if pid:
-            proc.returncode = os.waitstatus_to_exitcode(status)
+            proc.returncode = os.waitstatus_to_exitcode(wstatus)
             proc.popen.returncode = proc.returncode
             proc.cpu_s = ru.ru_utime + ru.ru_stime
             proc.peak_rss_mb = ru.ru_maxrss / 1024.0
@@ -69,10 +100,71 @@ def _reap(proc: Proc, timeout: float) -> None:
         time.sleep(0.02)
 
 
+class ReportWatcher:
+    """An rclpy node in this process reading the graph's reports on diagnostics (TRANSIENT_LOCAL: none is missed)."""
+
+    def __init__(self, namespace: str | None):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
+
+        from .wire import qos
+        from .wire.topics import DIAGNOSTICS
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node("run_bringup", namespace=namespace or "/", context=self.context,
+                         enable_rosout=False, start_parameter_services=False)
+        self.reports: list[status.Report] = []
+        self.new: list[status.Report] = []
+        self.lock = threading.Lock()
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, qos.profile(qos.STATUS))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _on(self, msg) -> None:
+        got = status.reports_of(msg)
+        with self.lock:
+            self.reports += got
+            self.new += got
+
+    def _spin(self) -> None:
+        while not self._stop and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def take(self) -> list[status.Report]:
+        with self.lock:
+            new, self.new = self.new, []
+        return new
+
+    def final(self) -> dict | None:
+        with self.lock:
+            return next((r.values for r in reversed(self.reports) if r.kind == status.RUN
+                         and r.values.get("state") in status.FINAL), None)
+
+    def refused(self) -> list[dict]:
+        with self.lock:
+            return [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), "name": r.values.get("name"),
+                     "reason": r.values.get("reason")} for r in self.reports if r.kind == status.PARAMETERS]
+
+    def close(self) -> None:
+        self._stop = True
+        self.thread.join(timeout=2)
+        self.executor.shutdown(timeout_sec=0.1)
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
 class Bringup:
-    def __init__(self, scenario: str, out: Path, duration: float | None = None, record: bool = True,
-                 composed: bool = False, namespace: str | None = None, quiet: bool = False):
-        self.sc = Scenario.load(scenario, {"duration": duration} if duration is not None else {})
+    def __init__(self, sc: Scenario, out: Path, record: bool = True, composed: bool = False,
+                 namespace: str | None = None, quiet: bool = False):
+        self.sc = sc
         self.out = out
         self.record = record
         self.composed = composed
@@ -83,94 +175,166 @@ class Bringup:
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.env["PYTHONUNBUFFERED"] = "1"
         self.env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{name}]: {message}")
+        self.signum: int | None = None
+        self.signals = 0
+        self.stop_reason: str | None = None
 
+    # --- processes -----------------------------------------------------------------------------------------
     def echo(self, name: str, line: str) -> None:
-        if self.quiet:
-            return
-        if name == "pendulum_plant" or name == "composed" or "ERROR" in line or "error" in line or "WARN" in line:
+        if not self.quiet and ("ERROR" in line or "WARN" in line or "error" in line or "Traceback" in line
+                               or line.startswith("mcap_recorder: wrote")):
             print(f"[{name}] {line}", file=sys.stderr, flush=True)
 
-    def start(self, name: str, module: str, extra: list[str], pre: list[str] | None = None) -> Proc:
-        cmd = [sys.executable, "-m", module] + (pre or []) + ros_args(self.sc, self.sc.ros_overrides(), self.namespace, extra)
+    def start(self, name: str, mod: str, extra: list[str], pre: list[str] | None = None) -> Proc:
+        cmd = [sys.executable, "-m", mod] + (pre or []) + ros_args(self.sc, self.namespace, extra)
         popen = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                 start_new_session=True)
+                                 start_new_session=True, preexec_fn=_die_with_parent)
         proc = Proc(name, popen)
-        threading.Thread(target=_pump, args=(proc, self.echo), daemon=True).start()
         self.procs.append(proc)
         return proc
 
-    def run(self) -> int:
-        self.out.mkdir(parents=True, exist_ok=True)
-        bag = self.out / "bag"
-        if self.record and bag.exists():
-            raise ValueError(f"{bag} exists already: choose another --out or remove it")
-        waits = [RECORDER] if self.record else []
-        plant_extra = ["-p", f"wait_for_nodes:={json.dumps(waits or [''])}"]
-        t0 = time.monotonic()
-        recorder = None
-        if self.composed:
-            extra = plant_extra + (["-p", f"output:={bag}"] if self.record else [])
-            plant = self.start("composed", "adaptive_pendulum.nodes.composed", extra, ["--record"] if self.record else [])
-        else:
-            if self.record:
-                recorder = self.start(RECORDER, f"adaptive_pendulum.nodes.{RECORDER}",
-                                      ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"])
-            for name in GRAPH[:-1]:  # the controllers wait for the recorder on their topics too
-                self.start(name, f"adaptive_pendulum.nodes.{name}", plant_extra if name in WAITERS else [])
-            plant = self.start("pendulum_plant", "adaptive_pendulum.nodes.pendulum_plant", plant_extra)
-        interrupted = False
-        try:
-            while plant.returncode is None:
-                _reap(plant, 0.2)
-                for p in self.procs:
-                    if p is not plant and p.returncode is None:
-                        _reap(p, 0.0)
-                        if p.returncode is not None:
-                            print(f"[{p.name}] exited with code {p.returncode} while the run was going on", file=sys.stderr)
-                            plant.popen.send_signal(signal.SIGINT)
-        except KeyboardInterrupt:
-            interrupted = True
-            print("interrupted: stopping every node", file=sys.stderr)
-        wall = time.monotonic() - t0
-        if recorder is not None and not interrupted:
-            time.sleep(1.0)  # the recorder drains what is still in flight
-        for p in self.procs:
-            if p.returncode is None:
-                p.popen.send_signal(signal.SIGINT)
-        for p in self.procs:
-            _reap(p, 10.0)
-            if p.returncode is None:
-                p.popen.kill()
-                _reap(p, 5.0)
-        return self.finish(plant, wall, interrupted)
+    def _on_signal(self, signum, _frame) -> None:
+        self.signals += 1
+        if self.signum is None:
+            self.signum = signum
 
-    def finish(self, plant: Proc, wall: float, interrupted: bool) -> int:
+    # --- the run -------------------------------------------------------------------------------------------
+    def run(self) -> int:
+        bag = self.out / "bag"
+        waits = [RECORDER] if self.record else [""]
+        wait_args = ["-p", f"wait_for_nodes:={json.dumps(waits)}"]
+        rec_args = ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"]
+        old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
+        t0 = time.monotonic()
+        watcher = None
+        try:
+            if self.composed:
+                plant = self.start("composed", module("composed"), wait_args + (rec_args if self.record else []),
+                                   ["--record"] if self.record else [])
+                recorder = plant if self.record else None
+            else:
+                recorder = self.start(RECORDER, module(RECORDER), rec_args) if self.record else None
+                for name in GRAPH:
+                    self.start(name, module(name), wait_args if name in CONTROLLERS + (PENDULUM_PLANT,) else [])
+                plant = self.procs[-1]
+            for p in self.procs:
+                threading.Thread(target=_pump, args=(p, self.echo), daemon=True).start()
+            watcher = ReportWatcher(self.namespace)
+            self._watch(plant, recorder, watcher)
+            self._stop(plant, recorder)
+            wall = time.monotonic() - t0
+            return self.finish(plant, watcher, wall)
+        finally:
+            for p in self.procs:  # never leave one behind
+                if p.alive:
+                    p.signal(signal.SIGKILL)
+                    _reap(p, 2.0)
+            if watcher is not None:
+                watcher.close()
+            for s, h in old.items():
+                signal.signal(s, h)
+
+    def _watch(self, plant: Proc, recorder: Proc | None, watcher: ReportWatcher) -> None:
+        """Until the plant ends, a signal arrives or a node dies; progress from the plant's run reports."""
+        while True:
+            for r in watcher.take():
+                if r.kind == status.RUN and r.node == PENDULUM_PLANT and not self.quiet:
+                    v = r.values
+                    if v.get("state") == status.RUNNING:
+                        print(f"[{PENDULUM_PLANT}] progress t = {v['t']:.3f}/{(v['samples'] - 1) * v['dt']:.3f} s, "
+                              f"{v['samples_per_s']:.0f} samples/s, real-time factor {v['real_time_factor']:.3f}",
+                              file=sys.stderr, flush=True)
+                    else:
+                        print(f"[{PENDULUM_PLANT}] {r.message}", file=sys.stderr, flush=True)
+            if self.signum is not None:
+                self.stop_reason = f"{signal.Signals(self.signum).name} to adaptive-pendulum run"
+                print(f"{self.stop_reason}: stopping every node", file=sys.stderr, flush=True)
+                return
+            for p in self.procs:
+                _reap(p, 0.0)
+            if not plant.alive:
+                return
+            dead = next((p for p in self.procs if not p.alive and p is not plant
+                         and not (p is recorder and watcher.final() is not None)), None)
+            if dead is not None:
+                self.stop_reason = f"{dead.name} died ({dead.how()})"
+                print(f"[{dead.name}] {dead.how()} while the run was going on: stopping the run", file=sys.stderr,
+                      flush=True)
+                return
+            time.sleep(0.1)
+
+    def _stop(self, plant: Proc, recorder: Proc | None) -> None:
+        """The plant first, then the other nodes, the recorder last; SIGKILL what is left at the deadline."""
+        deadline = time.monotonic() + STOP_S
+        plant.signal(signal.SIGINT)
+        _reap(plant, max(0.0, min(2.0, deadline - time.monotonic())))
+        for p in self.procs:
+            if p is not recorder and p is not plant:
+                p.signal(signal.SIGINT)
+        if recorder is not None and recorder is not plant:
+            # after a normal end the recorder closes by itself once every last sample is in; else it drains
+            _reap(recorder, 2.0 if self.stop_reason is None else 0.0)
+            recorder.signal(signal.SIGINT)
+        for p in self.procs:
+            _reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
+        for p in self.procs:
+            if p.alive:
+                print(f"[{p.name}] did not stop within {STOP_S:g} s: killed", file=sys.stderr)
+                p.signal(signal.SIGKILL)
+                _reap(p, 2.0)
+
+    # --- results -------------------------------------------------------------------------------------------
+    def finish(self, plant: Proc, watcher: ReportWatcher, wall: float) -> int:
         pv = self.sc.node_values(PLANT)
-        n = sample_count(pv["duration"], pv["dt"])
-        completed = plant.returncode == 0 and any("run complete" in line for line in plant.lines)
-        rate = next((float(line.split("(")[1].split()[0]) for line in plant.lines if "run complete" in line), None)
-        stats = {"scenario": self.sc.name, "samples": n, "dt": pv["dt"], "duration": pv["duration"], "wall_s": wall,
-                 "composed": self.composed, "recorded": self.record, "completed": completed,
-                 "samples_per_s": rate, "real_time_factor": (rate * pv["dt"]) if rate else None,
-                 "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
-                               for p in self.procs}}
-        stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in self.procs) / pv["duration"]
+        n = config.sample_count(pv["duration"], pv["dt"])
+        final = watcher.final() or {}
+        completed = final.get("state") == status.COMPLETE and self.stop_reason is None
         failed = [p for p in self.procs if p.returncode not in (0, None)]
         for p in failed:
             last = next((line for line in reversed(p.lines) if line.strip()), "")
-            print(f"{p.name} failed (exit code {p.returncode}): {last}", file=sys.stderr)
-        (self.out / "run_stats.json").write_text(json.dumps(stats, indent=2))
-        if completed and self.record and not failed:
+            print(f"{p.name} failed ({p.how()}): {last}", file=sys.stderr)
+        m = None
+        if self.record:
+            from .bag import BagError
             from .bag.analysis import metrics_from_bag
-            from .report import table
 
-            m = metrics_from_bag(self.out / "bag")
-            (self.out / "metrics.json").write_text(json.dumps(m, indent=2))
-            print(table(m))
-            print(f"wrote {self.out / 'metrics.json'} and {self.out / 'bag'}")
-        elif completed and not self.record:
+            try:
+                m = metrics_from_bag(self.out / "bag")
+            except BagError as exc:
+                print(f"no metrics.json: {exc}", file=sys.stderr)
+        stopped = None
+        if not completed:
+            at = (m or {}).get("stopped_early", {}) or {}
+            reason = self.stop_reason or final.get("reason") or f"{PENDULUM_PLANT} {plant.how()}"
+            stopped = {"at_s": at.get("at_s", round((final.get("completed", 1) - 1) * pv["dt"], 9)), "reason": reason}
+        events = {k: v for k, v in (("held", final.get("held") or None), ("refused_parameters", watcher.refused() or None))
+                  if v}
+        stats = {"scenario": self.sc.name, "samples": n, "dt": pv["dt"], "duration": pv["duration"], "wall_s": wall,
+                 "composed": self.composed, "recorded": self.record, "completed": completed,
+                 "state": final.get("state"), "stopped_early": stopped, "diverged_at_s": final.get("diverged_at_s"),
+                 "samples_per_s": final.get("samples_per_s"), "real_time_factor": final.get("real_time_factor"),
+                 "held": final.get("held") or {}, "held_first_s": final.get("held_first_s") or {},
+                 "refused_parameters": watcher.refused(),
+                 "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
+                               for p in self.procs}}
+        stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in self.procs) / pv["duration"]
+        from .cli import write_json
+        from .report import table
+
+        write_json(self.out / "run_stats.json", stats)
+        if m is not None:
+            if stopped is not None and m.get("diverged_at_s") is None:
+                m["stopped_early"] = stopped
+            if events:
+                m["events"] = {**m.get("events", {}), **events}
+            write_json(self.out / "metrics.json", m)
+            if not self.quiet:
+                print(table(m))
+            print(f"wrote {self.out / 'metrics.json'} and {self.out / 'bag'}", file=sys.stderr)
+        elif not self.record and completed:
             print("not recorded (--no-record): no metrics.json", file=sys.stderr)
+        rate = final.get("samples_per_s")
         print(f"run_stats: {self.out / 'run_stats.json'}" + (f"; {rate:.0f} samples/s" if rate else ""), file=sys.stderr)
-        if interrupted:
-            return 130
+        if self.signum is not None:
+            return 128 + self.signum
         return 0 if completed and not failed else 1

@@ -1,28 +1,71 @@
-"""`adaptive-pendulum`: simulate offline, run the distributed graph, and analyse bags."""
+"""`adaptive-pendulum`: simulate offline, run the distributed graph, reproduce the paper, and analyse bags.
+
+Errors: bad input (a scenario, a parameter, a bag, an option) is one line on stderr and exit code 2; anything
+else is a bug and ends with its traceback (exit 1). A signal stops a run cleanly (exit 128 + the signal); a
+closed pipe (`analyze | head`) ends quietly.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import shutil
 import sys
 import time
+from datetime import datetime
 from pathlib import Path
+
+from .core.errors import BadInput
 
 EXIT_BAD_INPUT = 2
 DEFAULT_SCENARIO = "paper_gas_compact"
+OUTPUTS = ("bag", "metrics.json", "run_stats.json", "figures", "claims.md", "claims.json")
 
 
-def _out_dir(args) -> Path:
-    out = Path(args.out) if args.out else Path("runs") / Path(args.scenario).stem
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+def write_json(path: Path, doc) -> None:
+    """JSON without NaN (a value that does not exist is null): a NaN here is a bug, and says so."""
+    path.write_text(json.dumps(doc, indent=2, allow_nan=False))
+
+
+def output_dir(out: str | None, stem: str, overwrite: bool = False) -> Path:
+    """--out DIR (refused if it holds anything, unless --overwrite), or a new runs/<stem>-<date>-<time>/."""
+    if out:
+        path = Path(out)
+        if path.exists() and not path.is_dir():
+            raise BadInput(f"--out {path} exists and is not a directory")
+        if path.is_dir() and any(path.iterdir()):
+            if not overwrite:
+                raise BadInput(f"--out {path} exists already: choose another --out, or give --overwrite")
+            for name in OUTPUTS:
+                p = path / name
+                if p.is_dir():
+                    shutil.rmtree(p)
+                elif p.exists():
+                    p.unlink()
+    else:
+        base = Path("runs") / f"{Path(stem).stem}-{datetime.now():%Y%m%d-%H%M%S}"
+        path, i = base, 1
+        while path.exists():
+            i += 1
+            path = base.with_name(f"{base.name}-{i}")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BadInput(f"cannot create the output directory {path}: {exc.strerror}") from None
+    return path
 
 
 def _overrides(args) -> dict:
-    return {"duration": float(args.duration)} if getattr(args, "duration", None) is not None else {}
+    from .core.scenario import parse_overrides
+
+    values = parse_overrides(getattr(args, "param", None))
+    if getattr(args, "duration", None) is not None:
+        values["duration"] = float(args.duration)
+    return values
 
 
-def cmd_simulate(args) -> int:
+def cmd_simulate(args, out: Path | None = None) -> int:
     from .core import metrics
     from .core.experiment import Experiment
     from .core.scenario import Scenario
@@ -30,12 +73,12 @@ def cmd_simulate(args) -> int:
 
     sc = Scenario.load(args.scenario, _overrides(args))
     ex = Experiment.from_scenario(sc)
+    out = out or output_dir(args.out, sc.name, args.overwrite)
     t0 = time.perf_counter()
     run = ex.run()
     wall = time.perf_counter() - t0
     m = metrics.of_run(run)
-    out = _out_dir(args)
-    (out / "metrics.json").write_text(json.dumps(m, indent=2))
+    write_json(out / "metrics.json", m)
     print(table(m))
     print(f"{ex.n_samples} samples in {wall:.3f} s wall; wrote {out / 'metrics.json'}")
     if not getattr(args, "no_bag", False):  # the graph's bag format, so analyze/plot/replay serve both
@@ -47,47 +90,104 @@ def cmd_simulate(args) -> int:
     return 1 if run.diverged_at is not None else 0
 
 
-def cmd_run(args) -> int:
+def cmd_run(args, out: Path | None = None) -> int:
     from .bringup import Bringup
+    from .core.scenario import Scenario
 
-    out = _out_dir(args)
-    return Bringup(args.scenario, out, args.duration, record=not args.no_record, composed=args.composed,
-                   namespace=args.namespace, quiet=args.quiet).run()
+    sc = Scenario.load(args.scenario, _overrides(args))
+    out = out or output_dir(args.out, sc.name, args.overwrite)
+    return Bringup(sc, out, record=not args.no_record, composed=args.composed, namespace=args.namespace,
+                   quiet=args.quiet).run()
 
 
 def cmd_paper(args) -> int:
     """Figs. 5-8 end to end: every paper scenario, then the claims table, metrics, bags and figures."""
     from . import claims
+    from .bag.analysis import load
+    from .bag.plots import plot_compare, plot_run
 
-    root = Path(args.out or "runs/paper")
+    root = output_dir(args.out, "paper", args.overwrite)
+    names = args.scenarios or claims.PAPER_SCENARIOS
     results = {}
-    for i, name in enumerate(args.scenarios or claims.PAPER_SCENARIOS):
-        print(f"== [{i + 1}/{len(args.scenarios or claims.PAPER_SCENARIOS)}] {name}", file=sys.stderr, flush=True)
-        sub = argparse.Namespace(scenario=name, duration=args.duration, out=str(root / name), no_record=False,
-                                 composed=args.composed, namespace=None, quiet=False)
-        code = cmd_simulate(sub) if args.offline else cmd_run(sub)
+    for i, name in enumerate(names):
+        print(f"== [{i + 1}/{len(names)}] {name}", file=sys.stderr, flush=True)
+        sub = argparse.Namespace(scenario=name, duration=args.duration, param=args.param, no_record=False,
+                                 composed=args.composed, namespace=None, quiet=False, no_bag=False)
+        out = output_dir(str(root / name), name, overwrite=True)
+        code = cmd_simulate(sub, out) if args.offline else cmd_run(sub, out)
         if code != 0:
             print(f"adaptive-pendulum paper: {name} failed (exit code {code})", file=sys.stderr)
             return code
-        results[name] = json.loads((root / name / "metrics.json").read_text())
+        results[name] = json.loads((out / "metrics.json").read_text())
     found = claims.check(results)
     text = claims.table(found)
     (root / "claims.md").write_text(text + "\n")
-    (root / "claims.json").write_text(json.dumps([c.__dict__ for c in found], indent=2))
-    try:
-        from .bag.analysis import load
-        from .bag.plots import plot_compare, plot_run
-    except ImportError:
-        figures = []
-    else:
-        runs = {n: load(root / n / "bag", quiet=True) for n in results}
-        figures = [f for n, r in runs.items() for f in plot_run(r, root / n / "figures")]
-        laws = [runs[n] for n in claims.PAPER_SCENARIOS[:4] if n in runs]
-        if len(laws) > 1:
-            figures += plot_compare(laws, root / "figures")
+    write_json(root / "claims.json", [c.__dict__ for c in found])
+    runs = {n: load(root / n / "bag", quiet=True) for n in results}
+    figures = [f for n, r in runs.items() for f in plot_run(r, root / n / "figures")]
+    laws = [runs[n] for n in claims.PAPER_SCENARIOS[:4] if n in runs]
+    if len(laws) > 1:
+        figures += plot_compare(laws, root / "figures")
     print(text)
     print(f"wrote {root}/claims.md, metrics, bags and {len(figures)} figures under {root}")
     return 0 if all(c.holds is not False for c in found) else 1
+
+
+def cmd_analyze(args) -> int:
+    from .bag.analysis import load, metrics_of, setup_lines
+    from .report import table
+
+    run = load(args.bag, salvage=args.salvage)
+    m = metrics_of(run)
+    if args.json:
+        print(json.dumps(m, indent=2, allow_nan=False))
+    else:
+        print(table(m))
+        print("\n".join(setup_lines(run)))
+        p = run.parameters
+        print(f"bag {run.path}: {run.samples_recorded} complete samples; parameters of {len(p)} nodes: "
+              + ", ".join(sorted(p)))
+        for note in run.notes:
+            print(note)
+    return 1 if m.get("diverged_at_s") is not None else 0
+
+
+def cmd_plot(args) -> int:
+    from .bag.analysis import load
+    from .bag.plots import plot_run
+
+    run = load(args.bag, salvage=args.salvage)
+    out = Path(args.out) if args.out else Path(args.bag) / "figures" if Path(args.bag).is_dir() else Path("figures")
+    for f in plot_run(run, out):
+        print(f)
+    for note in run.notes:
+        print(note, file=sys.stderr)
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from .bag.analysis import load
+    from .bag.plots import plot_compare
+
+    runs = []
+    for i, b in enumerate(args.bags):
+        print(f"[{i + 1}/{len(args.bags)}] {b}", file=sys.stderr)
+        runs.append(load(b, salvage=args.salvage))
+        for note in runs[-1].notes:
+            print(f"  {note}", file=sys.stderr)
+    out = Path(args.out) if args.out else Path("figures")
+    for f in plot_compare(runs, out):
+        print(f)
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from .nodes.bag_player import replay
+
+    if args.rate < 0 or args.start_offset < 0:
+        raise BadInput("--rate and --start-offset must not be negative")
+    return replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop,
+                  wait_for_subscribers=args.wait_for_subscribers)
 
 
 def cmd_parameters(args) -> int:
@@ -97,53 +197,82 @@ def cmd_parameters(args) -> int:
     return 0
 
 
+def _scenario_options(p, overwrite: bool = True) -> None:
+    p.add_argument("--scenario", default=DEFAULT_SCENARIO,
+                   help=f"scenario name in config/ or a parameter file (default {DEFAULT_SCENARIO})")
+    p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    p.add_argument("-p", "--param", action="append", metavar="NAME:=VALUE",
+                   help="a parameter on top of the scenario, ROS syntax and YAML typing (repeatable)")
+    p.add_argument("--out", help="output directory (default: a new runs/<scenario>-<date>-<time>/)")
+    p.add_argument("--overwrite", action="store_true", help="replace the outputs of a run already in --out")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="adaptive-pendulum", description=__doc__)
+    p = argparse.ArgumentParser(prog="adaptive-pendulum", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("simulate", help="run a scenario offline (no ROS) and write DIR/metrics.json")
-    s.add_argument("--scenario", default=DEFAULT_SCENARIO, help=f"scenario name in config/ or a YAML file (default {DEFAULT_SCENARIO})")
-    s.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
-    s.add_argument("--out", help="output directory (default: runs/<scenario>)")
+    s = sub.add_parser("simulate", help="run a scenario offline (no ROS) and write DIR/metrics.json and DIR/bag")
+    _scenario_options(s)
     s.add_argument("--no-bag", action="store_true", help="do not write the run as a bag in DIR/bag")
     s.set_defaults(func=cmd_simulate)
     r = sub.add_parser("run", help="run a scenario through the distributed ROS 2 nodes and write DIR/metrics.json")
-    r.add_argument("--scenario", default=DEFAULT_SCENARIO, help=f"scenario name in config/ or a YAML file (default {DEFAULT_SCENARIO})")
-    r.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
-    r.add_argument("--out", help="output directory (default: runs/<scenario>)")
+    _scenario_options(r)
     r.add_argument("--no-record", action="store_true", help="do not start the MCAP recorder (no bag, no metrics)")
     r.add_argument("--composed", action="store_true", help="all nodes in one process on one executor")
     r.add_argument("--namespace", help="ROS namespace of this experiment (e.g. /exp2), for runs side by side")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_run)
     pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, claims table, figures")
-    pp.add_argument("--out", help="output directory (default: runs/paper)")
+    pp.add_argument("--out", help="output directory (default: a new runs/paper-<date>-<time>/)")
+    pp.add_argument("--overwrite", action="store_true", help="replace the outputs of a run already in --out")
     pp.add_argument("--offline", action="store_true", help="the offline core instead of the node graph (seconds, not minutes)")
     pp.add_argument("--composed", action="store_true", help="the node graph in one process (faster)")
     pp.add_argument("--duration", type=float, help="simulated seconds per scenario (default: 12)")
+    pp.add_argument("-p", "--param", action="append", metavar="NAME:=VALUE", help="a parameter for every scenario")
     pp.add_argument("--scenarios", nargs="+", help="a subset of the paper scenarios")
     pp.set_defaults(func=cmd_paper)
+    a = sub.add_parser("analyze", help="convergence table (metrics.json) of a bag's run")
+    a.add_argument("bag", help="bag directory (metadata.yaml + .mcap) or .mcap file")
+    a.add_argument("--json", action="store_true", help="print the metrics as JSON (simulate's metrics.json schema)")
+    a.add_argument("--salvage", action="store_true", help="read the complete chunks of a truncated .mcap")
+    a.set_defaults(func=cmd_analyze)
+    pl = sub.add_parser("plot", help="the paper's figures (PNG) of a bag's run")
+    pl.add_argument("bag")
+    pl.add_argument("--out", help="output directory (default: BAG/figures)")
+    pl.add_argument("--salvage", action="store_true", help="read the complete chunks of a truncated .mcap")
+    pl.set_defaults(func=cmd_plot)
+    c = sub.add_parser("compare", help="overlay several runs (e.g. the four laws) on one figure")
+    c.add_argument("bags", nargs="+", metavar="BAG")
+    c.add_argument("--out", help="output directory (default: ./figures)")
+    c.add_argument("--salvage", action="store_true", help="read the complete chunks of truncated .mcap files")
+    c.set_defaults(func=cmd_compare)
+    rp = sub.add_parser("replay", help="republish a bag's topics with their recorded timing (publishes /clock)")
+    rp.add_argument("bag")
+    rp.add_argument("--rate", type=float, default=1.0, help="speed factor; 0 = as fast as possible (default 1)")
+    rp.add_argument("--topics", nargs="+", help="only these topics (default: all)")
+    rp.add_argument("--start-offset", type=float, default=0.0, help="skip the first S simulated seconds")
+    rp.add_argument("--loop", action="store_true", help="start over at the end (until Ctrl-C)")
+    rp.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                    help="wait (10 s at most) until every topic has N subscribers before the first message")
+    rp.set_defaults(func=cmd_replay)
     t = sub.add_parser("parameters", help="print the nodes' parameters (or topics) as a markdown table")
     t.add_argument("--node", help="only this node's parameters")
     t.add_argument("--topics", action="store_true", help="the topic table instead")
     t.set_defaults(func=cmd_parameters)
-    try:  # analyze, plot, compare, replay (MCAP bags)
-        from .bag.commands import register
-    except ImportError:
-        pass
-    else:
-        register(sub)
     return p
 
 
 def main(argv=None) -> int:
-    from .core.scenario import ScenarioError
-
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
-    except (ScenarioError, ValueError, OSError) as exc:
+        code = args.func(args)
+        sys.stdout.flush()
+        return code
+    except BadInput as exc:
         print(f"adaptive-pendulum {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader went away (`analyze | head`): end quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
         print(f"adaptive-pendulum {args.command}: interrupted", file=sys.stderr)
         return 130

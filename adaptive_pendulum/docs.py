@@ -1,17 +1,9 @@
-"""Reference tables generated from the code (parameters.py, topics.py), printed by `adaptive-pendulum parameters`."""
+"""Reference tables generated from the code (core/parameters.py, wire/topics.py): `adaptive-pendulum parameters`."""
 
 from __future__ import annotations
 
-from .core.parameters import FF, PD, PLANT, SPECS, TRAJ, Spec
-from .topics import (ACCELERATION, CLOCK, DESIRED, ESTIMATES, FF_EFFORT, JOINT_STATES, PD_EFFORT, TYPES)
-
-#: node -> (publishes, subscribes)
-NODE_TOPICS = {
-    TRAJ: ((DESIRED,), (CLOCK,)),
-    PLANT: ((JOINT_STATES, ACCELERATION, CLOCK), (PD_EFFORT, FF_EFFORT)),
-    PD: ((PD_EFFORT,), (DESIRED, JOINT_STATES)),
-    FF: ((FF_EFFORT, ESTIMATES), (DESIRED, JOINT_STATES, ACCELERATION)),
-}
+from .core.parameters import SPECS, Spec
+from .wire.topics import DIAGNOSTICS, NODE_TOPICS, TYPES
 
 
 def _range(s: Spec) -> str:
@@ -44,5 +36,5 @@ def topic_table() -> str:
     rows = ["| node | publishes | subscribes |", "|---|---|---|"]
     for node, (pubs, subs) in NODE_TOPICS.items():
         fmt = lambda ts: "<br>".join(f"`{t}` ({TYPES[t].replace('/msg/', '/')})" for t in ts)  # noqa: E731
-        rows.append(f"| `{node}` | {fmt(pubs)} | {fmt(subs)} |")
+        rows.append(f"| `{node}` | {fmt(pubs + (DIAGNOSTICS,))} | {fmt(subs)} |")
     return "\n".join(rows)

@@ -7,6 +7,10 @@ def _pct(v) -> str:
     return "      -" if v is None else f"{100.0 * v:+7.2f}"
 
 
+def _f(v, fmt: str) -> str:
+    return "-" if v is None else format(v, fmt)
+
+
 def _s(v) -> str:
     return "  never" if v is None else f"{v:7.3f}"
 
@@ -19,14 +23,24 @@ def table(m: dict) -> str:
              f"samples {m.get('samples', '?')}"]
     if m.get("diverged_at_s") is not None:
         lines.append(f"DIVERGED at t = {m['diverged_at_s']:.4f} s")
+    if m.get("stopped_early"):
+        lines.append(f"STOPPED EARLY at t = {m['stopped_early']['at_s']:.4f} s: {m['stopped_early']['reason']}")
     lines += [head, "-" * len(head)]
     for group in ("parameters", "weights"):
         if group == "weights" and group in m:
             lines.append("weights (each against its own true value (37)):")
         for name, e in m.get(group, {}).items():
-            row = f"{name:<12}{e['true']:>9.4f}{e['final']:>11.5f}" + "".join(f"{_pct(e['rel_error'][t]):>12}" for t in times)
+            row = f"{name:<12}{e['true']:>9.4f}{_f(e['final'], '.5f'):>11}" + "".join(f"{_pct(e['rel_error'][t]):>12}" for t in times)
             lines.append(row + f"{_s(e['settle_2pct_s']):>9}{_s(e['settle_5pct_s']):>9}")
     lines.append("RMS tracking error (rad):")
     for w, r in m["tracking_rms"].items():
-        lines.append(f"  [{w}] s   E1 {r['E1']:.3e}   E2 {r['E2']:.3e}   |E| {r['norm']:.3e}")
+        lines.append(f"  [{w}] s   " + ("not covered by the run" if r is None else
+                                        f"E1 {r['E1']:.3e}   E2 {r['E2']:.3e}   |E| {r['norm']:.3e}"))
+    segs = m.get("segments") or []
+    if len(segs) > 1:
+        lines.append("segments:")
+        for s in segs:
+            end = ", ".join(f"{k} {_pct(v['rel_error_end']).strip()} %" for k, v in s["estimates"].items())
+            lines.append(f"  {s['start_s']:8.4f} - {s['end_s']:8.4f} s  {s['law']:<12} learning "
+                         f"{'on ' if s['learning_enabled'] else 'off'}  error at its end: {end}")
     return "\n".join(lines)

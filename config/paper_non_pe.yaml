@@ -1,4 +1,4 @@
-# Fig. 8: non-persistently exciting training (notes 16). Delta rule with per-input rates (Fig. 8 text):
+# Fig. 8: non-persistently exciting training (doc/paper-notes.md#16). Delta rule with per-input rates (Fig. 8 text):
 # eta = 1e-5 for ddth_id, 5e-5 for dth1d - dth2d, 1e-3 for th1d and th2d. Train on th1d = 1 - cos 2t,
 # th2d = sin 2t; freeze the weights at 5 s (PD stays on); switch to (47)/(48) at 2 pi s; run to 12 s.
 /**:

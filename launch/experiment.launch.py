@@ -1,47 +1,32 @@
 """One run of the graph of Fig. 1 / Fig. 2 on a ROS 2 install: the four nodes plus the MCAP recorder.
 
     ros2 launch adaptive_pendulum experiment.launch.py scenario:=paper_gas_compact [duration:=2.0]
-        [record:=true] [out:=runs/paper_gas_compact] [namespace:=exp1]
+        [record:=true] [out:=runs/try1] [overwrite:=false] [namespace:=exp1]
 
-`scenario` is a file name in share/adaptive_pendulum/config (without .yaml) or a path to a parameter file; every
-node gets it as --params-file, with use_sim_time true. The whole launch shuts down when pendulum_plant exits
-(after a 1 s drain for the recorder), or at once when another node fails. The bag goes to OUT/bag.
+`scenario` is a name in share/adaptive_pendulum/config (without .yaml) or a path to a parameter file, resolved
+and checked as `adaptive-pendulum run` does (core/scenario.py); every node gets it as --params-file, with
+use_sim_time true. The bag goes to OUT/bag (default OUT: a new runs/<scenario>-<date>-<time>/). The launch
+shuts down once the recorder has closed the bag (it waits for the plant's end and the last sample of every
+topic), or when the plant exits without recording, or at once when a node fails. Ctrl-C (SIGINT) or SIGTERM
+stops every node cleanly: the plant first reports where the run stopped, the recorder closes a complete bag.
 """
 
 from __future__ import annotations
 
 import os
+from datetime import datetime
 
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler, TimerAction
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.graph import CONTROLLERS, GRAPH, MCAP_RECORDER, PENDULUM_PLANT
 
 PACKAGE = "adaptive_pendulum"
-GRAPH = ("trajectory_generator", "pd_controller", "feedforward_controller", "pendulum_plant")
-RECORDER = "mcap_recorder"
-DRAIN_S = 1.0  # the recorder receives what is still in flight after the plant's last sample
-
-
-def scenario_file(name_or_path: str, duration: float | None) -> str:
-    """A scenario name in the package's share/config, or a path to a ROS 2 parameter file; checked like the nodes do."""
-    if name_or_path.endswith((".yaml", ".yml")) or os.sep in name_or_path:
-        path = os.path.abspath(name_or_path)
-        if not os.path.isfile(path):
-            raise RuntimeError(f"scenario file {path} does not exist")
-    else:
-        config = os.path.join(get_package_share_directory(PACKAGE), "config")
-        path = os.path.join(config, name_or_path + ".yaml")
-        if not os.path.isfile(path):
-            known = sorted(f[:-5] for f in os.listdir(config) if f.endswith(".yaml"))
-            raise RuntimeError(f"unknown scenario {name_or_path!r} (known: {', '.join(known)})")
-    Scenario.load(path, {"duration": duration} if duration is not None else {})  # one line naming the problem, before any process
-    return path
 
 
 def _shutdown_on_failure(event, context):
@@ -56,33 +41,34 @@ def _graph(context):
         duration = float(arg("duration")) if arg("duration") else None
     except ValueError:
         raise RuntimeError(f"duration:={arg('duration')} is not a number of seconds") from None
-    params = scenario_file(arg("scenario"), duration)
-    name = os.path.splitext(os.path.basename(params))[0]
+    sc = Scenario.load(arg("scenario"), {"duration": duration} if duration is not None else {})  # one line, no process
+    params = str(sc.path.resolve())
     record = arg("record") == "true"
-    out = arg("out") or os.path.join("runs", name)
+    out = arg("out") or os.path.join("runs", f"{sc.name}-{datetime.now():%Y%m%d-%H%M%S}")
     common = {"use_sim_time": True, **({"duration": duration} if duration is not None else {})}
     node = lambda exe, extra=None: Node(  # noqa: E731
         package=PACKAGE, executable=exe, name=exe, namespace=arg("namespace"), output="screen",
         parameters=[params, {**common, **(extra or {})}],
-        remappings=[("/clock", "clock")],  # the plant's clock stays inside the namespace (topics.CLOCK)
+        remappings=[("/clock", "clock")],  # the plant's clock stays inside the namespace (wire/topics.py CLOCK)
     )
     actions = []
+    waits = {"wait_for_nodes": [MCAP_RECORDER] if record else [""]}  # the plant and the controllers wait for it
+    recorder = None
     if record:
         bag = os.path.join(os.path.abspath(out), "bag")
-        if os.path.exists(bag):
-            raise RuntimeError(f"{bag} exists already: choose another out:= or remove it")
+        if os.path.exists(bag) and arg("overwrite") != "true":
+            raise RuntimeError(f"{bag} exists already: choose another out:= or give overwrite:=true")
         os.makedirs(os.path.dirname(bag), exist_ok=True)
-        actions.append(node(RECORDER, {"output": bag, "scenario": name}))
-    waits = {"wait_for_nodes": [RECORDER] if record else [""]}  # the plant and the controllers wait for the recorder
-    actions += [node(exe, waits if exe in ("pd_controller", "feedforward_controller") else None) for exe in GRAPH[:-1]]
-    plant = node(GRAPH[-1], waits)
-    actions.append(plant)
-    others = [a for a in actions if a is not plant]
+        recorder = node(MCAP_RECORDER, {"output": bag, "scenario": sc.name, "overwrite": arg("overwrite") == "true"})
+        actions.append(recorder)
+    actions += [node(exe, waits if exe in CONTROLLERS + (PENDULUM_PLANT,) else None) for exe in GRAPH]
+    plant = actions[-1]
+    last = recorder if record else plant  # its exit ends the launch
     actions += [
-        RegisterEventHandler(OnProcessExit(target_action=plant, on_exit=lambda event, _: [
-            TimerAction(period=DRAIN_S if record else 0.0, actions=[EmitEvent(event=Shutdown(
-                reason=f"pendulum_plant exited with code {event.returncode}"))])])),
-        *[RegisterEventHandler(OnProcessExit(target_action=a, on_exit=_shutdown_on_failure)) for a in others],
+        RegisterEventHandler(OnProcessExit(target_action=last, on_exit=lambda event, _: [EmitEvent(event=Shutdown(
+            reason=f"{event.action.name} exited with code {event.returncode}"))])),
+        *[RegisterEventHandler(OnProcessExit(target_action=a, on_exit=_shutdown_on_failure))
+          for a in actions if isinstance(a, Node) and a is not last],
     ]
     return actions
 
@@ -94,7 +80,10 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("duration", default_value="", description="simulated seconds (empty: the scenario's)"),
         DeclareLaunchArgument("record", default_value="true", choices=["true", "false"],
                               description="record every topic with mcap_recorder into OUT/bag"),
-        DeclareLaunchArgument("out", default_value="", description="output directory (default: runs/<scenario>)"),
+        DeclareLaunchArgument("out", default_value="",
+                              description="output directory (default: a new runs/<scenario>-<date>-<time>/)"),
+        DeclareLaunchArgument("overwrite", default_value="false", choices=["true", "false"],
+                              description="replace a bag already in OUT/bag"),
         DeclareLaunchArgument("namespace", default_value="", description="ROS namespace of the whole graph"),
         OpaqueFunction(function=_graph),
     ])

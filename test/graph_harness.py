@@ -52,7 +52,9 @@ class Watcher:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
 
-        from adaptive_pendulum.nodes.common import DATA_QOS
+        from adaptive_pendulum.wire import qos
+
+        DATA_QOS = qos.profile(qos.DATA)
 
         self.rclpy = rclpy
         self.context = rclpy.Context()

@@ -30,8 +30,12 @@ def test_graph_run_bag_has_every_message_and_analyses_like_simulate(ros_env, tmp
     sc = Scenario.load("paper_craig", {"duration": 0.3})
     n = 3001
     block, every = sc.node_values("trajectory_generator")["block_size"], sc.node_values("pendulum_plant")["clock_every"]
-    counts = {k: t.count for k, t in Bag(tmp_path / "run" / "bag", quiet=True).topics.items()}
-    assert {k: v for k, v in counts.items() if k != "/parameter_events"} == {
+    bag = Bag(tmp_path / "run" / "bag", quiet=True)
+    counts = {k: t.count for k, t in bag.topics.items()}
+    # the reports: progress about once a wall second, so their number varies; the end-of-run report is the last
+    ends = [r for r in bag.reports() if r.kind == "run" and r.values["state"] != "running"]
+    assert [(r.node, r.values["state"], r.values["completed"]) for r in ends] == [("pendulum_plant", "complete", n)]
+    assert {k: v for k, v in counts.items() if k not in ("/parameter_events", "/diagnostics")} == {
         "/joint_states": n, "/pd/effort": n, "/feedforward/effort": n, "/feedforward/estimates": n,
         "/joint_accelerations": n, "/desired": math.ceil(n / block), "/clock": math.ceil(n / every)}
     graph = metrics_from_bag(tmp_path / "run" / "bag")
@@ -88,7 +92,7 @@ def test_player_qos_never_overwrites_an_unacknowledged_sample():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
     from adaptive_pendulum.bag.writer import qos_entry
-    from adaptive_pendulum.nodes.bag_player import _qos
+    from adaptive_pendulum.nodes.bag_player import player_qos as _qos
 
     stream = _qos([qos_entry(history="keep_last", depth=1000)])
     assert (stream.reliability, stream.durability, stream.history) == (

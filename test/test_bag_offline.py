@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from adaptive_pendulum import cli
-from adaptive_pendulum import topics as T
+from adaptive_pendulum.wire import topics as T
 from adaptive_pendulum.bag import BagError
 from adaptive_pendulum.bag.analysis import metrics_from_bag
 from adaptive_pendulum.bag.reader import Bag
@@ -54,7 +54,8 @@ def test_bag_has_the_graph_topics_layouts_and_counts(sims):
     assert bag.types == want
     counts = {k: t.count for k, t in bag.topics.items()}
     assert counts == {"/desired": 3, "/joint_states": n, "/joint_accelerations": n, "/pd/effort": n,
-                      "/feedforward/effort": n, "/feedforward/estimates": n, "/clock": 251, "/parameter_events": 4}
+                      "/feedforward/effort": n, "/feedforward/estimates": n, "/clock": 251, "/parameter_events": 4,
+                      "/diagnostics": 3}  # the pd and feedforward configurations, the plant's end-of-run report
     params = bag.parameters()
     assert params["/feedforward_controller"]["learning_law"] == "gas_neural"
     assert params["/pendulum_plant"]["dt"] == 1e-4 and params["/trajectory_generator"]["trajectory.types"] == ["paper_pe"]
@@ -175,8 +176,8 @@ def test_bad_inputs_give_one_line_errors(sims, tmp_path, capsys):
     (bad / "metadata.yaml").write_text(yaml.safe_dump(meta))
     assert "metadata.yaml says" in _error(capsys, ["analyze", str(bad)])
     # a bag without the topics the analysis needs, and one without the nodes' parameters
-    from adaptive_pendulum.bag import cdr
     from adaptive_pendulum.bag.writer import BagWriter
+    from adaptive_pendulum.wire import cdr
 
     w = BagWriter(tmp_path / "clock_only")
     cid = w.add_topic("/clock", T.TYPES[T.CLOCK])

@@ -30,8 +30,24 @@ def publish(n: int, rate: float) -> None:
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from adaptive_pendulum import topics as T
-    from adaptive_pendulum.nodes.common import rows_message, stamp
+    from builtin_interfaces.msg import Time
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from adaptive_pendulum.wire import topics as T
+
+    def rows_message(labels, rows):
+        """A Float64MultiArray in the contract's layout: ("samples", n) x (labels, m), or (labels, m) for one row."""
+        rows = np.asarray(rows, dtype=float)
+        msg = Float64MultiArray(data=rows.ravel().tolist())
+        m = rows.shape[-1]
+        dims = [MultiArrayDimension(label=",".join(labels), size=m, stride=m)]
+        if rows.ndim == 2:
+            dims.insert(0, MultiArrayDimension(label="samples", size=rows.shape[0], stride=rows.size))
+        msg.layout.dim = dims
+        return msg
+
+    def stamp(k, period_ns):
+        return Time(sec=k * period_ns // 1_000_000_000, nanosec=k * period_ns % 1_000_000_000)
 
     rclpy.init()
     node = Node("pendulum_plant")
@@ -43,7 +59,8 @@ def publish(n: int, rate: float) -> None:
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     from std_msgs.msg import Float64MultiArray
     pubs = {name: node.create_publisher(JointState if "JointState" in typ else Clock if "Clock" in typ else Float64MultiArray,
-                                        name, latched if name == T.DESIRED else qos) for name, typ in T.TYPES.items()}
+                                        name, latched if name == T.DESIRED else qos) for name, typ in T.TYPES.items()
+            if name != T.DIAGNOSTICS}
     deadline = time.monotonic() + 20
     while pubs[T.JOINT_STATES].get_subscription_count() < 1 or pubs[T.DESIRED].get_subscription_count() < 1:
         rclpy.spin_once(node, timeout_sec=0.05)
@@ -103,6 +120,7 @@ def _recorder(env, out: Path, *extra: str) -> subprocess.Popen:
 
 
 def _publisher(env, n: int, rate: float = 0.0) -> subprocess.Popen:
+    env = {**env, "PYTHONPATH": str(HERE.parents[1])}  # this checkout's package, also where an older one is installed
     return subprocess.Popen([PY, str(HERE), str(n), str(rate)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 
@@ -155,9 +173,9 @@ def test_round_trip_every_published_message_is_in_the_bag(ros_env, tmp_path):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    from adaptive_pendulum import topics as T
-    from adaptive_pendulum.bag.analysis import _rows
     from adaptive_pendulum.bag.reader import Bag
+    from adaptive_pendulum.wire import codecs
+    from adaptive_pendulum.wire import topics as T
 
     out = tmp_path / "bag"
     rec = _recorder(ros_env, out)
@@ -180,13 +198,16 @@ def test_round_trip_every_published_message_is_in_the_bag(ros_env, tmp_path):
     # log times are the sample times
     js = bag.topics["/joint_states"]
     assert sorted(js.log_ns.tolist()) == [k * 100_000 for k in range(3000)]
-    rows, labels = _rows(bag.topics["/" + T.DESIRED])
-    assert labels == list(T.DESIRED_LABELS) and rows.shape == (3000, 7)
+    desired = bag.topics["/" + T.DESIRED]
+    (rows,) = codecs.decode_rows(codecs.Desired(1e-4), desired.sizes, desired.blob, desired.name)
+    assert ("t",) + rows.labels == T.DESIRED_LABELS and rows.values.shape == (3000, 6)
+    assert rows.k.tolist() == list(range(3000))
     # independent readers: rosbags (strict CDR) and mcap's own reader with the ros2 decoder
     counts, types = _rosbags_counts(out)
     assert {k: v for k, v in counts.items() if k in published} == published
     for name, typ in T.TYPES.items():
-        assert types["/" + name] == typ
+        if name != T.DIAGNOSTICS:  # the stand-in publishes no reports
+            assert types["/" + name] == typ
     assert types["/parameter_events"] == "rcl_interfaces/msg/ParameterEvent"
     with open(bag.file, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])

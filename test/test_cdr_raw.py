@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from adaptive_pendulum import topics as T
-from adaptive_pendulum.bag import cdr
+from adaptive_pendulum.wire import cdr, codecs
+from adaptive_pendulum.wire import topics as T
 
 
 def _strict(raw: bytes, type_name: str):
@@ -45,13 +45,15 @@ def test_multi_array_packer_and_clock_bytes_are_rclpys_serialization():
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
 
-    from adaptive_pendulum.nodes.common import row_packer, rows_message
+    from std_msgs.msg import MultiArrayDimension
 
     row = np.array([0.25, 1.5, -2.0, 0.8, 1e-9])
     labels = ("t", "I1", "I2", "b", "k")
-    raw = row_packer(labels)(row)  # cdr.multi_array_packer with rows_message's layout
+    raw = codecs.estimates(0.25, labels[1:]).encode(1, row[1:])  # the estimates codec: [t_k, estimates]
     assert np.array_equal(_strict(raw, T.TYPES[T.ESTIMATES]).data, row)
-    back, want = deserialize_message(raw, Float64MultiArray), rows_message(labels, row)
+    want = Float64MultiArray(data=row.tolist())
+    want.layout.dim = [MultiArrayDimension(label=",".join(labels), size=5, stride=5)]  # the documented layout
+    back = deserialize_message(raw, Float64MultiArray)
     assert back.layout == want.layout and np.array_equal(back.data, row)  # the layout the analysis reads
     assert cdr.multi_array_data(raw) == tuple(row)
     assert _strict(cdr.clock_bytes(3_000_200_000), T.TYPES[T.CLOCK]).clock.nanosec == 200_000
@@ -77,7 +79,7 @@ def test_sample_time_reader_follows_each_rows_layout_and_rejects_bad_times():
     js = cdr.joint_states(np.array([12_345_678_901]), T.JOINT_NAMES, position=np.zeros((1, 2)))[0].tobytes()
     assert stamp_of(js) == 12_345_678_901
     assert stamp_of(js[:8]) is None
-    assert cdr.sample_time_reader(cdr.PARAMETER_EVENT)(js) is None
+    assert cdr.sample_time_reader(T.PARAMETER_EVENT_TYPE)(js) is None
 
 
 

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from adaptive_pendulum.core.experiment import Experiment, learning_mask, sample_count
+from adaptive_pendulum.core.config import sample_count
+from adaptive_pendulum.core.experiment import Experiment
+from adaptive_pendulum.core.feedforward import learning_mask
 from adaptive_pendulum.core.scenario import Scenario
 
 I, B, K, MGL = 1.33, 1.0, 1.0, 9.81  # Table I, L = m = 1

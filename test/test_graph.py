@@ -74,7 +74,7 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
         for node, (pubs, subs) in NODE_TOPICS.items():
             got_pubs = {t for t, _ in w.node.get_publisher_names_and_types_by_node(node, "/")} - {"/rosout", "/parameter_events"}
             got_subs = {t for t, _ in w.node.get_subscriber_names_and_types_by_node(node, "/")} - {"/parameter_events", "/clock"}
-            assert got_pubs == {"/" + t for t in pubs}, (node, got_pubs)
+            assert got_pubs == {"/" + t for t in pubs} | {"/diagnostics"}, (node, got_pubs)  # every node reports
             assert got_subs == {"/" + t for t in subs} - {"/clock"}, (node, got_subs)
         # bad sets are rejected with a reason, nothing changes
         for values, word in [({"learning_law": "bogus"}, "learning_law"), ({"gas_compact.gamma": [2.0, -1.0, 4.0, 20.0]}, "gas_compact.gamma"),
@@ -179,7 +179,9 @@ def test_malformed_message_stops_the_node_with_one_error_line(ros_env):
     """A JointState without positions: the node reports it and exits 1 (no crash of the EventsExecutor)."""
     from sensor_msgs.msg import JointState
 
-    from adaptive_pendulum.nodes.common import DATA_QOS
+    from adaptive_pendulum.wire import qos
+
+    DATA_QOS = qos.profile(qos.DATA)
 
     w = Watcher(ros_env, 1e-4)
     p = start_node("pd_controller", resolve("paper_gas_compact"), ros_env)

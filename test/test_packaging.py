@@ -38,6 +38,7 @@ PROVIDED_BY = {
     "lz4": "mcap-ros2-support", "zstandard": "mcap-ros2-support",
     "rclpy": "rclpy", "builtin_interfaces": "builtin_interfaces", "rcl_interfaces": "rcl_interfaces",
     "rosgraph_msgs": "rosgraph_msgs", "std_msgs": "std_msgs", "sensor_msgs": "sensor_msgs",
+    "diagnostic_msgs": "diagnostic_msgs",
     "ament_index_python": "ament_index_python", "launch": "launch", "launch_ros": "launch_ros",
     "pytest": "python3-pytest", "psutil": "python3-psutil", "rosbags": "python3-rosbags-pip",
     "PIL": "python3-pil",
@@ -48,12 +49,11 @@ COPY_IGNORE = shutil.ignore_patterns(".venv", ".git", "build", "install", "log",
 
 
 def console_scripts() -> list[str]:
-    """The console scripts setup.py declares: its NODES table plus the CLI."""
-    tree = ast.parse((ROOT / "setup.py").read_text())
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "NODES" for t in node.targets):
-            return sorted(ast.literal_eval(node.value)) + [CLI]
-    raise AssertionError("setup.py has no NODES table")
+    """The console scripts setup.py installs: the node list of graph.py (which setup.py reads) plus the CLI."""
+    from adaptive_pendulum.graph import NODES
+
+    assert "graph.py" in (ROOT / "setup.py").read_text(), "setup.py no longer takes its node list from graph.py"
+    return sorted(NODES) + [CLI]
 
 
 def imported_modules(paths) -> set[str]:

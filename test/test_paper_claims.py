@@ -1,6 +1,6 @@
 """Section V and VI of the paper as tests: full 12 s runs of the five scenarios at dt = 0.1 ms (Table II gains).
 
-Each claim is the paper's (Figs. 5-8), read with the project's metrics (shared/paper/notes.md): the error of I1
+Each claim is the paper's (Figs. 5-8), read with the project's metrics (doc/paper-notes.md): the error of I1
 relative to its true value 1.33; "within a band by t" means it stays inside the band from t to the end.
 """
 

@@ -1,9 +1,11 @@
-"""MCAP bags in rosbag2's (Jazzy) format: writing (recorder, offline runs), reading, analysis, figures.
+"""MCAP bags in rosbag2's (Jazzy) format: writing (the recorder, offline runs), reading, analysis, figures.
 
-Everything here but the two nodes works without ROS: the message definitions and type hashes come from the
-installed .msg/.json files, CDR is encoded and decoded with numpy (our fixed layouts) or mcap_ros2.
+Nothing here imports ROS: message definitions and type hashes come from the installed .msg/.json files, CDR from
+wire/ (numpy for the graph's fixed layouts, mcap_ros2 for the rest).
 """
 
+from ..core.errors import BadInput
 
-class BagError(ValueError):
+
+class BagError(BadInput):
     """A bag that cannot be used; the message is one line naming the problem (the CLI exits 2)."""

@@ -1,8 +1,12 @@
 """A bag's run as arrays and its metrics.json dict (core/metrics.py `compute`), from the bag alone.
 
-The time grid is rebuilt as t_k = k dt from the stamps (k = stamp / dt_ns) and the recorded `dt`, so a bag
-of an offline run gives exactly simulate's numbers. The law, the pendulum, the period, the schedule and the
-learning stop come from the nodes' parameters recorded on /parameter_events.
+The time grid is t_k = k dt from the stamps and the recorded `dt`, so a bag of an offline run gives exactly
+simulate's numbers. The setup (pendulum, period, schedule) comes from the nodes' recorded parameters; what ran
+when (the segments: law, learning, gains) and how the run ended from the nodes' reports on diagnostics.
+
+Honest about the end: a bag that ends early is analysed up to its last complete sample (every per-sample topic
+present) and says where and why it ends; it is DIVERGED only where the plant reported the divergence.
+Samples missing in the middle are lost messages: an error, never filled in.
 """
 
 from __future__ import annotations
@@ -11,30 +15,34 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import topics as T
-from ..core import metrics
-from ..core.experiment import pendulum_from, sample_count
+from ..core import config, metrics
+from ..core.feedforward import learning_mask
 from ..core.parameters import FF, PLANT, TRAJ
-from . import BagError, cdr
+from ..core.pendulum import COMPACT_LABELS
+from ..wire import codecs, status
+from ..wire import topics as T
+from . import BagError
 from .params import node_key
 from .reader import Bag, Topic
 
 NEEDED = (T.JOINT_STATES, T.DESIRED, T.ESTIMATES)
+PER_SAMPLE = (T.JOINT_STATES, T.PD_EFFORT, T.FF_EFFORT, T.ESTIMATES, T.ACCELERATION)
+READ = PER_SAMPLE + (T.DESIRED, T.DIAGNOSTICS)
 
 
 @dataclass
 class RunData:
-    """What metrics and figures need, on the full grid t_k = k dt (NaN where the bag has no sample)."""
+    """What metrics and figures need, on t_k = k dt for the samples the bag holds completely (k = 0 .. end)."""
 
     path: str
     scenario: str
-    law: str
+    law: str  # the law that ran, or "a -> b" for a run that switched
     dt: float
-    duration: float
+    duration: float  # as planned
     t: np.ndarray
     desired: np.ndarray
     state: np.ndarray
-    estimates: np.ndarray
+    estimates: np.ndarray  # in `labels`: the run's own layout, or Pi-hat (37) when the layout changed
     labels: tuple[str, ...]
     parameters: dict[str, dict]
     pendulum: object
@@ -42,44 +50,28 @@ class RunData:
     starts: tuple[float, ...]
     diverged_at: float | None
     samples_recorded: int
+    segments: list[dict] = field(default_factory=list)  # compute()'s segment dicts
+    stopped_early: dict | None = None
+    events: dict = field(default_factory=dict)
     changes: list = field(default_factory=list)  # (log time ns, node, {name: value}) of sets during the run
     notes: list[str] = field(default_factory=list)
 
+    @property
+    def switches(self) -> list[tuple[float, str]]:
+        """(time, 'a -> b') of each change of law."""
+        return [(s["start_k"] * self.dt, f"{p['law']} -> {s['law']}") for p, s in zip(self.segments, self.segments[1:])
+                if p["law"] != s["law"]]
 
-def _groups(topic: Topic):
-    """Indices of the messages of each size (decoders need one layout)."""
-    for size in np.unique(topic.sizes):
-        idx = np.flatnonzero(topic.sizes == size)
-        ends = np.cumsum(topic.sizes)
-        starts = ends - topic.sizes
-        blob = b"".join(topic.blob[a:a + size] for a in starts[idx].tolist()) if idx.size < topic.count else topic.blob
-        yield idx, np.full(idx.size, size), blob
-
-
-def _rows(topic: Topic) -> tuple[np.ndarray, list[str]]:
-    """All rows of a Float64MultiArray topic whose last dimension is labelled with the row's element names."""
-    rows, labels = [], None
-    for _, sizes, blob in _groups(topic):
-        d = cdr.decode_multi_arrays(sizes, blob, topic.name)
-        if not d.labels:
-            raise BagError(f"{topic.name}: Float64MultiArray without a layout (expected labelled dimensions)")
-        names = d.labels[-1].split(",")
-        if labels is not None and names != labels:
-            raise BagError(f"{topic.name}: the element labels change within the bag ({labels} then {names})")
-        labels = names
-        if d.arrays["data"].shape[1] % len(names):
-            raise BagError(f"{topic.name}: {d.arrays['data'].shape[1]} elements are not rows of {len(names)}")
-        rows.append(d.arrays["data"].reshape(-1, len(names)))
-    return np.vstack(rows), labels
-
-
-def _index(t_or_ns: np.ndarray, dt: float, name: str, *, ns: bool) -> np.ndarray:
-    period = T.dt_ns(dt)
-    ticks = t_or_ns / period if ns else t_or_ns / dt
-    k = np.rint(ticks).astype(np.int64)
-    if np.any(np.abs(ticks - k) > 1e-3) or np.any(k < 0):
-        raise BagError(f"{name}: sample times are not on the grid k dt (dt = {dt:g} s)")
-    return k
+    @property
+    def marks(self) -> list[tuple[float, str]]:
+        """(time, what) of every segment boundary: a law switch, learning off or on, a gain change."""
+        out = []
+        for p, s in zip(self.segments, self.segments[1:]):
+            what = (f"{p['law']} -> {s['law']}" if p["law"] != s["law"] else
+                    f"learning {'on' if s['learning_enabled'] else 'off'}" if p["learning_enabled"] != s["learning_enabled"]
+                    else "gains")
+            out.append((s["start_k"] * self.dt, what))
+        return out
 
 
 def _need(values: dict | None, node: str, keys: tuple[str, ...], path) -> dict:
@@ -91,98 +83,186 @@ def _need(values: dict | None, node: str, keys: tuple[str, ...], path) -> dict:
     return values
 
 
+def _by_size(topic: Topic):
+    """(indices, sizes, blob) of the messages of each size (a decoder needs one layout)."""
+    ends = np.cumsum(topic.sizes)
+    starts = ends - topic.sizes
+    for size in np.unique(topic.sizes):
+        idx = np.flatnonzero(topic.sizes == size)
+        blob = topic.blob if idx.size == topic.count else b"".join(topic.blob[a:a + size] for a in starts[idx].tolist())
+        yield idx, np.full(idx.size, size), blob
+
+
+def _contiguous(k: np.ndarray, name: str, t: np.ndarray) -> int:
+    """The last sample of a per-sample topic whose samples run 0 .. last without a gap (-1 if none)."""
+    if k.size == 0:
+        return -1
+    uniq = np.unique(k)
+    if uniq.size != k.size:
+        raise BagError(f"{name}: {k.size - uniq.size} samples appear twice")
+    last = int(uniq[-1])
+    if last >= t.size:
+        raise BagError(f"{name}: samples beyond the recorded duration {t[-1]:g} s")
+    have = np.zeros(last + 1, bool)
+    have[uniq] = True
+    gaps = np.flatnonzero(~have)
+    if gaps.size:
+        raise BagError(f"{name}: {gaps.size} samples missing (first at t = {t[gaps[0]]:.6g} s): messages were lost")
+    return last
+
+
 def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
-    bag = Bag(path, list(NEEDED), salvage=salvage, quiet=quiet)
-    params = bag.parameters()
+    bag = Bag(path, list(READ), salvage=salvage, quiet=quiet)
+    params = bag.initial_parameters() or bag.parameters()
     plant = _need(params.get(node_key(params, PLANT) or ""), PLANT, ("dt", "duration", "pendulum.length", "pendulum.mass",
                                                                      "pendulum.inertia", "pendulum.gravity"), bag.path)
     ff = _need(params.get(node_key(params, FF) or ""), FF, ("learning_law",), bag.path)
     traj = params.get(node_key(params, TRAJ) or "") or plant
     dt, duration = float(plant["dt"]), float(plant["duration"])
-    n = sample_count(duration, dt)
-    names = {s: bag.find(s) for s in NEEDED}
-    for s, name in names.items():
-        if name is None:
-            raise BagError(f"{bag.path}: the bag has no {s} topic (needed: {', '.join(NEEDED)})")
-    js = bag.topic(names[T.JOINT_STATES], cdr.JOINT_STATE)
-    parts = [cdr.decode_joint_states(sizes, blob, js.name) for _, sizes, blob in _groups(js)]
-    stamps = np.concatenate([p.stamp_ns for p in parts])
-    pos = np.vstack([p.arrays["position"] for p in parts])
-    vel = np.vstack([p.arrays["velocity"] for p in parts])
-    if pos.shape[1] != 2 or vel.shape[1] != 2:
-        raise BagError(f"{js.name}: expected position and velocity of 2 joints, got {pos.shape[1]} and {vel.shape[1]}")
-    k = _index(stamps, dt, js.name, ns=True)
-    if np.unique(k).size != k.size:
-        raise BagError(f"{js.name}: {k.size - np.unique(k).size} samples appear twice")
-    if k.max() >= n:
-        raise BagError(f"{js.name}: samples beyond the recorded duration {duration:g} s")
+    n = config.sample_count(duration, dt)
     t = np.arange(n) * dt
+    names = {s: bag.find(s) for s in READ}
+    for s in NEEDED:
+        if names[s] is None:
+            raise BagError(f"{bag.path}: the bag has no {s} topic (needed: {', '.join(NEEDED)})")
+    js_codec = codecs.JointStates(dt)
+    js = bag.topic(names[T.JOINT_STATES], T.JOINT_STATE_TYPE)
+    ks, xs = zip(*(js_codec.decode_many(sizes, blob, js.name) for _, sizes, blob in _by_size(js)))
+    k_js, x_js = np.concatenate(ks), np.vstack(xs)
+    ends = {js.name: _contiguous(k_js, js.name, t)}
     state = np.full((n, 4), np.nan)
-    state[k, 0:2], state[k, 2:4] = pos, vel
-    des_rows, des_labels = _rows(bag.topic(names[T.DESIRED], cdr.MULTI_ARRAY))
-    if des_labels != list(T.DESIRED_LABELS):
-        raise BagError(f"{names[T.DESIRED]}: element labels {des_labels}, expected {list(T.DESIRED_LABELS)}")
+    state[k_js] = x_js
     desired = np.full((n, 6), np.nan)
-    kd = _index(des_rows[:, 0], dt, names[T.DESIRED], ns=False)
-    inside = kd < n
-    desired[kd[inside]] = des_rows[inside, 1:]
-    est_rows, est_labels = _rows(bag.topic(names[T.ESTIMATES], cdr.MULTI_ARRAY))
-    if not est_labels or est_labels[0] != "t":
-        raise BagError(f"{names[T.ESTIMATES]}: the first element must be t, labels are {est_labels}")
-    labels = tuple(est_labels[1:])
-    estimates = np.full((n, len(labels)), np.nan)
-    ke = _index(est_rows[:, 0], dt, names[T.ESTIMATES], ns=False)
-    estimates[ke[ke < n]] = est_rows[ke < n, 1:]
-    notes = []
-    last = int(k.max())
-    have = np.zeros(n, bool)
-    have[k] = True
-    gaps = np.flatnonzero(~have[:last + 1])
-    if gaps.size:
-        raise BagError(f"{js.name}: {gaps.size} samples missing (first at t = {t[gaps[0]]:.6g} s): messages were lost")
-    for name, arr in ((names[T.DESIRED], desired), (names[T.ESTIMATES], estimates)):
-        miss = np.flatnonzero(np.isnan(arr[:last + 1]).any(axis=1))
-        if miss.size:
-            if not bag.contents.complete:
-                last = min(last, int(miss[0]) - 1)
-            else:
-                raise BagError(f"{name}: {miss.size} samples missing (first at t = {t[miss[0]]:.6g} s): messages were lost")
+    des_codec = codecs.Desired(dt)
+    for _, data in bag.topic(names[T.DESIRED], T.MULTI_ARRAY_TYPE).messages():
+        k0, rows = des_codec.decode(data)
+        m = min(rows.shape[0], max(n - k0, 0))
+        desired[k0:k0 + m] = rows[:m]
+    est_topic = bag.topic(names[T.ESTIMATES], T.MULTI_ARRAY_TYPE)
+    groups = codecs.decode_rows(js_codec, est_topic.sizes, est_topic.blob, est_topic.name)
+    k_est = np.concatenate([g.k for g in groups])
+    ends[est_topic.name] = _contiguous(k_est, est_topic.name, t)
+    for s in (T.PD_EFFORT, T.FF_EFFORT, T.ACCELERATION):
+        if names[s] is not None and bag.topics[names[s]].count:
+            top = bag.topics[names[s]]
+            k = js_codec.k_of_stamps(top.log_ns, top.name)  # log time = the sample time (stamp or row time)
+            ends[top.name] = _contiguous(k, top.name, t)
+    covered = np.flatnonzero(np.isnan(desired[:, 0]))
+    ends[names[T.DESIRED]] = int(covered[0]) - 1 if covered.size else n - 1
+    last = min(ends.values())
+    if last < 0:
+        raise BagError(f"{bag.path}: no complete sample (every topic of sample 0): nothing to analyse")
+
+    reports = bag.reports()
+    final = next((r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL), None)
+    diverged = float(final.values["diverged_at_s"]) if final is not None and final.values.get("state") == status.DIVERGED else None
+    notes, stopped = [], None
+    if last < n - 1:
+        short = sorted(name for name, e in ends.items() if e == last)
+        where = f"ends at t = {t[last]:.3f} s of {duration:.3f} s: {', '.join(short)} {'stops' if len(short) == 1 else 'stop'}"
+        notes.append(where)
+        if diverged is None:
+            reason = final.values.get("reason") if final is not None and final.values.get("state") != status.COMPLETE else None
+            lacks = (bag.metadata or {}).get("custom_data", {}).get("lacks") if bag.metadata else None
+            stopped = {"at_s": round(float(t[last]), 9), "reason": reason or where + (f" (the recorder lacks {lacks})" if lacks else "")}
     if not bag.contents.complete:
-        notes.append(f"salvaged a truncated bag: samples up to t = {t[max(last, 0)]:.6g} s")
-        state[last + 1:] = np.nan
-        estimates[last + 1:] = np.nan
-    diverged = None if last >= n - 1 else float(t[min(last + 1, n - 1)])
-    return RunData(path=str(bag.path), scenario=bag.scenario or "unknown", law=str(ff["learning_law"]), dt=dt,
-                   duration=duration, t=t, desired=desired, state=state, estimates=estimates, labels=labels,
-                   parameters=params, pendulum=pendulum_from(plant),
+        notes.append(f"salvaged a truncated bag: samples up to t = {t[last]:.6g} s")
+
+    segments = _segments(reports, ff, groups, last, dt)
+    layouts = {tuple(s["labels"]) for s in segments}
+    if len(layouts) == 1:
+        labels = layouts.pop()
+        estimates = np.full((n, len(labels)), np.nan)
+        for g in groups:
+            estimates[g.k] = g.values
+    else:  # the layout changed: the whole run in Pi-hat through (37), each segment in its own layout
+        labels = COMPACT_LABELS
+        estimates = np.full((n, 4), np.nan)
+        pend = config.pendulum_from(plant)
+        for g in groups:
+            estimates[g.k] = metrics.as_compact(g.labels, g.values, pend)
+        for s in segments:
+            own = np.full((n, len(s["labels"])), np.nan)
+            for g in groups:
+                if g.labels == tuple(s["labels"]):
+                    own[g.k] = g.values
+            s["estimates"] = own[s["start_k"]:s["end_k"] + 1]
+    laws = [s["law"] for s in segments]
+    law = " -> ".join(x for i, x in enumerate(laws) if i == 0 or laws[i - 1] != x)
+    events = _events(final, reports, bag)
+    sl = slice(0, last + 1)
+    return RunData(path=str(bag.path), scenario=bag.scenario or "unknown", law=law, dt=dt, duration=duration,
+                   t=t[sl], desired=desired[sl], state=state[sl], estimates=estimates[sl], labels=tuple(labels),
+                   parameters=params, pendulum=config.pendulum_from(plant),
                    learning_stop_time=float(ff.get("learning_stop_time", -1.0)),
                    starts=tuple(float(s) for s in traj.get("trajectory.starts", [0.0])), diverged_at=diverged,
-                   samples_recorded=last + 1, changes=bag.parameter_changes(), notes=notes)
+                   samples_recorded=last + 1, segments=segments, stopped_early=stopped, events=events,
+                   changes=bag.parameter_changes(), notes=notes)
+
+
+def _segments(reports, ff: dict, groups, last: int, dt: float) -> list[dict]:
+    """The segments from the feedforward's configuration reports (or, in a bag without them, from its parameters)."""
+    conf = [r.values for r in reports if r.kind == status.CONFIGURATION and "law" in r.values and r.values["sample"] <= last]
+    if not conf:
+        labels = groups[0].labels
+        learn = learning_mask(last + 1, dt, ff.get("learning_enabled", True), ff.get("learning_stop_time", -1.0))
+        cuts = [0] + (np.flatnonzero(np.diff(learn.astype(np.int8))) + 1).tolist()
+        conf = [{"sample": a, "law": ff["learning_law"], "learning": bool(learn[a]), "gains": {}, "labels": list(labels)}
+                for a in cuts]
+    conf = sorted({c["sample"]: c for c in conf}.values(), key=lambda c: c["sample"])  # one per sample, the latest
+    segs = []
+    for c, nxt in zip(conf, conf[1:] + [None]):
+        segs.append({"law": c["law"], "start_k": int(c["sample"]), "end_k": last if nxt is None else int(nxt["sample"]) - 1,
+                     "learning_enabled": bool(c["learning"]), "gains": c.get("gains", {}), "labels": list(c["labels"])})
+    return segs
+
+
+def _events(final, reports, bag) -> dict:
+    """The abnormal events of a run: held torques, refused parameter sets, what the recorder lacked."""
+    out = {}
+    if final is not None and final.values.get("held"):
+        out["held"] = {"samples": final.values["held"], "first_s": final.values.get("held_first_s", {})}
+    refused = [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), **{k: r.values.get(k) for k in ("name", "reason")}}
+               for r in reports if r.kind == status.PARAMETERS and r.level >= status.WARN]
+    if refused:
+        out["refused_parameters"] = refused
+    lacks = ((bag.metadata or {}).get("custom_data") or {}).get("lacks")
+    if lacks:
+        out["recorder_lacks"] = lacks
+    if final is not None and final.values.get("state") in (status.STOPPED, status.FAILED):
+        out["stopped"] = {"state": final.values["state"], "reason": final.values.get("reason", "")}
+    return out
 
 
 def setup_lines(r: RunData) -> list[str]:
-    """How the run was made, from its recorded parameters: law and gains, period, pendulum, trajectory, changes."""
+    """How the run was made, from its recorded parameters and reports: segments with law and gains, period,
+    pendulum, trajectory, parameter changes, events."""
     p = r.parameters
     ff = p.get(node_key(p, FF) or "", {})
     plant = p.get(node_key(p, PLANT) or "", {})
     traj = p.get(node_key(p, TRAJ) or "", plant)
-    law = ff.get("learning_law", r.law)
-    gains = {k: v for k, v in ff.items() if k.startswith(law + ".")}
-    lines = [f"law {law}: " + ", ".join(f"{k} = {v}" for k, v in gains.items())
-             + f"; kp = {ff.get('kp')}, kd = {ff.get('kd')}, psi = {ff.get('psi')}, initial {ff.get('initial_estimates')}"
-             + (f", learning stops at {ff.get('learning_stop_time'):g} s" if ff.get("learning_stop_time", -1) >= 0 else ""),
-             f"dt {plant.get('dt')} s, duration {plant.get('duration')} s, integrator {plant.get('integrator')}",
-             "pendulum: " + ", ".join(f"{k.split('.', 1)[1]} = {v}" for k, v in plant.items() if k.startswith("pendulum.")),
-             f"trajectory {traj.get('trajectory.types')} from {traj.get('trajectory.starts')} s"]
+    lines = []
+    for s in r.segments:
+        gains = ", ".join(f"{k} = {v}" for k, v in s["gains"].items())
+        lines.append(f"{s['start_k'] * r.dt:8.4f} - {s['end_k'] * r.dt:8.4f} s: law {s['law']}, learning "
+                     f"{'on' if s['learning_enabled'] else 'off'}" + (f"; {gains}" if gains else ""))
+    lines += [f"initial estimates {ff.get('initial_estimates')}"
+              + (f", learning stops at {ff.get('learning_stop_time'):g} s" if ff.get("learning_stop_time", -1) >= 0 else ""),
+              f"dt {plant.get('dt')} s, duration {plant.get('duration')} s, integrator {plant.get('integrator')}",
+              "pendulum: " + ", ".join(f"{k.split('.', 1)[1]} = {v}" for k, v in plant.items() if k.startswith("pendulum.")),
+              f"trajectory {traj.get('trajectory.types')} from {traj.get('trajectory.starts')} s"]
     for log, node, changed in r.changes:
         lines.append(f"at t = {log * 1e-9:.4f} s {node} set " + ", ".join(f"{k} = {v}" for k, v in changed.items()))
+    for key, value in r.events.items():
+        lines.append(f"event {key}: {value}")
     return lines
 
 
 def metrics_of(r: RunData) -> dict:
     return metrics.compute(scenario=r.scenario, law=r.law, dt=r.dt, duration=r.duration, labels=r.labels, t=r.t,
                            desired=r.desired, state=r.state, estimates=r.estimates, pendulum=r.pendulum,
-                           learning_stop_time=r.learning_stop_time, starts=r.starts, diverged_at=r.diverged_at)
+                           learning_stop_time=r.learning_stop_time, starts=r.starts, diverged_at=r.diverged_at,
+                           segments=r.segments, stopped_early=r.stopped_early, events=r.events or None)
 
 
 def metrics_from_bag(path, *, salvage: bool = False, quiet: bool = True) -> dict:

@@ -1,9 +1,10 @@
-"""An offline `Run` (core/experiment.py) as the bag the graph would record (topics.py contract), without ROS.
+"""An offline `Run` (core/experiment.py) as the bag the graph would record (wire/topics.py contract), without ROS.
 
-Per sample k (stamp k dt_ns): joint_states (position, velocity; effort = u_{k-1}, 0 at k = 0), pd/effort
-(u_PD (8)), feedforward/effort (u - u_PD), feedforward/estimates [t_k, estimates], joint_accelerations
-[t_k, (27) under u_k], /clock every `clock_every` samples, desired blocks of `block` rows; and per node
-one ParameterEvent with the parameters the scenario gives it (log time 0), as the nodes announce them.
+Per sample k: joint_states (position, velocity; effort = u_{k-1}, 0 at k = 0), pd/effort (u_PD), feedforward/
+effort (u - u_PD), feedforward/estimates, joint_accelerations, /clock every `clock_every` samples, desired blocks
+of `block_size` rows; per node one ParameterEvent with the parameters the scenario gives it (log time 0), as the
+nodes announce them; and on diagnostics what the nodes report: each configuration segment and the plant's
+end-of-run report. Every value comes from the run's own logs, encoded by the topics' codecs.
 """
 
 from __future__ import annotations
@@ -12,34 +13,40 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import topics as T
 from ..core.parameters import FF, PD, PLANT, TRAJ
-from . import cdr
+from ..graph import GRAPH
+from ..wire import cdr, codecs, qos, status
+from ..wire import topics as T
 from .params import parameter_event
 from .writer import BagWriter, qos_entry
 
-NODES = (TRAJ, PLANT, PD, FF)
-# What the graph's publishers offer (nodes/common.py): RELIABLE KEEP_ALL data; desired blocks latched for late joiners.
-DATA_QOS = qos_entry(history="keep_all", depth=1000)
-
 
 def _offered(name: str, lookahead_blocks: int) -> list[dict]:
-    if name == T.DESIRED:
-        return [qos_entry(history="keep_last", depth=4 * lookahead_blocks + 4, durability="transient_local")]
-    if name == "/parameter_events":
-        return [qos_entry(history="keep_last", depth=1000)]
-    return [DATA_QOS]
+    q = qos.offered(name, lookahead_blocks)
+    return [qos_entry(history=q["history"], depth=q["depth"], reliability=q["reliability"], durability=q["durability"])]
 
 
-def _pd(kp, kd, desired, state) -> np.ndarray:
-    """(8) for every sample at once (the same arithmetic as core.pd.pd_output)."""
-    return kp * (desired[:, 0:2] - state[:, 0:2]) + kd * (desired[:, 2:4] - state[:, 2:4])
-
-
-def _acceleration(plant, state, u) -> np.ndarray:
-    """(27) for every sample (core.plant.acceleration, vectorised)."""
-    f = u - state[:, 2:4] @ plant.dmat.T - state[:, 0:2] @ plant.kmat.T
-    return f * plant.minv
+def _reports(run, n: int, period: int, clock_every: int) -> list[tuple[int, list[status.Report]]]:
+    """(stamp, reports) as the nodes would have published them."""
+    ex = run.experiment
+    out = [(0, [status.Report(PD, status.CONFIGURATION, values={"sample": 0, "kp": ex.kp.tolist(), "kd": ex.kd.tolist()})])]
+    for seg in ex.segments():
+        if seg.start_k < n:
+            out.append((seg.start_k * period, [status.Report(FF, status.CONFIGURATION, values={
+                "sample": seg.start_k, "law": seg.law, "learning": seg.learning, "gains": seg.gains,
+                "labels": list(ex.law.labels)})]))
+    diverged = run.diverged_at is not None
+    last = n - 1
+    values = {"state": status.DIVERGED if diverged else status.COMPLETE, "sample": n, "t": round(n * ex.dt, 9),
+              "samples": ex.n_samples, "completed": n, "dt": ex.dt, "held": {}, "held_first_s": {}, "reason":
+              f"diverged at t = {run.diverged_at:.4f} s" if diverged else "", "source": "offline",
+              "last": {T.JOINT_STATES: last, T.ACCELERATION: last, T.CLOCK: (last // clock_every) * clock_every,
+                       T.PD_EFFORT: last, T.FF_EFFORT: last, T.ESTIMATES: last}}
+    if diverged:
+        values["diverged_at_s"] = run.diverged_at
+    out.append((last * period, [status.Report(PLANT, status.RUN, status.ERROR if diverged else status.OK,
+                                              values["reason"] or "run complete", values)]))
+    return out
 
 
 def write_run(run, scenario, directory: str | Path, *, namespace: str = "", progress=None) -> dict:
@@ -50,55 +57,37 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
     ex = run.experiment
     traj, plant = scenario.node_values(TRAJ), scenario.node_values(PLANT)
     block, clock_every, lookahead = traj["block_size"], plant["clock_every"], traj["lookahead_blocks"]
-    period = T.dt_ns(ex.dt)
-    ok = np.isfinite(run.state).all(axis=1) & np.isfinite(run.torque).all(axis=1)
-    n = int(np.argmin(ok)) if not ok.all() else ok.size  # samples before divergence
+    n = run.samples  # samples before a divergence
     k = np.arange(n, dtype=np.int64)
-    stamps = k * period
-    t = run.t[:n]
     x, u, d, est = run.state[:n], run.torque[:n], run.desired[:n], run.estimates[:n]
+    upd, acc = run.pd_torque[:n], run.acceleration[:n]
     ns = namespace.rstrip("/") + "/"
     w = BagWriter(directory, library="adaptive_pendulum offline", custom_data={"scenario": ex.scenario, "source": "offline"})
-    topic = {name: w.add_topic(ns + name, typ, _offered(name, lookahead)) for name, typ in T.TYPES.items() if name != T.CLOCK}
-    topic[T.CLOCK] = w.add_topic("/clock", T.TYPES[T.CLOCK], _offered(T.CLOCK, lookahead))
-    events = w.add_topic("/parameter_events", cdr.PARAMETER_EVENT, _offered("/parameter_events", lookahead))
-    for node in NODES:
-        w.write(events, 0, cdr.encode(cdr.PARAMETER_EVENT, parameter_event(ns + node, scenario.node_values(node), new=True)))
-    names = list(T.JOINT_NAMES)
+    topic = {name: w.add_topic(("/" if name in (T.CLOCK, T.DIAGNOSTICS) and not namespace else ns) + name
+                               if name != T.CLOCK else "/clock", typ, _offered(name, lookahead))
+             for name, typ in T.TYPES.items()}
+    events = w.add_topic(T.PARAMETER_EVENTS, T.PARAMETER_EVENT_TYPE, _offered(T.PARAMETER_EVENTS, lookahead))
+    for node in GRAPH:
+        w.write(events, 0, cdr.encode(T.PARAMETER_EVENT_TYPE, parameter_event(ns + node, scenario.node_values(node), new=True)))
     held = np.vstack([np.zeros((1, 2)), u[:-1]]) if n else np.zeros((0, 2))
-    upd = _pd(ex.kp, ex.kd, d, x)
+    effort = codecs.Effort(ex.dt)
+    clock = codecs.Clock(ex.dt)
     parts = [
-        (T.DESIRED, None),
-        (T.JOINT_STATES, lambda: cdr.joint_states(stamps, names, position=x[:, 0:2], velocity=x[:, 2:4], effort=held)),
-        (T.PD_EFFORT, lambda: cdr.joint_states(stamps, names, effort=upd)),
-        (T.FF_EFFORT, lambda: cdr.joint_states(stamps, names, effort=u - upd)),
-        (T.ESTIMATES, lambda: cdr.multi_arrays(np.column_stack([t, est]), [(",".join(("t",) + tuple(ex.law.labels)),
-                                                                          est.shape[1] + 1, est.shape[1] + 1)])),
-        (T.ACCELERATION, lambda: cdr.multi_arrays(np.column_stack([t, _acceleration(ex.plant, x, u)]),
-                                                  [(",".join(T.ACCELERATION_LABELS), 3, 3)])),
-        (T.CLOCK, lambda: cdr.clocks(stamps[::clock_every])),
+        (T.JOINT_STATES, lambda: codecs.JointStates(ex.dt).encode_many(k, x, held)),
+        (T.PD_EFFORT, lambda: effort.encode_many(k, upd)),
+        (T.FF_EFFORT, lambda: effort.encode_many(k, u - upd)),
+        (T.ESTIMATES, lambda: codecs.estimates(ex.dt, ex.law.labels).encode_many(k, est)),
+        (T.ACCELERATION, lambda: codecs.accelerations(ex.dt).encode_many(k, acc)),
+        (T.CLOCK, lambda: clock.encode_many(k[::clock_every])),
     ]
+    period = effort.period_ns
+    for i, (blocks_k, data) in enumerate(codecs.Desired(ex.dt).encode_many(k, d, block)):
+        w.write(topic[T.DESIRED], blocks_k * period, data)
     for i, (name, make) in enumerate(parts):
         if progress:
             progress(i, len(parts), name)
-        if name == T.DESIRED:
-            _write_desired(w, topic[name], t, d, block)
-        elif n:
-            sel = stamps[::clock_every] if name == T.CLOCK else stamps
-            w.write_many(topic[name], sel, make())
+        if n:
+            w.write_many(topic[name], (k[::clock_every] if name == T.CLOCK else k) * period, make())
+    for stamp, reports in _reports(run, n, period, clock_every):
+        w.write(topic[T.DIAGNOSTICS], stamp, status.encode(reports, stamp))
     return w.close()
-
-
-def _write_desired(w: BagWriter, cid: int, t: np.ndarray, d: np.ndarray, block: int) -> None:
-    """Blocks of `block` rows [t, th1d .. ddth2d] (the last one shorter), log time = the first row's t."""
-    label = ",".join(T.DESIRED_LABELS)
-    rows = np.column_stack([t, d])
-    full = (rows.shape[0] // block) * block
-    if full:
-        data = rows[:full].reshape(-1, block * 7)
-        w.write_many(cid, np.round(data[:, 0] * 1e9).astype(np.int64),
-                     cdr.multi_arrays(data, [("samples", block, block * 7), (label, 7, 7)]))
-    if full < rows.shape[0]:
-        rest = rows[full:]
-        msg = cdr.multi_arrays(rest.reshape(1, -1), [("samples", rest.shape[0], rest.size), (label, 7, 7)])
-        w.write(cid, int(round(rest[0, 0] * 1e9)), msg[0].tobytes())

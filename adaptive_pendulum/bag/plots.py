@@ -40,11 +40,27 @@ def is_fig8(run) -> bool:
     return run.scenario == "paper_non_pe" or (bool(types) and types[0] == "non_pe")
 
 
-def _marks(ax, run) -> None:
-    """Dotted verticals at the learning freeze and at each trajectory switch."""
+def _marks(ax, run, label: bool = False) -> None:
+    """Dotted verticals at the learning freeze and each trajectory switch; dashed, named, at each segment boundary
+    (a law switch, learning off or on, a gain change)."""
     for x in [run.learning_stop_time] + list(run.starts[1:]):
         if 0 < x < run.duration:
             ax.axvline(x, color="0.5", lw=0.8, ls=":")
+    for x, what in getattr(run, "marks", []):
+        if 0 < x < run.duration and not any(abs(x - y) < 1e-9 for y in [run.learning_stop_time]):
+            ax.axvline(x, color="tab:red", lw=0.9, ls="--")
+            if label:
+                ax.annotate(what, (x, 1.0), xycoords=("data", "axes fraction"), rotation=90, va="top", ha="right",
+                            fontsize=7, color="tab:red")
+
+
+def title_of(run) -> str:
+    """What ran: the law's figure and name, or each law of a run that switched, with the switch times."""
+    if not run.switches:
+        return f"{FIGURE.get(run.law, run.law)}: {TITLE.get(run.law, run.law)}"
+    first = run.segments[0]["law"]
+    parts = [TITLE.get(first, first)] + [f"{TITLE.get(b.split(' -> ')[1], b)} from {x:.3f} s" for x, b in run.switches]
+    return "; ".join(parts)
 
 
 def _save(fig, path: Path) -> Path:
@@ -70,18 +86,22 @@ def _label(run) -> str:
     return f"{run.law} ({run.scenario})" if run.scenario not in ("unknown", f"paper_{run.law}") else run.law
 
 
+def _ends_early(ax, r) -> None:
+    if r.t.size and r.t[-1] < r.duration - 1e-9:
+        ax.axvline(r.t[-1], color="0.3", lw=0.8, ls="-.")
+
+
 def plot_run(run, out: Path) -> list[Path]:
     plt = _plt()
     out = Path(out)
     err = _errors(run)
-    name = FIGURE.get(run.law, run.law)
     files = []
     fig, ax = plt.subplots(figsize=(6.0, 3.6))
     ax.plot(run.t, err["I1"], color="black", lw=1.0)
     ax.axhline(0.0, color="0.3", lw=0.6)
-    _marks(ax, run)
-    ax.set(xlim=(0, run.duration), xlabel="Time (s)", ylabel="Inertia estimate error, fraction of true $I_1$",
-           title=f"{name}: {TITLE.get(run.law, run.law)}")
+    _marks(ax, run, label=True)
+    ax.set(xlim=(0, run.duration), xlabel="Time (s)", ylabel="Inertia estimate error, fraction of true $I_1$")
+    ax.set_title(title_of(run), fontsize=9 if run.switches else 10)
     files.append(_save(fig, out / "inertia_error.png"))
 
     fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.0), sharex=True)
@@ -97,7 +117,7 @@ def plot_run(run, out: Path) -> list[Path]:
         if len(series) > 1:
             ax.legend(fontsize=7, frameon=False, loc="upper right")
     _axes_labels(axes)
-    fig.suptitle(f"{TITLE.get(run.law, run.law)}: relative estimate errors")
+    fig.suptitle(f"{title_of(run)}: relative estimate errors", fontsize=10)
     fig.tight_layout()
     files.append(_save(fig, out / "parameter_errors.png"))
 
@@ -131,6 +151,8 @@ def plot_compare(runs: list, out: Path) -> list[Path]:
     for i, (r, e) in enumerate(zip(runs, errs)):
         color, ls = STYLES[i % len(STYLES)]
         ax.plot(r.t, e["I1"], color=color, ls=ls, lw=0.9, label=_label(r), zorder=len(runs) - i + 2)
+        _marks(ax, r)
+        _ends_early(ax, r)
     ax.axhline(0.0, color="0.3", lw=0.6)
     ax.set(xlim=(0, duration), xlabel="Time (s)", ylabel="Inertia estimate error, fraction of true $I_1$",
            title="Inertia estimate error $I_1$ (Figs. 5-7)")
@@ -141,6 +163,7 @@ def plot_compare(runs: list, out: Path) -> list[Path]:
         for i, (r, e) in enumerate(zip(runs, errs)):
             color, ls = STYLES[i % len(STYLES)]
             ax.plot(r.t, e[pname], color=color, ls=ls, lw=0.9, label=_label(r), zorder=len(runs) - i + 2)
+            _marks(ax, r)
         ax.axhline(0.0, color="0.3", lw=0.6)
         ax.set(title=_tex(pname), xlim=(0, duration))
     _axes_labels(axes)

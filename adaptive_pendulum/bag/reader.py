@@ -13,7 +13,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import BagError, cdr
+from ..wire import cdr
+from ..wire.topics import PARAMETER_EVENT_TYPE
+from . import BagError
 from .mcap_io import scan
 from .params import apply_event, python_value
 
@@ -176,6 +178,30 @@ class Bag:
             apply_event(state, event)
         return state
 
+    def initial_parameters(self) -> dict[str, dict]:
+        """{node: {parameter: value}} as each node started: its announcement (new_parameters) alone."""
+        state: dict[str, dict] = {}
+        for _, event in self._events():
+            if event.new_parameters:
+                apply_event(state, {"node": event.node, "new_parameters": event.new_parameters,
+                                    "changed_parameters": [], "deleted_parameters": []})
+        return state
+
+    def reports(self) -> list:
+        """Every report on a diagnostics topic (wire/status.py), in log-time order."""
+        from ..wire import status
+
+        out = []
+        for name, t in self.topics.items():
+            if name.rstrip("/").split("/")[-1] != "diagnostics":
+                continue
+            for log, data in sorted(t.messages(), key=lambda m: m[0]):
+                try:
+                    out += status.decode(data)
+                except Exception as exc:  # noqa: BLE001 - a corrupt report names itself
+                    raise BagError(f"{self.path}: unreadable DiagnosticArray on {name} at log time {log} ns ({exc})") from None
+        return sorted(out, key=lambda r: r.stamp_ns)
+
     def parameter_changes(self) -> list[tuple[int, str, dict]]:
         """(log time, node, {name: value}) of every set during the run (changed_parameters of the events)."""
         out = []
@@ -193,7 +219,7 @@ class Bag:
         for i in np.argsort(t.log_ns, kind="stable").tolist():
             log, data = msgs[i]
             try:
-                event = cdr.decode(cdr.PARAMETER_EVENT, data)
+                event = cdr.decode(PARAMETER_EVENT_TYPE, data)
             except Exception as exc:  # noqa: BLE001 - a corrupt event names itself
                 raise BagError(f"{self.path}: unreadable ParameterEvent at log time {log} ns ({exc})") from None
             yield log, event

@@ -14,13 +14,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..wire import qos as graph_qos
+from ..wire.definitions import definition, type_hash
 from . import BagError
-from .definitions import definition, type_hash
 from .mcap_io import McapWriter
 
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
-# What the graph's publishers offer (RELIABLE, volatile); offline bags and stand-ins describe themselves so.
-GRAPH_QOS = {"history": "keep_last", "depth": 1000, "reliability": "reliable", "durability": "volatile"}
 
 
 def qos_entry(history="keep_last", depth=10, reliability="reliable", durability="volatile", deadline=None,
@@ -65,7 +64,7 @@ class BagWriter:
             return self.topics[name][0]
         if type_name not in self._schemas:
             self._schemas[type_name] = self.mcap.register_schema(type_name, "ros2msg", definition(type_name).encode())
-        qos = [dict(q) for q in (offered_qos if offered_qos is not None else [qos_entry(**GRAPH_QOS)])]
+        qos = [dict(q) for q in (offered_qos if offered_qos is not None else [qos_entry(**graph_qos.offered(name))])]
         cid = self.mcap.register_channel(name, "cdr", self._schemas[type_name], {
             "offered_qos_profiles": _dump(qos).rstrip("\n") if qos else "", "topic_type_hash": type_hash(type_name)})
         self.topics[name] = (cid, type_name, qos)

@@ -7,18 +7,21 @@ and errors.
 
 from __future__ import annotations
 
+import array
 import math
 from dataclasses import dataclass
 
+from ..graph import BAG_PLAYER as PLAYER
+from ..graph import FEEDFORWARD_CONTROLLER as FF
+from ..graph import MCAP_RECORDER as RECORDER
+from ..graph import PD_CONTROLLER as PD
+from ..graph import PENDULUM_PLANT as PLANT
+from ..graph import TRAJECTORY_GENERATOR as TRAJ
 from .laws import LAWS
 from .plant import INTEGRATORS
 from .trajectory import TRAJECTORY_TYPES
 
-TRAJ = "trajectory_generator"
-PLANT = "pendulum_plant"
-PD = "pd_controller"
-FF = "feedforward_controller"
-REC = "mcap_recorder"
+__all__ = ["BY_NAME", "FF", "PD", "PLANT", "PLAYER", "RECORDER", "SPECS", "TRAJ", "Spec", "defaults", "specs_for"]
 
 
 @dataclass(frozen=True)
@@ -40,7 +43,7 @@ class Spec:
         return type(v)
 
     def check(self, value) -> str | None:
-        """None if `value` is acceptable, else a one-line reason."""
+        """None if `value` (coerced) is acceptable, else a one-line reason naming the parameter and the bound."""
         is_list = isinstance(self.default, list)
         if is_list != isinstance(value, (list, tuple)):
             return f"{self.name} must be {'an array' if is_list else 'a single value'}, got {value!r}"
@@ -81,7 +84,10 @@ class Spec:
         return None
 
     def coerce(self, value):
-        """YAML and the command line give ints for doubles: make them the declared type."""
+        """Values as ROS tools send them, in the declared type: the parameter service hands arrays over as
+        array.array, YAML and the command line give ints for doubles."""
+        if isinstance(value, array.array):
+            value = value.tolist()
         if self.kind is float:
             if isinstance(value, (list, tuple)):
                 return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
@@ -94,18 +100,18 @@ class Spec:
 
 _ALL_LAW = (TRAJ, PLANT, PD, FF)
 SPECS: tuple[Spec, ...] = (
-    Spec("dt", 1e-4, "Control period in s (Table II: 0.1 ms; notes 17)", _ALL_LAW, 1e-6, 0.1, read_only=True),
+    Spec("dt", 1e-4, "Control period in s (Table II: 0.1 ms; doc/paper-notes.md#17)", _ALL_LAW, 1e-6, 0.1, read_only=True),
     Spec("duration", 12.0, "Length of the run in simulated s", (TRAJ, PLANT), 0.0, 1e6, low_open=True, read_only=True),
     Spec("trajectory.types", ["paper_pe"], "Trajectory type of each segment: paper_pe = (47)/(48), non_pe = Fig. 8's training pair",
          (TRAJ, PLANT), choices=tuple(TRAJECTORY_TYPES), read_only=True),
     Spec("trajectory.starts", [0.0], "Start time in s of each segment (first 0.0, increasing)", (TRAJ, PLANT), 0.0, read_only=True),
     Spec("pendulum.length", 1.0, "L in m (Table I), known to the controllers", (PLANT, FF), 0.0, 100.0, low_open=True, read_only=True),
     Spec("pendulum.mass", 1.0, "m in kg (Table I), known to the controllers", (PLANT, FF), 0.0, 1e4, low_open=True, read_only=True),
-    Spec("pendulum.inertia", [1.33, 1.33], "True I1, I2 in kg m^2 (Table I); the GAS laws' M^-1 (notes 9)", (PLANT, FF), 0.0, 1e4,
+    Spec("pendulum.inertia", [1.33, 1.33], "True I1, I2 in kg m^2 (Table I); the GAS laws' M^-1 (doc/paper-notes.md#9)", (PLANT, FF), 0.0, 1e4,
          low_open=True, length=2, read_only=True),
     Spec("pendulum.damping", 1.0, "True coupling damping b (Table I)", (PLANT,), 0.0, 1e4, read_only=True),
     Spec("pendulum.stiffness", 1.0, "True coupling stiffness k (Table I)", (PLANT,), 0.0, 1e4, read_only=True),
-    Spec("pendulum.gravity", 9.81, "g in m/s^2 (notes 7), known to the controllers", (PLANT, FF), 0.0, 100.0, read_only=True),
+    Spec("pendulum.gravity", 9.81, "g in m/s^2 (doc/paper-notes.md#7), known to the controllers", (PLANT, FF), 0.0, 100.0, read_only=True),
     Spec("integrator", "exact", "Per-sample integration of the held input: exact (matrix exponential) or rk4 substeps",
          (PLANT,), choices=INTEGRATORS, read_only=True),
     Spec("rk4_substeps", 10, "RK4 substeps per control period (integrator rk4)", (PLANT,), 1, 100000, read_only=True),
@@ -113,20 +119,20 @@ SPECS: tuple[Spec, ...] = (
     Spec("step_timeout", 2.0, "Wall seconds the plant waits for a sample's contributions", (PLANT,), 0.0, 3600.0, low_open=True),
     Spec("on_timeout", "stop", "On a missing contribution: stop the run, or hold the last torque and count the miss",
          (PLANT,), choices=("stop", "hold")),
-    Spec("kp", [25.0, 25.0], "Proportional gains Kp of (8) (notes 8: omega_n = 5 rad/s); Craig's servo gains in (2)", (PD, FF), 0.0, 1e9, length=2),
+    Spec("kp", [25.0, 25.0], "Proportional gains Kp of (8) (doc/paper-notes.md#8: omega_n = 5 rad/s); Craig's servo gains in (2)", (PD, FF), 0.0, 1e9, length=2),
     Spec("kd", [10.0, 10.0], "Derivative gains Kd of (8) (critically damped); Craig's servo gains in (2)", (PD, FF), 0.0, 1e9, length=2),
     Spec("psi", [1.0, 1.0], "Filtered-error gains Psi of (6)/(43) (Table II)", (FF,), 0.0, 1e9, length=2),
     Spec("learning_law", "gas_compact", "craig (41), gas_compact (44), gas_neural (45), delta (46)", (FF,), choices=tuple(LAWS)),
     Spec("learning_enabled", True, "Adapt the estimates (false: frozen, the feedforward still acts)", (FF,)),
     Spec("learning_stop_time", -1.0, "Freeze learning from this simulated time on, in s (negative: never; Fig. 8: 5 s)", (FF,)),
-    Spec("initial_estimates", [1.0, 1.0, 0.8, 0.8], "Initial Pi-hat = [I1, I2, b, k] (notes 7); mapped by (37) for the 8-weight laws",
+    Spec("initial_estimates", [1.0, 1.0, 0.8, 0.8], "Initial Pi-hat = [I1, I2, b, k] (doc/paper-notes.md#7); mapped by (37) for the 8-weight laws",
          (FF,), length=4, read_only=True),
-    Spec("lump_inertia", False, "GAS laws: lump M^-1 into Gamma (paper) instead of using the true inertia (notes 9)", (FF,)),
+    Spec("lump_inertia", False, "GAS laws: lump M^-1 into Gamma (paper) instead of using the true inertia (doc/paper-notes.md#9)", (FF,)),
     Spec("craig.gamma", [1.0, 1.0, 2.0, 15.0], "Gamma = diag of (41) for [I1, I2, b, k] (Table II)", (FF,), 0.0, 1e9, length=4),
-    Spec("craig.inertia_min", 0.05, "Lower bound on Craig's I-hat, keeps M-hat invertible (notes 11)", (FF,), 0.0, 1e4, low_open=True),
+    Spec("craig.inertia_min", 0.05, "Lower bound on Craig's I-hat, keeps M-hat invertible (doc/paper-notes.md#11)", (FF,), 0.0, 1e4, low_open=True),
     Spec("gas_compact.gamma", [2.0, 2.0, 4.0, 20.0], "Gamma = diag of (44) for [I1, I2, b, k] (Table II)", (FF,), 0.0, 1e9, length=4),
     Spec("gas_neural.gamma", [1.0, 5.0, 100.0, 50.0, 1.0, 5.0, 50.0, 100.0],
-         "Gamma_1, Gamma_2 of (45) for [w11..w41, w12..w42] (Table II, notes 10)", (FF,), 0.0, 1e9, length=8),
+         "Gamma_1, Gamma_2 of (45) for [w11..w41, w12..w42] (Table II, doc/paper-notes.md#10)", (FF,), 0.0, 1e9, length=8),
     Spec("delta.eta", [0.1] * 8, "Per-sample learning rates eta of (46) for [w11..w41, w12..w42] (Table II; Fig. 8 per input)",
          (FF,), 0.0, 1e9, length=8),
 )
@@ -139,6 +145,34 @@ SPECS += (
     Spec("wait_for_nodes", [""], "Further nodes (e.g. mcap_recorder) that must subscribe before sample 0: the plant waits "
          "for them on joint_states and feedforward/estimates, a controller on every topic it publishes", (PLANT, PD, FF),
          read_only=True),
+)
+# The recorder and the player (no effect on the numbers).
+SPECS += (
+    Spec("output", "", "Bag directory to write (<dir>/metadata.yaml, <dir>/<dir>_0.mcap); empty: rosbag2_<date>-<time>",
+         (RECORDER,), read_only=True),
+    Spec("topics", [""], "Topics to record or play (relative names resolve in the node's namespace); empty: the recorder "
+         "takes every topic of the graph, /clock, /diagnostics and /parameter_events, the player every topic of the bag",
+         (RECORDER, PLAYER), read_only=True),
+    Spec("nodes", [""], "Nodes (in the recorder's namespace) whose parameters are stored at start; empty: the graph's",
+         (RECORDER,), read_only=True),
+    Spec("scenario", "", "Scenario name stored in the bag (custom_data)", (RECORDER,), read_only=True),
+    Spec("overwrite", False, "Replace a bag already in `output`", (RECORDER,), read_only=True),
+    Spec("chunk_size", 1 << 20, "Bytes per MCAP chunk (a chunk is written when full)", (RECORDER,), 1024, 1 << 30,
+         read_only=True),
+    Spec("flush_period", 1.0, "Write a partly filled chunk once it is this many wall s old", (RECORDER,), 0.01, 3600.0,
+         read_only=True),
+    Spec("drain_idle", 0.5, "On stop: close once nothing arrived for this many wall s (and every final sample is in)",
+         (RECORDER,), 0.0, 3600.0),
+    Spec("drain_max", 10.0, "On stop: close after at most this many wall s", (RECORDER,), 0.0, 3600.0),
+    Spec("stop_at_end", True, "Close the bag and exit once the plant reports the end of the run and the last sample of "
+         "every topic is in", (RECORDER,)),
+    Spec("bag", "", "Bag directory or .mcap file to play", (PLAYER,), read_only=True),
+    Spec("rate", 1.0, "Speed factor over the recorded (simulated) time; 0 = as fast as possible", (PLAYER,), 0.0, 1e6),
+    Spec("start_offset", 0.0, "Skip the first this many recorded seconds", (PLAYER,), 0.0, 1e9),
+    Spec("loop", False, "Start over at the end", (PLAYER,)),
+    Spec("clock", True, "Publish /clock from the log times when the bag's /clock is not played", (PLAYER,)),
+    Spec("wait_for_subscribers", 0, "Before the first message, wait until every topic has this many subscribers "
+         "(10 s at most)", (PLAYER,), 0, 1000),
 )
 BY_NAME: dict[str, Spec] = {s.name: s for s in SPECS}
 

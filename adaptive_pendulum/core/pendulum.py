@@ -14,7 +14,7 @@ WEIGHT_LABELS = ("w11", "w21", "w31", "w41", "w12", "w22", "w32", "w42")
 
 @dataclass(frozen=True)
 class Pendulum:
-    """Table I: L = 1 m, m = 1 kg, I1 = I2 = 1.33 kg m^2, b = 1, k = 1; g = 9.81 m/s^2 (notes 7)."""
+    """Table I: L = 1 m, m = 1 kg, I1 = I2 = 1.33 kg m^2, b = 1, k = 1; g = 9.81 m/s^2 (doc/paper-notes.md#7)."""
 
     length: float = 1.0
     mass: float = 1.0
@@ -84,7 +84,7 @@ def weights_to_compact(w: np.ndarray, length: float, mgl: float) -> np.ndarray:
 
 
 def weight_mappings(w: np.ndarray, length: float, mgl: float) -> dict[str, np.ndarray]:
-    """Each physical parameter read from each weight that carries it (notes: metrics), on a (..., 8) array."""
+    """Each physical parameter read from each weight that carries it (doc/paper-notes.md#metrics), on a (..., 8) array."""
     w = np.asarray(w, dtype=float)
     l2 = length**2
     return {

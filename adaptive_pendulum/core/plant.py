@@ -1,4 +1,4 @@
-"""Plant (27)-(29) under a zero-order hold (notes 14): x[k+1] = Ad x[k] + Bd u[k], x = [th1, th2, dth1, dth2].
+"""Plant (27)-(29) under a zero-order hold (doc/paper-notes.md#14): x[k+1] = Ad x[k] + Bd u[k], x = [th1, th2, dth1, dth2].
 
 Ad, Bd come from the matrix exponential (exact) or from RK4 substeps (the RK4 map of a linear system with a
 held input is itself linear); both integrators step through the same kernel, so they differ only in Ad, Bd.
@@ -11,6 +11,7 @@ from numba import njit
 from scipy.linalg import expm
 
 from .pendulum import Pendulum
+from .signals import DTH, TH
 
 INTEGRATORS = ("exact", "rk4")
 
@@ -28,7 +29,7 @@ def continuous_matrices(p: Pendulum) -> tuple[np.ndarray, np.ndarray]:
 
 
 def discretize(p: Pendulum, dt: float, integrator: str = "exact", substeps: int = 10) -> tuple[np.ndarray, np.ndarray]:
-    """(notes 14) ZOH discretisation over one control period: exact (expm) or `substeps` RK4 steps."""
+    """(doc/paper-notes.md#14) ZOH discretisation over one control period: exact (expm) or `substeps` RK4 steps."""
     a, b = continuous_matrices(p)
     if integrator == "exact":
         aug = np.zeros((6, 6))
@@ -53,7 +54,7 @@ def discretize(p: Pendulum, dt: float, integrator: str = "exact", substeps: int 
 
 @njit(cache=True)
 def step(ad: np.ndarray, bd: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
-    """(notes 14) one held-input sample: out = Ad x + Bd u (out may not alias x)."""
+    """(#14) one held-input sample: out = Ad x + Bd u (out may not alias x)."""
     for i in range(4):
         s = 0.0
         for j in range(4):
@@ -65,11 +66,11 @@ def step(ad: np.ndarray, bd: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.n
 
 @njit(cache=True)
 def acceleration(minv: np.ndarray, dmat: np.ndarray, kmat: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
-    """(27) measured acceleration at the start of the held sample: M^-1 (u - D dth - K th) (notes 11)."""
+    """(27) measured acceleration at the start of the held sample: M^-1 (u - D dth - K th) (doc/paper-notes.md#11)."""
     for i in range(2):
         f = u[i]
         for j in range(2):
-            f -= dmat[i, j] * x[2 + j] + kmat[i, j] * x[j]
+            f -= dmat[i, j] * x[DTH + j] + kmat[i, j] * x[TH + j]
         out[i] = minv[i] * f
 
 

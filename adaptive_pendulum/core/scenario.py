@@ -9,13 +9,43 @@ from pathlib import Path
 
 import yaml
 
+from ..graph import GRAPH
+from .errors import BadInput
 from .parameters import BY_NAME, SPECS
 
 PACKAGE = "adaptive_pendulum"
+#: What a scenario may set: the parameters of the graph's nodes.
+SCENARIO_PARAMETERS = {s.name: s for s in SPECS if set(s.nodes) & set(GRAPH)}
 
 
-class ScenarioError(ValueError):
+class ScenarioError(BadInput):
     """A scenario that cannot be used; the message is one line naming the problem."""
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """`NAME:=VALUE` as `ros2 run ... -p` takes it: the value typed by YAML (2 is an integer, [1.0, 2.0] a list)."""
+    name, sep, raw = text.partition(":=")
+    name = name.strip()
+    if not sep or not name:
+        raise ScenarioError(f"-p {text!r}: expected NAME:=VALUE (e.g. -p dt:=0.001)")
+    if name not in SCENARIO_PARAMETERS:
+        raise ScenarioError(f"-p {name}: unknown parameter (see `adaptive-pendulum parameters`)")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        raise ScenarioError(f"-p {name}:={raw}: the value is not valid YAML") from None
+    if value is None:
+        raise ScenarioError(f"-p {name}:={raw}: no value")
+    spec = BY_NAME[name]
+    reason = spec.check(spec.coerce(value))
+    if reason:
+        raise ScenarioError(f"-p {name}:={raw}: {reason}")
+    return name, spec.coerce(value)
+
+
+def parse_overrides(items) -> dict[str, object]:
+    """Every -p of a command line, later ones winning."""
+    return dict(parse_override(t) for t in items or [])
 
 
 def config_dirs() -> list[Path]:
@@ -90,7 +120,7 @@ class Scenario:
                 raise ScenarioError(f"{path}: section {section!r} has no ros__parameters mapping")
             values = _flatten(body["ros__parameters"])
             for key in values:
-                if key not in BY_NAME:
+                if key not in SCENARIO_PARAMETERS:
                     raise ScenarioError(f"{path}: unknown parameter {key!r} in section {section!r}")
             sc.sections.append((str(section), values))
         sc.validate()
@@ -110,7 +140,7 @@ class Scenario:
         where = str(self.path) if self.path else self.name
         for section, body in self.sections + [("override", self.overrides)]:
             for key, value in body.items():
-                spec = BY_NAME.get(key)
+                spec = SCENARIO_PARAMETERS.get(key)
                 if spec is None:
                     raise ScenarioError(f"{where}: unknown parameter {key!r}")
                 reason = spec.check(spec.coerce(value))

@@ -13,6 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from . import metrics
+from .errors import BadInput
 from .experiment import Experiment
 
 DEFAULT_MEMORY_MB = 256.0
@@ -26,12 +27,12 @@ def batch_inputs(experiment: Experiment, gains=None, initial_estimates=None) -> 
     Give either or both (then of equal length); what is omitted is the experiment's own.
     """
     if gains is None and initial_estimates is None:
-        raise ValueError("sweep needs gains or initial_estimates (a list with one entry per run)")
+        raise BadInput("sweep needs gains or initial_estimates (a list with one entry per run)")
     n = len(gains) if gains is not None else len(initial_estimates)
     if gains is not None and initial_estimates is not None and len(initial_estimates) != n:
-        raise ValueError(f"sweep got {len(gains)} gain sets but {len(initial_estimates)} initial estimates")
+        raise BadInput(f"sweep got {len(gains)} gain sets but {len(initial_estimates)} initial estimates")
     if n == 0:
-        raise ValueError("sweep got no runs")
+        raise BadInput("sweep got no runs")
     law = copy.deepcopy(experiment.law)
     own_gains = law.gains.copy()
     own_estimates = experiment.law.estimates.copy()
@@ -50,7 +51,7 @@ def batch_inputs(experiment: Experiment, gains=None, initial_estimates=None) -> 
 
 def chunk_size(experiment: Experiment, memory_mb: float = DEFAULT_MEMORY_MB) -> int:
     """Runs per run_batch call so that the chunk's logs fit in memory_mb (at least one run)."""
-    per_run = experiment.n_samples * (experiment.law.estimates.size + 6) * 8
+    per_run = experiment.n_samples * (experiment.law.estimates.size + 10) * 8  # est, x, u, u_PD, acc
     return max(1, int(memory_mb * 2**20 // per_run))
 
 
@@ -63,6 +64,9 @@ def sweep(experiment: Experiment, gains: Sequence | None = None, initial_estimat
     for a in range(0, est.shape[0], chunk):
         for i, run in enumerate(experiment.run_batch(est[a:a + chunk], ctx[a:a + chunk]), start=a):
             m = metrics.of_run(run)
+            if gains is not None:  # the segments name the gains this run had, not the experiment's own
+                for seg in m["segments"]:
+                    seg["gains"][experiment.law.gain_parameter] = [float(v) for v in gains[i]]
             m["sweep"] = {"gains": None if gains is None else [float(v) for v in gains[i]],
                           "initial_estimates": None if initial_estimates is None else [float(v) for v in initial_estimates[i]]}
             out.append(m)

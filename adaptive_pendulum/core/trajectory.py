@@ -2,7 +2,7 @@
 
 Every trajectory type is a constant plus a sum of sinusoids per joint, th_id(t) = c_i + sum a sin(w t + phi),
 so its derivatives are analytic and its spectral lines (what persistent excitation (50) counts) are data.
-A schedule is a list of (type, start time) segments: Fig. 8's switch at 2 pi s is data, not code (notes 16).
+A schedule is a list of (type, start time) segments: Fig. 8's switch at 2 pi s is data, not code (doc/paper-notes.md#16).
 Each segment is evaluated on the absolute time t.
 """
 
@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+from .errors import BadInput
 
 HALF_PI = 0.5 * math.pi
 
@@ -39,16 +41,16 @@ class Schedule:
 
     def __post_init__(self):
         if not self.types:
-            raise ValueError("trajectory.types is empty: give at least one trajectory type")
+            raise BadInput("trajectory.types is empty: give at least one trajectory type")
         if len(self.types) != len(self.starts):
-            raise ValueError(f"trajectory.types has {len(self.types)} entries but trajectory.starts has {len(self.starts)}")
+            raise BadInput(f"trajectory.types has {len(self.types)} entries but trajectory.starts has {len(self.starts)}")
         for name in self.types:
             if name not in TRAJECTORY_TYPES:
-                raise ValueError(f"unknown trajectory type {name!r} (expected one of {', '.join(TRAJECTORY_TYPES)})")
+                raise BadInput(f"unknown trajectory type {name!r} (expected one of {', '.join(TRAJECTORY_TYPES)})")
         if self.starts[0] != 0.0:
-            raise ValueError("trajectory.starts must begin with 0.0")
+            raise BadInput("trajectory.starts must begin with 0.0")
         if any(b <= a for a, b in zip(self.starts, self.starts[1:])):
-            raise ValueError("trajectory.starts must be strictly increasing")
+            raise BadInput("trajectory.starts must be strictly increasing")
 
     def tables(self, dt: float):
         """Arrays for the kernel: start sample per segment, offsets (S,2), amp/freq/phase (S,2,T)."""
@@ -72,7 +74,7 @@ class Schedule:
         return out
 
     def initial_state(self, dt: float) -> np.ndarray:
-        """(notes 15) desired initial angles, zero velocities."""
+        """(doc/paper-notes.md#15) desired initial angles, zero velocities."""
         d = self.samples(0, 1, dt)[0]
         return np.array([d[0], d[1], 0.0, 0.0])
 

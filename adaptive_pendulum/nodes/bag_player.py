@@ -1,42 +1,35 @@
 """bag_player: republishes a bag's topics with their recorded timing, so other tools see a live run.
 
-Messages go out raw (the recorded CDR) in log-time order (file order among equal times), each publisher with
-the reliability and durability its recording offered. The schedule is the log time (the simulated time) over
-`rate` (0: as fast as possible). /clock is replayed from the bag; a bag without /clock (or a selection
-without it) gets one synthesised from the log times when `clock` is true. `start_offset` skips the first
-simulated seconds, `loop` starts over at the end. Exits 0 when done (or on SIGINT/SIGTERM).
+Messages go out raw (the recorded CDR) in log-time order (file order among equal times), each publisher with the
+reliability and durability its recording offered. The schedule is the log time (the simulated time) over `rate`
+(0: as fast as possible). /clock is replayed from the bag; a bag without /clock (or a selection without it) gets
+one synthesised from the log times when `clock` is true. `start_offset` skips the first simulated seconds, `loop`
+starts over at the end. Exits 0 when done, or on SIGINT/SIGTERM/SIGHUP.
 """
 
 from __future__ import annotations
 
-import importlib
-import signal
 import sys
 import time
 
 import numpy as np
-import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.node import Node
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from ..bag import BagError
 from ..bag.reader import Bag
-from .common import init_or_exit, shutdown
+from ..core.parameters import PLAYER
+from ..wire import cdr
+from .lifecycle import run_node
+from .messages import message_class
+from .params import ParametrizedNode
 
 CLOCK = "/clock"
 
 
-def _msg_class(type_name: str):
-    pkg, _, name = type_name.split("/")
-    try:
-        return getattr(importlib.import_module(f"{pkg}.msg"), name)
-    except (ImportError, AttributeError):
-        raise BagError(f"message type {type_name} is not installed, cannot publish it") from None
 
 
-def _qos(offered: list[dict]) -> QoSProfile:
+def player_qos(offered: list[dict]) -> QoSProfile:
     """Reliable unless a recorded publisher was best effort; transient local if every one was. A reliable volatile
     stream is KEEP_ALL: played as fast as possible, a KEEP_LAST history would overwrite samples a slow subscriber
     has not acknowledged yet (a replay into a recorder once lost messages so)."""
@@ -49,43 +42,32 @@ def _qos(offered: list[dict]) -> QoSProfile:
                       history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST, depth=depth)
 
 
-class BagPlayer(Node):
+class BagPlayer(ParametrizedNode):
+    node_key = PLAYER
+
     def __init__(self, **kwargs):
-        super().__init__("bag_player", **kwargs)
-        d = ParameterDescriptor
-        self.declare_parameter("bag", "", d(description="Bag directory or .mcap file to play", read_only=True))
-        self.declare_parameter("rate", 1.0, d(description="Speed factor over the recorded (simulated) time; 0 = as fast "
-                                              "as possible", floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)]))
-        self.declare_parameter("topics", [""], d(description="Topics to play (empty: all)", read_only=True))
-        self.declare_parameter("start_offset", 0.0, d(description="Skip the first this many recorded seconds",
-                                                      floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9)]))
-        self.declare_parameter("loop", False, d(description="Start over at the end"))
-        self.declare_parameter("clock", True, d(description="Publish /clock from the log times when the bag's /clock "
-                                                "is not played"))
-        self.declare_parameter("wait_for_subscribers", 0, d(
-            description="Before the first message, wait until every topic has this many subscribers (10 s at most)",
-            integer_range=[IntegerRange(from_value=0, to_value=1000)]))
-        path = self.get_parameter("bag").value
+        super().__init__(**kwargs)
+        path = self.param("bag")
         if not path:
             raise BagError("parameter bag is empty: give the bag to play (-p bag:=DIR)")
-        wanted = [t for t in self.get_parameter("topics").value if t]
+        wanted = [t for t in self.param("topics") if t]
         self.bag = Bag(path, wanted or None, quiet=True)
         names = [n for n, t in self.bag.topics.items() if t.count and (not wanted or n in wanted or
                                                                          any(n.endswith("/" + w) for w in wanted))]
         if wanted and not names:
             raise BagError(f"{path}: none of the topics {', '.join(wanted)} has messages "
                            f"(recorded: {', '.join(sorted(self.bag.types))})")
-        self.pubs = {n: self.create_publisher(_msg_class(self.bag.topics[n].type), n, _qos(self.bag.offered_qos(n)))
+        self.pubs = {n: self.create_publisher(message_class(self.bag.topics[n].type), n, player_qos(self.bag.offered_qos(n)))
                      for n in names}
         self.clock_pub = None
-        if CLOCK not in self.pubs and self.get_parameter("clock").value:
+        if CLOCK not in self.pubs and self.param("clock"):
             from rosgraph_msgs.msg import Clock
             self.clock_pub = self.create_publisher(Clock, CLOCK, 10)
         # one schedule for all topics: (log time, file ordinal) order
-        log = np.concatenate([self.bag.topics[n].log_ns for n in names])
-        seq = np.concatenate([self.bag.topics[n].seq for n in names])
-        self.topic_of = np.concatenate([np.full(self.bag.topics[n].count, i) for i, n in enumerate(names)])
-        self.index_in = np.concatenate([np.arange(self.bag.topics[n].count) for n in names])
+        log = np.concatenate([self.bag.topics[n].log_ns for n in names]) if names else np.zeros(0, np.int64)
+        seq = np.concatenate([self.bag.topics[n].seq for n in names]) if names else np.zeros(0, np.int64)
+        self.topic_of = np.concatenate([np.full(self.bag.topics[n].count, i) for i, n in enumerate(names)]) if names else seq
+        self.index_in = np.concatenate([np.arange(self.bag.topics[n].count) for n in names]) if names else seq
         self.order = np.lexsort((seq, log))
         self.log = log
         self.names = names
@@ -95,46 +77,76 @@ class BagPlayer(Node):
             ends = np.cumsum(t.sizes)
             self.bounds[n] = (ends - t.sizes, ends)
         self.published = {n: 0 for n in names}
+        self.stopped = False
+        self.finished = False
+        self._schedule = None
 
-    def wait_for_subscribers(self, stop) -> None:
-        want = self.get_parameter("wait_for_subscribers").value
+    def request_stop(self, reason: str) -> None:
+        self.stopped = True
+
+    def done(self) -> bool:
+        return self.finished or super().done()
+
+    def poll(self) -> None:
+        """Play in slices between spins, so that a signal stops the player at once."""
+        if self.finished:
+            return
+        if self._schedule is None:
+            self._schedule = self._play()
+        try:
+            next(self._schedule)
+        except StopIteration:
+            for p in self.pubs.values():
+                p.wait_for_all_acked(Duration(seconds=5))
+            print(self.summary(), flush=True)
+            self.finished = True
+
+    def _wait_for_subscribers(self):
+        want = self.param("wait_for_subscribers")
         deadline = time.monotonic() + 10.0
-        while want and not stop() and time.monotonic() < deadline:
+        while want and time.monotonic() < deadline:
             if all(p.get_subscription_count() >= want for p in self.pubs.values()):
                 time.sleep(0.3)  # let matching settle on the data plane
                 return
-            rclpy.spin_once(self, timeout_sec=0.05)
+            yield
 
-    def play(self, stop) -> None:
-        rate = self.get_parameter("rate").value
-        offset_ns = int(round(self.get_parameter("start_offset").value * 1e9))
+    def _play(self):
+        yield from self._wait_for_subscribers()
+        rate = self.param("rate")
+        offset_ns = int(round(self.param("start_offset") * 1e9))
         order = self.order
         if order.size == 0:
             return
         t0_log = int(self.log[order[0]]) + offset_ns
         order = order[self.log[order] >= t0_log]
-        from rosgraph_msgs.msg import Clock
-        from builtin_interfaces.msg import Time
         while True:
             wall0 = time.monotonic()
             last_clock = None
+            slice_end = time.monotonic() + 0.05
             for j in order.tolist():
-                if stop():
+                if self.stopped:
                     return
                 log = int(self.log[j])
                 if rate > 0:
                     ahead = (log - t0_log) / rate * 1e-9 - (time.monotonic() - wall0)
                     if ahead > 0:
-                        time.sleep(ahead)
+                        time.sleep(min(ahead, 0.05))
+                        while (log - t0_log) / rate * 1e-9 > time.monotonic() - wall0:
+                            yield
+                            if self.stopped:
+                                return
                 name = self.names[self.topic_of[j]]
                 a, b = self.bounds[name]
                 i = self.index_in[j]
                 if self.clock_pub is not None and log != last_clock:
-                    self.clock_pub.publish(Clock(clock=Time(sec=log // 1_000_000_000, nanosec=log % 1_000_000_000)))
+                    self.clock_pub.publish(cdr.clock_bytes(log))
                     last_clock = log
                 self.pubs[name].publish(self.bag.topics[name].blob[a[i]:b[i]])
                 self.published[name] += 1
-            if not self.get_parameter("loop").value:
+                if time.monotonic() > slice_end:
+                    yield
+                    slice_end = time.monotonic() + 0.05
+            if not self.param("loop"):
                 return
 
     def summary(self) -> str:
@@ -150,36 +162,11 @@ def replay(bag: str, *, rate: float = 1.0, topics=None, start_offset: float = 0.
             "-p", f"wait_for_subscribers:={int(wait_for_subscribers)}"]
     if topics:
         args += ["-p", "topics:=[" + ",".join(f'"{t}"' for t in topics) + "]"]
-    return main(args, prog="adaptive-pendulum replay")
+    return run_node(BagPlayer, args, prog="adaptive-pendulum replay")
 
 
-def main(args=None, prog: str = "bag_player") -> int:
-    failed = init_or_exit(args if args is not None else sys.argv, prog, signal_handler_options=SignalHandlerOptions.NO)
-    if failed is not None:
-        return failed
-    stopped = {"now": False}
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, lambda *_: stopped.update(now=True))
-    node = None
-    code = 0
-    try:
-        node = BagPlayer()
-        stop = lambda: stopped["now"]  # noqa: E731
-        node.wait_for_subscribers(stop)
-        node.play(stop)
-        from rclpy.duration import Duration
-        for p in node.pubs.values():
-            p.wait_for_all_acked(Duration(seconds=5))
-        print(node.summary(), flush=True)
-    except BagError as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        code = 2
-    except rclpy.exceptions.ParameterException as exc:
-        print(f"{prog}: error: bad parameter: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        shutdown([node] if node is not None else [])
-    return code
+def main(args=None) -> int:
+    return run_node(BagPlayer, args, prog=PLAYER)
 
 
 if __name__ == "__main__":

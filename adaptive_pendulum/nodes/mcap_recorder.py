@@ -1,70 +1,41 @@
 """mcap_recorder: records the graph's topics, as they arrive (raw CDR), into a rosbag2 (Jazzy) MCAP bag directory.
 
-Each message's log time is the simulated time of the sample it belongs to (stamp, or element 0 of a
-Float64MultiArray row; /parameter_events: the latest sample time seen), so a bag's analysis is deterministic;
-the node's clock is never read (use_sim_time is forced false: no /clock TimeSource on the hot path).
-Subscriptions are RELIABLE and KEEP_ALL; chunks go to the file as soon as they are full (or `flush_period`
-old), so a killed recorder leaves every finished chunk readable. The parameters of nodes already up are
-queried (rcl_interfaces GetParameters) and stored as one ParameterEvent per node on /parameter_events.
+Each message's log time is the simulated time of the sample it belongs to (a stamp, or element 0 of a
+Float64MultiArray row; /parameter_events: the latest sample time seen), so a bag's analysis is deterministic; the
+node's clock is never read (use_sim_time is forced false: no /clock TimeSource on the hot path). Subscriptions
+are RELIABLE and KEEP_ALL; chunks go to the file as soon as they are full (or flush_period old), so a killed
+recorder leaves every finished chunk readable. The parameters of the graph's nodes are asked for
+(ListParameters, GetParameters; retried until answered) and stored as one ParameterEvent per node.
 
-Stop it with SIGINT or SIGTERM: it keeps recording until nothing arrived for `drain_idle` s (at most
-`drain_max` s), then writes the summary and metadata.yaml, prints one line with the counts and exits 0.
+The end: when the plant reports the end of the run (diagnostics), the recorder waits until it holds the last
+sample of every topic (the report names them), then closes the bag (stop_at_end) or keeps going. On SIGINT,
+SIGTERM or SIGHUP it drains the same way, at most drain_max s, closes, and says what it lacks, if anything.
 """
 
 from __future__ import annotations
 
-import signal
 import sys
 import time
+from datetime import datetime
 
-import rclpy
-from rcl_interfaces.msg import IntegerRange, FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import GetParameters, ListParameters
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
 
-from .. import topics as T
-from ..bag import BagError, cdr
+from ..bag import BagError
 from ..bag.params import apply_event, parameter_event, python_value
 from ..bag.writer import BagWriter, qos_entry
-from ..core.parameters import FF, PD, PLANT, TRAJ
-from .common import StartupError, init_or_exit, make_executor, shutdown
+from ..core.parameters import RECORDER
+from ..graph import GRAPH
+from ..wire import cdr, status
+from ..wire import topics as T
+from .lifecycle import run_node
+from .messages import message_class
+from .params import ParametrizedNode, StartupError
 
-PARAMETER_EVENTS = "/parameter_events"
-GRAPH_NODES = [TRAJ, PLANT, PD, FF]
-# Durability of the contract's topics as their publishers offer it (desired blocks are latched for late joiners).
-LATCHED = {T.DESIRED}
-
-
-def _desc(text: str, *, low=None, high=None, integer=False, read_only=True) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=text, read_only=read_only)
-    if low is not None and integer:
-        d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high))]
-    elif low is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high))]
-    return d
+SNAPSHOT_TIMEOUT_S = 2.0  # a parameter service call not answered within this is asked again
 
 
-def default_topics() -> list[str]:
-    """Every topic of the graph (topics.py, relative to the recorder's namespace; /clock absolute) and /parameter_events."""
-    return [("/" + t if t == T.CLOCK else t) for t in T.TYPES] + [PARAMETER_EVENTS]
-
-
-def _type_of(name: str) -> str | None:
-    key = name.lstrip("/") if name.lstrip("/") == T.CLOCK else name
-    if name == PARAMETER_EVENTS:
-        return cdr.PARAMETER_EVENT
-    return T.TYPES.get(key)
-
-
-def _msg_class(type_name: str):
-    import importlib
-
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def _qos_of(profile) -> dict:
@@ -95,93 +66,80 @@ class _Stream:
         self.callback = recorder.stream_callback(self)
 
 
-class McapRecorder(Node):
+class McapRecorder(ParametrizedNode):
+    node_key = RECORDER
+
     def __init__(self, **kwargs):
         # Log times come from the messages, never from the node's clock: no /clock TimeSource (its callback costs
         # CPU every clock_every samples) even where the graph's common arguments set use_sim_time.
         overrides = [Parameter("use_sim_time", value=False)] + list(kwargs.pop("parameter_overrides", None) or [])
-        super().__init__("mcap_recorder", parameter_overrides=overrides, **kwargs)
-        self.error: str | None = None
-        p = self.declare_parameter
-        p("output", "bag", _desc("Bag directory to write (<dir>/metadata.yaml and <dir>/<dir>_0.mcap)"))
-        p("topics", default_topics(), _desc("Topics to record (relative names resolve in the recorder's namespace); "
-                                            "types come from topics.py or, for other topics, from the graph"))
-        p("nodes", GRAPH_NODES, _desc("Nodes (names in the recorder's namespace) whose parameters are queried at start"))
-        p("scenario", "", _desc("Scenario name stored in the bag (custom_data)"))
-        p("overwrite", False, _desc("Replace a bag already in `output`"))
-        p("chunk_size", 1 << 20, _desc("Bytes per MCAP chunk (a chunk is written when full)", low=1024, high=1 << 30, integer=True))
-        p("flush_period", 1.0, _desc("Write a partly filled chunk once it is this many wall s old", low=0.01, high=3600.0))
-        p("drain_idle", 0.5, _desc("On stop: close once nothing arrived for this many wall s", low=0.0, high=60.0, read_only=False))
-        p("drain_max", 10.0, _desc("On stop: close after at most this many wall s", low=0.0, high=3600.0, read_only=False))
-        self.add_on_set_parameters_callback(self._on_set)
-        gp = self.get_parameter
+        super().__init__(parameter_overrides=overrides, **kwargs)
+        output = self.param("output") or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         try:
-            self.writer = BagWriter(gp("output").value, chunk_size=gp("chunk_size").value, overwrite=gp("overwrite").value,
+            self.writer = BagWriter(output, chunk_size=self.param("chunk_size"), overwrite=self.param("overwrite"),
                                     library="adaptive_pendulum mcap_recorder",
-                                    custom_data={"scenario": gp("scenario").value, "source": "graph"})
+                                    custom_data={"scenario": self.param("scenario"), "source": "graph"})
         except (BagError, OSError) as exc:
             raise StartupError(f"cannot write the bag: {exc}") from None
-        self.flush_period = gp("flush_period").value
+        self.flush_period = self.param("flush_period")
         self.chunk_opened: tuple[float, int] | None = None  # (wall time, chunks written) when housekeeping saw data
         self.subs: dict[str, _Stream] = {}
         self.pending_types: dict[str, None] = {}
-        for name in gp("topics").value:
-            typ = _type_of(name)
+        for name in [t for t in self.param("topics") if t] or T.recorded():
+            typ = T.type_of(name)
             if typ is None:
                 self.pending_types[name] = None  # subscribed once the graph shows its type
             else:
                 self._subscribe(name, typ)
-        self.to_snapshot = {n for n in gp("nodes").value if n}
-        self.snapshots: dict[str, str] = {}  # node fqn -> state
+        self.to_snapshot = {n for n in self.param("nodes") if n} or set(GRAPH)
+        self.snapshots: dict[str, tuple[str, float]] = {}  # node fqn -> (state, since)
         self.seen_while_asking: dict[str, dict] = {}  # node fqn -> parameters set while its snapshot is pending
+        self.final: dict | None = None  # the plant's end-of-run report values
+        self.stopping_since: float | None = None
+        self.closed_summary: str | None = None
         self.create_timer(0.25, self._housekeeping)
         self.get_logger().info(f"recording {len(self.subs)} topics to {self.writer.dir}"
                                + (f" (waiting for the types of {', '.join(self.pending_types)})" if self.pending_types else ""))
 
-    def _on_set(self, params) -> SetParametersResult:
-        for prm in params:
-            if prm.name in ("drain_idle", "drain_max") and not (0.0 <= float(prm.value) <= 3600.0):
-                return SetParametersResult(successful=False, reason=f"{prm.name} must be in [0, 3600] s")
-        return SetParametersResult(successful=True)
-
     # --- subscriptions -----------------------------------------------------------------------------------
     def _subscribe(self, name: str, typ: str) -> None:
-        """RELIABLE, KEEP_ALL; TRANSIENT_LOCAL where the contract latches, unless a publisher up now does not offer it."""
-        offers = self.get_publishers_info_by_topic(self.resolve_topic_name(name))
-        latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in offers) if offers else name in LATCHED
-        durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
-        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1000,
-                         durability=durability)
+        """RELIABLE, KEEP_ALL; TRANSIENT_LOCAL where every publisher up now offers it (or the contract latches)."""
         full = self.resolve_topic_name(name)
-        stream = _Stream(self, full, typ, clock_like=typ != cdr.PARAMETER_EVENT and name != T.DESIRED)
+        offers = self.get_publishers_info_by_topic(full)
+        latched_by_contract = full.endswith("/" + T.DESIRED) or full.endswith("/" + T.DIAGNOSTICS)
+        latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in offers) if offers \
+            else latched_by_contract
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1000,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        stream = _Stream(self, full, typ, clock_like=typ not in (T.PARAMETER_EVENT_TYPE, T.DIAGNOSTIC_TYPE)
+                         and not full.endswith("/" + T.DESIRED))
         self.subs[full] = stream
-        self.create_subscription(_msg_class(typ), full, stream.callback, qos, raw=True)
+        self.create_subscription(message_class(typ), full, stream.callback, qos, raw=True)
 
     def stream_callback(self, s: _Stream):
         """The callback writing one topic's raw messages; log time = the sample time each carries (or the latest).
 
         The hot path of the recorder: everything is bound once, and the channel is opened at the first message
         (when its publishers' QoS is known)."""
-        events = s.type == cdr.PARAMETER_EVENT
+        events = s.type == T.PARAMETER_EVENT_TYPE
+        reports = s.type == T.DIAGNOSTIC_TYPE
         time_of = cdr.sample_time_reader(s.type)
         wall_ns = time.time_ns
         put = None
 
         def callback(data: bytes) -> None:
             nonlocal put
-            if self.error is not None:
+            if self.writer.closed:
                 return
-            try:
-                if put is None:
-                    s.cid = self._channel(s.name, s.type)
-                    put = self.writer.mcap.appender(s.cid)
-                if events and self.seen_while_asking:
-                    self._note_event(data)
-                t = time_of(data)
-                put(self.latest_time() if t is None else t, data, wall_ns())
-            except Exception as exc:  # noqa: BLE001 - EventsExecutor would crash; stop with what is written so far
-                self.error = f"recording {s.name} failed: {type(exc).__name__}: {exc}"
-                self.get_logger().error(self.error)
+            if put is None:
+                s.cid = self._channel(s.name, s.type)
+                put = self.writer.mcap.appender(s.cid)
+            if events and self.seen_while_asking:
+                self._note_event(data)
+            if reports:
+                self._note_reports(data)
+            t = time_of(data)
+            put(self.latest_time() if t is None else t, data, wall_ns())
 
         return callback
 
@@ -195,9 +153,16 @@ class McapRecorder(Node):
 
     def _note_event(self, data: bytes) -> None:
         """A set that lands while a node's snapshot is being asked for: its value wins over the reply's."""
-        event = cdr.decode(cdr.PARAMETER_EVENT, data)
+        event = cdr.decode(T.PARAMETER_EVENT_TYPE, data)
         if event.node in self.seen_while_asking:
             apply_event(self.seen_while_asking, event)
+
+    def _note_reports(self, data: bytes) -> None:
+        """The plant's end-of-run report: what the bag must hold before it closes."""
+        for r in status.decode(data):
+            if r.kind == status.RUN and r.values.get("state") in status.FINAL:
+                self.final = r.values
+                self.get_logger().info(f"the run ended ({r.values['state']}); closing once every last sample is in")
 
     def _channel(self, full: str, typ: str) -> int:
         offered = [_qos_of(i.qos_profile) for i in self.get_publishers_info_by_topic(full)]
@@ -206,6 +171,8 @@ class McapRecorder(Node):
     # --- periodic work: partial chunks, late topic types, parameter snapshots ---------------------------
     def _housekeeping(self) -> None:
         """Every 0.25 s; a chunk is written once housekeeping has seen it open for flush_period."""
+        if self.writer.closed:
+            return
         mcap, now = self.writer.mcap, time.monotonic()
         chunks = mcap.chunk_count
         if mcap.pending == 0:
@@ -223,114 +190,137 @@ class McapRecorder(Node):
                     del self.pending_types[name]
                     self._subscribe(name, known[full][0])
         if self.to_snapshot:
-            self._snapshot()
+            self._snapshot(now)
+        if self.final is not None and self.param("stop_at_end") and self.stopping_since is None and not self.lacks():
+            self.request_stop("the run ended")
 
-    def _snapshot(self) -> None:
+    def _snapshot(self, now: float) -> None:
         ns = self.get_namespace().rstrip("/")
         up = {f"{n_ns.rstrip('/')}/{n}" for n, n_ns in self.get_node_names_and_namespaces()}
         for name in list(self.to_snapshot):
             fqn = f"{ns}/{name}"
-            if fqn in up and fqn not in self.snapshots:
-                self.snapshots[fqn] = "listing"
-                self.seen_while_asking[fqn] = {}
-                cli = self.create_client(ListParameters, f"{fqn}/list_parameters")
-                if not cli.service_is_ready():
-                    self.destroy_client(cli)
-                    del self.snapshots[fqn]
-                    self.seen_while_asking.pop(fqn, None)
-                    continue
-                fut = cli.call_async(ListParameters.Request(depth=0))
-                fut.add_done_callback(lambda f, fqn=fqn, cli=cli: self._on_list(fqn, cli, f))
+            state = self.snapshots.get(fqn)
+            if state is not None and (state[0] == "done" or now - state[1] < SNAPSHOT_TIMEOUT_S):
+                continue
+            if fqn not in up:
+                continue
+            cli = self.create_client(ListParameters, f"{fqn}/list_parameters")
+            if not cli.service_is_ready():
+                self.destroy_client(cli)
+                continue
+            self.snapshots[fqn] = ("listing", now)
+            self.seen_while_asking.setdefault(fqn, {})
+            fut = cli.call_async(ListParameters.Request(depth=0))
+            fut.add_done_callback(lambda f, fqn=fqn, cli=cli, at=now: self._on_list(fqn, cli, f, at))
 
-    def _on_list(self, fqn: str, cli, fut) -> None:
+    def _current(self, fqn: str, at: float) -> bool:
+        """Whether a reply belongs to the latest request for fqn (a retried one supersedes it)."""
+        state = self.snapshots.get(fqn)
+        return state is not None and state[0] != "done" and state[1] == at
+
+    def _on_list(self, fqn: str, cli, fut, at: float) -> None:
         self.destroy_client(cli)
-        names = list(fut.result().result.names) if fut.result() is not None else []
+        if not self._current(fqn, at) or fut.result() is None:
+            return
+        names = list(fut.result().result.names)
         get = self.create_client(GetParameters, f"{fqn}/get_parameters")
         f2 = get.call_async(GetParameters.Request(names=names))
-        f2.add_done_callback(lambda f, fqn=fqn, get=get, names=names: self._on_get(fqn, get, names, f))
+        f2.add_done_callback(lambda f, fqn=fqn, get=get, names=names: self._on_get(fqn, get, names, f, at))
 
-    def _on_get(self, fqn: str, cli, names: list[str], fut) -> None:
+    def _on_get(self, fqn: str, cli, names: list[str], fut, at: float) -> None:
         self.destroy_client(cli)
         res = fut.result()
-        if res is None:
-            self.snapshots.pop(fqn, None)  # ask again at the next round
-            self.seen_while_asking.pop(fqn, None)
-            return
+        if not self._current(fqn, at) or res is None or self.writer.closed:
+            return  # superseded, or asked again at the next round
         values = {n: python_value(v) for n, v in zip(names, res.values)}
-        values.update(self.seen_while_asking.pop(fqn, {}))  # sets that crossed the reply (notes in _note_event)
+        values.update(self.seen_while_asking.pop(fqn, {}))  # sets that crossed the reply (see _note_event)
         event = parameter_event(fqn, {k: v for k, v in values.items() if v is not None}, new=True, stamp_ns=self.latest_time())
-        self._events_stream().callback(cdr.encode(cdr.PARAMETER_EVENT, event))
-        self.snapshots[fqn] = "done"
+        self._events_stream().callback(cdr.encode(T.PARAMETER_EVENT_TYPE, event))
+        self.snapshots[fqn] = ("done", at)
         self.to_snapshot.discard(fqn.rsplit("/", 1)[-1])
         self.get_logger().info(f"parameters of {fqn}: {len(values)} stored")
 
     def _events_stream(self) -> _Stream:
         """/parameter_events' stream (also when that topic is not recorded live)."""
-        full = self.resolve_topic_name(PARAMETER_EVENTS)
+        full = self.resolve_topic_name(T.PARAMETER_EVENTS)
         if full not in self.subs:
-            self.subs[full] = _Stream(self, full, cdr.PARAMETER_EVENT, False)
+            self.subs[full] = _Stream(self, full, T.PARAMETER_EVENT_TYPE, False)
         return self.subs[full]
 
-    # --- stop ---------------------------------------------------------------------------------------------
+    # --- the end ----------------------------------------------------------------------------------------
+    def lacks(self) -> list[str]:
+        """What the bag does not hold yet of the run's end: each topic's last sample, the parameter snapshots."""
+        ns = self.get_namespace().rstrip("/")
+        up = {f"{n_ns.rstrip('/')}/{n}" for n, n_ns in self.get_node_names_and_namespaces()}
+        out = [f"the parameters of {n}" for n in sorted(self.to_snapshot) if f"{ns}/{n}" in up]  # nodes that are up
+        if self.final is None:
+            return out
+        period = T.dt_ns(float(self.final["dt"]))
+        for topic, k in (self.final.get("last") or {}).items():
+            if k < 0:
+                continue
+            stream = next((s for name, s in self.subs.items() if name == "/" + topic or name.endswith("/" + topic)), None)
+            if stream is None:
+                continue  # not recorded
+            last = None if stream.cid is None else self.writer.mcap.last_time(stream.cid)
+            if last is None or last < k * period:
+                have = "nothing" if last is None else f"up to sample {last // period}"
+                out.append(f"{stream.name} sample {k} ({have})")
+        return out
+
+    def request_stop(self, reason: str) -> None:
+        if self.stopping_since is None:
+            self.stopping_since = time.monotonic()
+            self.last_rx = (self.message_count(), time.monotonic())
+
+    def finishing(self) -> bool:
+        """Draining: until every last sample is in (the run ended) or nothing arrived for drain_idle, then close."""
+        if self.writer.closed or self.stopping_since is None:
+            return False
+        now = time.monotonic()
+        count = self.message_count()
+        if count != self.last_rx[0]:
+            self.last_rx = (count, now)
+        lacks = self.lacks()
+        idle = now - self.last_rx[1] >= self.param("drain_idle")
+        if (not lacks and (self.final is not None or idle)) \
+                or now - self.stopping_since >= self.param("drain_max"):
+            self.close(lacks)
+            return False
+        return True
+
+    def poll(self) -> None:
+        if self.stopping_since is not None:
+            self.finishing()  # closes the bag once drained, also when the recorder stopped itself (stop_at_end)
+
+    def done(self) -> bool:
+        return self.writer.closed or super().done()
+
+    def close(self, lacks: list[str] | None = None) -> dict:
+        if self.writer.closed:
+            return self.writer.metadata()
+        lacks = self.lacks() if lacks is None else lacks
+        if lacks:
+            self.writer.custom_data["lacks"] = "; ".join(lacks)
+            self.get_logger().warning(f"closing the bag without {'; '.join(lacks)}")
+        meta = self.writer.close()
+        self.closed_summary = self.summary()
+        print(self.closed_summary, flush=True)
+        return meta
+
     def summary(self) -> str:
         counts = self.writer.mcap.counts
         per = {name: counts.get(s.cid, 0) for name, s in self.subs.items()}
-        total = sum(per.values())
         per = ", ".join(f"{k} {v}" for k, v in per.items())
-        return f"mcap_recorder: wrote {total} messages to {self.writer.dir} ({per})"
-
-    def close(self) -> dict:
-        return self.writer.close()
+        return f"mcap_recorder: wrote {sum(counts.values())} messages to {self.writer.dir} ({per})"
 
     def destroy_node(self):
-        if not self.writer.closed:
-            self.close()
+        self.close()
         return super().destroy_node()
 
 
 def main(args=None) -> int:
-    failed = init_or_exit(args if args is not None else sys.argv, "mcap_recorder", signal_handler_options=SignalHandlerOptions.NO)
-    if failed is not None:
-        return failed
-    stop = {"at": None, "hard": False}
-
-    def on_signal(signum, _frame):
-        if stop["at"] is not None:
-            stop["hard"] = True  # a second signal: close now
-        stop["at"] = time.monotonic()
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    node = None
-    code = 0
-    try:
-        node = McapRecorder()
-        executor = make_executor()
-        executor.add_node(node)
-        never = Future()  # spin inside the executor for 50 ms at a time: no Python loop between messages
-        while stop["at"] is None and node.error is None:
-            executor.spin_until_future_complete(never, timeout_sec=0.05)
-        if stop["at"] is None:  # stopped by an error, not a signal
-            stop["at"] = time.monotonic()
-        idle, longest = node.get_parameter("drain_idle").value, node.get_parameter("drain_max").value
-        seen, last_rx = node.message_count(), time.monotonic()
-        while not stop["hard"] and time.monotonic() - stop["at"] < longest and time.monotonic() - last_rx < idle:
-            executor.spin_once(timeout_sec=0.02)
-            if node.message_count() != seen:
-                seen, last_rx = node.message_count(), time.monotonic()
-        executor.remove_node(node)
-        node.close()
-        print(node.summary(), flush=True)
-        code = 1 if node.error is not None else 0
-    except StartupError as exc:
-        print(f"mcap_recorder: error: {exc}", file=sys.stderr)
-        code = 2
-    except rclpy.exceptions.ParameterException as exc:
-        print(f"mcap_recorder: error: bad parameter: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        shutdown([node] if node is not None else [])
-    return code
+    return run_node(McapRecorder, args, prog=RECORDER)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,12 @@
 """pendulum_plant: the simulated double pendulum (27)-(29) and the clock master of the lockstep graph.
 
-Publishes joint_states at t_k (and the measured acceleration of sample k, notes 11), then waits until it holds
-every torque contribution stamped t_k (pd/effort, feedforward/effort; matched by stamp), sums them
-(u = u_PD + u_FF), holds u over one period (notes 14) and publishes sample k+1. A missing contribution is
-reported by node and topic after step_timeout wall seconds; divergence (NaN, inf, state_bound) stops the run.
+Publishes joint_states at t_k (and the measured acceleration of sample k, doc/paper-notes.md#11), then waits until
+it holds every torque contribution stamped t_k (pd/effort, feedforward/effort; matched by stamp), sums them
+(u = u_PD + u_FF), holds u over one period (#14) and publishes sample k+1. A contribution missing for a second is
+warned about, by topic; after step_timeout wall seconds the run stops (or, with on_timeout hold, the last torque
+is held and counted). Divergence (NaN, inf, state_bound) stops the run. The run's state is reported as data on
+diagnostics (wire/status.py): about once a second, and at the end with how it ended and the last sample of each
+topic, which the bring-up and the recorder read.
 """
 
 from __future__ import annotations
@@ -16,48 +19,59 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..core.experiment import pendulum_from, sample_count
+from ..core import config
 from ..core.parameters import PLANT
-from ..core.plant import Plant
-from ..topics import ACCELERATION, ACCELERATION_LABELS, CLOCK, DESIRED, EFFORT_TOPICS, ESTIMATES, JOINT_NAMES, JOINT_STATES, sample_of
-from ..bag.cdr import clock_bytes, joint_state_packer, joint_state_reader
-from .common import DATA_QOS, ParametrizedNode, row_packer, run
+from ..wire import codecs, qos, status
+from ..wire.topics import ACCELERATION, CLOCK, DESIRED, EFFORT_TOPICS, ESTIMATES, JOINT_STATES
+from .lifecycle import run_node
+from .params import ParametrizedNode, StartupError
+
+LINGER_S = 0.5  # after the last sample: reliable writers deliver what is in flight
+WARN_AFTER_S = 1.0  # a contribution missing this long is warned about (once a second)
+REPORT_EVERY_S = 1.0
 
 
 class PendulumPlant(ParametrizedNode):
     node_key = PLANT
 
     def __init__(self, **kwargs):
-        super().__init__("pendulum_plant", **kwargs)
+        super().__init__(**kwargs)
         self.dt = self.param("dt")
-        self.period_ns, schedule = self.schedule()
-        values = {name: self.param(name) for name in self._specs}
-        self.plant = Plant(pendulum_from(values), self.dt, self.param("integrator"), self.param("rk4_substeps"))
-        self.n = sample_count(self.param("duration"), self.dt)
+        values = self.values()
+        try:
+            schedule = config.schedule_from(values)
+            self.states = codecs.JointStates(self.dt)
+        except ValueError as exc:
+            raise StartupError(f"bad parameter: {exc}") from None
+        self.period_ns = self.states.period_ns
+        self.plant = config.plant_from(values)
+        self.n = config.sample_count(self.param("duration"), self.dt)
         self.x = schedule.initial_state(self.dt)
+        self.plant.step(self.x, np.zeros(2)), self.plant.acceleration(self.x, np.zeros(2))  # compile before sample 0
         self.k = 0
         self.u_prev = np.zeros(2)
         self.pending: dict[int, dict[int, np.ndarray]] = {}
         self.last_effort = [np.zeros(2) for _ in EFFORT_TOPICS]
-        self.misses = [0] * len(EFFORT_TOPICS)
+        self.held = [0] * len(EFFORT_TOPICS)
+        self.held_first: list[float | None] = [None] * len(EFFORT_TOPICS)
+        self.last = {JOINT_STATES: -1, ACCELERATION: -1, CLOCK: -1}  # the last sample published on each
         self.started = False
-        self.finished = False
+        self.state = "waiting"
+        self.reason = ""
         self.linger_until: float | None = None
         self.wait_for = [n for n in self.param("wait_for_nodes") if n]
-        # outgoing messages as CDR bytes, published raw
-        self.state_pack = joint_state_packer(JOINT_NAMES, position=2, velocity=2, effort=2)
-        self.acc_pack = row_packer(ACCELERATION_LABELS)
-        self.effort_fields = [joint_state_reader() for _ in EFFORT_TOPICS]  # one per contribution stream
+        self.accelerations = codecs.accelerations(self.dt)
+        self.clock = codecs.Clock(self.dt)
+        self.effort_in = [codecs.Effort(self.dt) for _ in EFFORT_TOPICS]  # one cached reader per stream
         self.apply_changes()
 
-        self.state_pub = self.create_publisher(JointState, JOINT_STATES, DATA_QOS)
-        self.acc_pub = self.create_publisher(Float64MultiArray, ACCELERATION, DATA_QOS)
-        self.clock_pub = self.create_publisher(Clock, CLOCK, DATA_QOS)
-        self.effort_subs = [self.create_subscription(JointState, topic, lambda m, i=i: self.on_effort(i, m), DATA_QOS, raw=True)
+        self.state_pub = self.create_publisher(JointState, JOINT_STATES, qos.profile(qos.DATA))
+        self.acc_pub = self.create_publisher(Float64MultiArray, ACCELERATION, qos.profile(qos.DATA))
+        self.clock_pub = self.create_publisher(Clock, CLOCK, qos.profile(qos.DATA))
+        self.effort_subs = [self.create_subscription(JointState, topic, lambda m, i=i: self.on_effort(i, m),
+                                                     qos.profile(qos.DATA), raw=True)
                             for i, topic in enumerate(EFFORT_TOPICS)]
-        self.t_start = time.monotonic()
-        self.t_last = self.t_start
-        self.t_report = self.t_start
+        self.t_start = self.t_last = self.t_report = self.t_warned = time.monotonic()
         self.get_logger().info(f"waiting for {', '.join(EFFORT_TOPICS)} publishers"
                                + (f" and {', '.join(self.wait_for)}" if self.wait_for else ""))
 
@@ -67,6 +81,10 @@ class PendulumPlant(ParametrizedNode):
         self.clock_every = self.param("clock_every")
         self.state_bound = self.param("state_bound")
 
+    @property
+    def finished(self) -> bool:
+        return self.state in status.FINAL
+
     # --- start-up --------------------------------------------------------------------------------------
     def _not_ready(self) -> str | None:
         """Why sample 0 cannot go out yet, or None when every peer is connected."""
@@ -74,7 +92,7 @@ class PendulumPlant(ParametrizedNode):
         if not self.get_publishers_info_by_topic(desired):
             return f"no publisher on {desired} (is trajectory_generator running?)"
         state_subs = {i.node_name for i in self.get_subscriptions_info_by_topic(self.state_pub.topic_name)}
-        for topic, sub in zip(EFFORT_TOPICS, self.effort_subs):
+        for sub in self.effort_subs:
             pubs = {i.node_name for i in self.get_publishers_info_by_topic(sub.topic_name)}
             if not pubs or sub.get_publisher_count() < len(pubs):
                 return f"no publisher on {sub.topic_name}"
@@ -94,42 +112,48 @@ class PendulumPlant(ParametrizedNode):
         now = time.monotonic()
         if self.changed:
             self.apply_changes()
+        if self.finished:
+            return
         if not self.started:
             reason = self._not_ready()
             if reason is None:
                 time.sleep(0.3)  # let the data plane finish matching what discovery has shown
                 self.started = True
-                self.t_start = self.t_last = self.t_report = time.monotonic()
+                self.state = status.RUNNING
+                self.t_start = self.t_last = self.t_report = self.t_warned = time.monotonic()
                 self.get_logger().info(f"all peers connected; running {self.n} samples")
                 self.publish_sample()
             elif now - self.t_start > self.param("startup_timeout"):
-                self.fail(f"start-up timed out after {self.param('startup_timeout'):g} s: {reason}", 1)
-            return
-        if self.finished:
+                self.end(status.FAILED, f"start-up timed out after {self.param('startup_timeout'):g} s: {reason}", 1)
             return
         # sample 0 also waits for the first desired block and first calls: allow the start-up timeout there
         limit = self.param("step_timeout") if self.k > 0 else max(self.param("step_timeout"), self.param("startup_timeout"))
-        if now - self.t_last > limit:
-            self.on_timeout(now)
-        if now - self.t_report > 2.0:
-            self.report(now)
+        waited = now - self.t_last
+        if waited > limit:
+            self.on_timeout(waited)
+        elif waited > WARN_AFTER_S and now - self.t_warned > WARN_AFTER_S:
+            self.t_warned = now
+            self.get_logger().warning(f"waiting {waited:.1f} s for sample {self.k} on {self.missing_text()}")
+        if now - self.t_report > REPORT_EVERY_S:
+            self.report_run(now)
 
     # --- lockstep --------------------------------------------------------------------------------------
     def publish_sample(self) -> None:
         ns = self.k * self.period_ns
-        x = self.x
-        self.state_pub.publish(self.state_pack(ns, x[0:2], x[2:4], self.u_prev))  # the controllers wait for it: first
+        self.report_stamp_ns = ns
+        self.state_pub.publish(self.states.encode(self.k, self.x, self.u_prev))  # the controllers wait for it: first
+        self.last[JOINT_STATES] = self.k
         if self.k % self.clock_every == 0:
-            self.clock_pub.publish(clock_bytes(ns))  # off the critical path (the generator publishes blocks ahead)
+            self.clock_pub.publish(self.clock.encode(self.k))  # off the critical path (the generator is ahead)
+            self.last[CLOCK] = self.k
 
     def on_effort(self, i: int, data: bytes) -> None:
         """Contributions arrive raw: stamp and efforts are read from the CDR bytes (hot path)."""
-        ns, _, _, effort = self.effort_fields[i](data)
-        k = sample_of(ns, self.period_ns)
+        k, effort = self.effort_in[i].decode(data)
         if self.finished or k < self.k:
             return
         if len(effort) != 2:
-            self.fail(f"{EFFORT_TOPICS[i]} sample {k} has {len(effort)} efforts, expected 2", 1)
+            self.end(status.FAILED, f"{EFFORT_TOPICS[i]} sample {k} has {len(effort)} efforts, expected 2", 1)
             return
         self.pending.setdefault(k, {})[i] = np.array(effort, dtype=float)
         self.try_advance()
@@ -145,71 +169,108 @@ class PendulumPlant(ParametrizedNode):
         self.last_effort = efforts
         u = efforts[0] + efforts[1]
         acc = self.plant.acceleration(self.x, u)
-        t = self.k * self.dt
-        self.acc_pub.publish(self.acc_pack((t, acc[0], acc[1])))
+        self.acc_pub.publish(self.accelerations.encode(self.k, acc))
+        self.last[ACCELERATION] = self.k
         x_next = self.plant.step(self.x, u)
         if not np.all(np.abs(x_next) <= self.state_bound):
-            self.fail(f"diverged at t = {t + self.dt:.4f} s: state {np.array2string(x_next, precision=3)} exceeds "
-                      f"state_bound {self.param('state_bound'):g}", 1)
+            t = (self.k + 1) * self.dt
+            self.k += 1  # sample k is complete; k + 1 is the state that left the bound
+            self.end(status.DIVERGED, f"diverged at t = {t:.4f} s: state {np.array2string(x_next, precision=3)} exceeds "
+                     f"state_bound {self.state_bound:g}", 1, diverged_at=t)
             return
         self.x, self.u_prev = x_next, u
         self.k += 1
         self.t_last = time.monotonic()
         if self.k >= self.n:
-            self.finish()
+            self.end(status.COMPLETE, "", 0)
             return
         self.publish_sample()
         self.try_advance()
 
-    def on_timeout(self, now: float) -> None:
+    def missing(self) -> list[int]:
         got = self.pending.get(self.k, {})
-        missing = [i for i in range(len(EFFORT_TOPICS)) if i not in got]
+        return [i for i in range(len(EFFORT_TOPICS)) if i not in got]
+
+    def missing_text(self) -> str:
         who = []
-        for i in missing:
+        for i in self.missing():
             topic = self.effort_subs[i].topic_name
             nodes = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in self.get_publishers_info_by_topic(topic))
             who.append(f"{topic} (from {', '.join(nodes) if nodes else 'no publisher: node gone'})")
-        what = (f"no contribution for sample {self.k} (t = {self.k * self.dt:.4f} s) within {now - self.t_last:.1f} s "
-                f"on {'; '.join(who)}")
+        return "; ".join(who)
+
+    def on_timeout(self, waited: float) -> None:
+        what = (f"no contribution for sample {self.k} (t = {self.k * self.dt:.4f} s) within {waited:.1f} s "
+                f"on {self.missing_text()}")
         if self.param("on_timeout") == "hold":
-            for i in missing:
-                self.misses[i] += 1
+            got = self.pending.get(self.k, {})
+            for i in self.missing():
+                self.held[i] += 1
+                if self.held_first[i] is None:
+                    self.held_first[i] = self.k * self.dt
+                    self.report(status.RUN, status.WARN, what + ": holding the last torque", self.run_values())
             self.get_logger().warning(what + ": holding the last torque")
             self.advance([got.get(i, self.last_effort[i]) for i in range(len(EFFORT_TOPICS))])
         else:
-            self.fail(what, 1)
+            self.end(status.FAILED, what, 1)
 
-    def report(self, now: float) -> None:
-        wall = now - self.t_start
-        sim = self.k * self.dt
-        self.get_logger().info(f"progress t = {sim:.3f}/{(self.n - 1) * self.dt:.3f} s, {self.k / wall:.0f} samples/s, "
-                               f"real-time factor {sim / wall:.3f}")
+    # --- reports and the end ---------------------------------------------------------------------------
+    def run_values(self) -> dict:
+        wall = max(time.monotonic() - self.t_start, 1e-9)
+        done = self.k  # samples whose contributions were summed: 0 .. k-1
+        values = {"state": self.state, "sample": self.k, "t": round(self.k * self.dt, 9), "samples": self.n,
+                  "completed": done, "dt": self.dt, "wall_s": round(wall, 3),
+                  "samples_per_s": round(done / wall, 1), "real_time_factor": round(done * self.dt / wall, 4),
+                  "held": {t: n for t, n in zip(EFFORT_TOPICS, self.held) if n},
+                  "held_first_s": {t: v for t, v in zip(EFFORT_TOPICS, self.held_first) if v is not None}}
+        if self.finished:
+            values["reason"] = self.reason
+            values["last"] = {**self.last, **{t: done - 1 for t in EFFORT_TOPICS}, ESTIMATES: done - 1}
+        return values
+
+    def report_run(self, now: float) -> None:
+        v = self.run_values()
+        self.get_logger().info(f"progress t = {v['t']:.3f}/{(self.n - 1) * self.dt:.3f} s, {v['samples_per_s']:.0f} "
+                               f"samples/s, real-time factor {v['real_time_factor']:.3f}")
+        self.report(status.RUN, status.OK, "running", v)
         self.t_report = now
 
-    def finish(self) -> None:
-        self.finished = True
-        wall = time.monotonic() - self.t_start
-        sim = (self.n - 1) * self.dt
-        misses = "" if not any(self.misses) else f"; held torques: {dict(zip(EFFORT_TOPICS, self.misses))}"
-        self.get_logger().info(f"run complete: {self.n} samples in {wall:.2f} s wall ({self.n / wall:.0f} samples/s, "
-                               f"real-time factor {sim / wall:.3f}){misses}")
+    def end(self, state: str, reason: str, code: int, diverged_at: float | None = None) -> None:
+        """The run is over: say how, once, as data and as a log line; then linger for the writers."""
+        if self.finished:
+            return
+        self.state, self.reason, self.exit_code = state, reason, code
+        v = self.run_values()
+        if diverged_at is not None:
+            v["diverged_at_s"] = diverged_at
+        level = {status.COMPLETE: status.OK, status.STOPPED: status.WARN}.get(state, status.ERROR)
+        if state == status.COMPLETE:
+            held = "" if not any(self.held) else f"; held torques: {v['held']}"
+            text = (f"run complete: {self.n} samples in {v['wall_s']:.2f} s wall ({v['samples_per_s']:.0f} samples/s, "
+                    f"real-time factor {v['real_time_factor']:.3f}){held}")
+            self.get_logger().info(text)
+        else:
+            text = f"run {state} at sample {self.k} (t = {self.k * self.dt:.4f} s): {reason}"
+            (self.get_logger().warning if state == status.STOPPED else self.get_logger().error)(text)
+        self.report(status.RUN, level, text, v)
+        self.linger_until = time.monotonic() + LINGER_S
 
-    def fail(self, what: str, code: int) -> None:
-        self.get_logger().error(what)
-        self.finished = True
-        self.exit_code = code
+    def request_stop(self, reason: str) -> None:
+        if not self.finished:
+            self.end(status.STOPPED, reason or "stopped", 0)
+
+    def finishing(self) -> bool:
+        return self.linger_until is not None and time.monotonic() < self.linger_until
 
     def done(self) -> bool:
         """Finished, after a short linger so that reliable writers deliver what is in flight."""
-        if self.error is not None:
-            self.finished = True
-        if self.finished and self.linger_until is None:
-            self.linger_until = time.monotonic() + 0.5
-        return self.finished and time.monotonic() > self.linger_until
+        if self.error is not None and not self.finished:
+            self.end(status.FAILED, self.error, 1)
+        return self.finished and not self.finishing()
 
 
 def main(args=None) -> int:
-    return run(PendulumPlant, args)
+    return run_node(PendulumPlant, args, prog=PLANT)
 
 
 if __name__ == "__main__":

@@ -8,29 +8,36 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from ..core.experiment import sample_count
+from ..core import config
 from ..core.parameters import TRAJ
-from ..topics import CLOCK, DESIRED, DESIRED_LABELS
-from .common import DATA_QOS, ParametrizedNode, desired_qos, rows_message, run
+from ..wire import codecs, qos
+from ..wire.topics import CLOCK, DESIRED
+from .lifecycle import run_node
+from .params import ParametrizedNode, StartupError
 
 
 class TrajectoryGenerator(ParametrizedNode):
     node_key = TRAJ
 
     def __init__(self, **kwargs):
-        super().__init__("trajectory_generator", **kwargs)
+        super().__init__(**kwargs)
         self.dt = self.param("dt")
-        self.period_ns, self.trajectory = self.schedule()
-        self.n = sample_count(self.param("duration"), self.dt)
+        try:
+            self.trajectory = config.schedule_from(self.values())
+        except ValueError as exc:
+            raise StartupError(f"bad parameter: {exc}") from None
+        self.codec = codecs.Desired(self.dt)
+        self.clock = codecs.Clock(self.dt)
+        self.n = config.sample_count(self.param("duration"), self.dt)
         self.block = self.param("block_size")
         self.lookahead = self.param("lookahead_blocks")
         self.next_k = 0
-        self.pub = self.create_publisher(Float64MultiArray, DESIRED, desired_qos(self.lookahead))
-        self.create_subscription(Clock, CLOCK, self.on_clock, DATA_QOS)
+        self.trajectory.samples(0, 1, self.dt)  # compile (or load) the kernel before anyone waits on it
+        self.pub = self.create_publisher(Float64MultiArray, DESIRED, qos.profile(qos.desired(self.lookahead)))
+        self.create_subscription(Clock, CLOCK, self.on_clock, qos.profile(qos.DATA), raw=True)
         self.publish_until(0)
         self.get_logger().info(f"{self.n} samples of {'+'.join(self.trajectory.types)} at dt {self.dt:g} s, "
                                f"{self.block} per block")
@@ -39,18 +46,15 @@ class TrajectoryGenerator(ParametrizedNode):
         """Keep lookahead_blocks blocks published beyond sample k_now."""
         while self.next_k < self.n and self.next_k < k_now + self.lookahead * self.block:
             n = min(self.block, self.n - self.next_k)
-            rows = self.trajectory.samples(self.next_k, n, self.dt)
-            t = (self.next_k + np.arange(n)) * self.dt
-            self.pub.publish(rows_message(DESIRED_LABELS, np.column_stack([t, rows])))
+            self.pub.publish(self.codec.encode(self.next_k, self.trajectory.samples(self.next_k, n, self.dt)))
             self.next_k += n
 
-    def on_clock(self, msg: Clock) -> None:
-        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-        self.publish_until(ns // self.period_ns)
+    def on_clock(self, data: bytes) -> None:
+        self.publish_until(self.clock.decode(data))
 
 
 def main(args=None) -> int:
-    return run(TrajectoryGenerator, args)
+    return run_node(TrajectoryGenerator, args, prog=TRAJ)
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..errors import BadInput
 from .base import LearningLaw
 from .craig import Craig
 from .delta import Delta
@@ -15,4 +16,4 @@ def law_class(name: str) -> type[LearningLaw]:
     try:
         return LAWS[name]
     except KeyError:
-        raise ValueError(f"unknown learning_law {name!r} (expected one of {', '.join(LAWS)})") from None
+        raise BadInput(f"unknown learning_law {name!r} (expected one of {', '.join(LAWS)})") from None

@@ -6,24 +6,28 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..errors import BadInput
 from ..pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, compact_to_weights, weights_to_compact
+from ..signals import DDTH_D, DTH_D, TH_D
 from . import context
+from .kernels import adapt, control
 
-#: Initial estimates of Section V (notes 7): I1 = I2 = 1 kg m^2, b = k = 0.8.
+#: Initial estimates of Section V (doc/paper-notes.md#7): I1 = I2 = 1 kg m^2, b = k = 0.8.
 PAPER_INITIAL_ESTIMATES = (1.0, 1.0, 0.8, 0.8)
-#: PD gains (notes 8): omega_n = 5 rad/s, critically damped.
+#: PD gains (#8): omega_n = 5 rad/s, critically damped.
 PAPER_KP = (25.0, 25.0)
 PAPER_KD = (10.0, 10.0)
 PAPER_PSI = (1.0, 1.0)
+SETTINGS = ("gains", "kp", "kd", "psi", "lump_inertia", "inertia_min")
 
 
 class LearningLaw:
-    """One learning law; subclasses set the class attributes and the two numba kernels.
+    """One learning law; subclasses set the class attributes, their kernels live in kernels/<name>.py.
 
-    estimates  the adapted vector (Pi-hat, 4, or the weights w, 8), updated in place by adapt()
-    gains      the adaptation gains (Gamma diagonal or eta per input), as the ROS parameter `<name>.<gain_name>`
-    adapt_first  True: adapt with sample k's training signal, then form sample k's output (neural laws,
-               notes 13); False: output first, adapt once the plant's acceleration is known (Craig).
+    estimates    the adapted vector (Pi-hat, 4, or the weights w, 8), updated in place by adapt()
+    gains        the adaptation gains (Gamma diagonal or eta per input), the ROS parameter `<name>.<gain_name>`
+    adapt_first  True: adapt with sample k's training signal, then form sample k's output (the neural laws,
+                 doc/paper-notes.md#13); False: output first, adapt once the plant's acceleration is known (Craig).
     """
 
     name: ClassVar[str]
@@ -43,50 +47,45 @@ class LearningLaw:
         self.estimates = np.zeros(len(self.labels))
         self.set_compact(initial_estimates)
 
+    @property
+    def gain_parameter(self) -> str:
+        """The ROS parameter holding this law's gains, e.g. gas_compact.gamma."""
+        return f"{self.name}.{self.gain_name}"
+
     def configure(self, **settings) -> None:
         """Change gains or settings (gains, kp, kd, psi, lump_inertia, inertia_min) between samples."""
         for key, value in settings.items():
-            if key not in ("gains", "kp", "kd", "psi", "lump_inertia", "inertia_min"):
-                raise ValueError(f"{self.name} has no setting {key!r}")
+            if key not in SETTINGS:
+                raise BadInput(f"{self.name} has no setting {key!r}")
             if key in ("gains", "kp", "kd", "psi"):
-                value = np.asarray(value, dtype=float)
+                value = np.array(value, dtype=float)
             setattr(self, key, value)
         if self.gains.shape != (len(self.default_gains),):
-            raise ValueError(f"{self.name}.{self.gain_name} needs {len(self.default_gains)} values, got {self.gains.size}")
+            raise BadInput(f"{self.gain_parameter} needs {len(self.default_gains)} values, got {self.gains.size}")
         self._context = None
 
-    # --- the kernels' view -------------------------------------------------------------------------------
-    def kernel_gains(self) -> np.ndarray:
-        """The gains as the kernel reads them (the 8-weight GAS law folds dt/I_i in here)."""
-        return self.gains
-
     def context(self) -> np.ndarray:
-        """The packed context array the numba kernels read (context.py), rebuilt after configure()."""
+        """The packed context array the kernels read (context.py), rebuilt after configure()."""
         if self._context is None:
-            self._context = self._pack()
+            minv = np.ones(2) if self.lump_inertia else 1.0 / np.asarray(self.pendulum.inertia, dtype=float)
+            self._context = context.pack(self.kp, self.kd, self.psi, self.pendulum.length, self.pendulum.mgl, minv,
+                                         self.inertia_min, self.gains)
         return self._context
-
-    def _pack(self) -> np.ndarray:
-        minv = np.ones(2) if self.lump_inertia else 1.0 / np.asarray(self.pendulum.inertia, dtype=float)
-        return context.pack(self.kp, self.kd, self.psi, self.pendulum.length, self.pendulum.mgl, minv,
-                            self.inertia_min, self.kernel_gains())
 
     # --- one sample --------------------------------------------------------------------------------------
     def adapt(self, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> None:
         """Adapt the estimates with one sample's training signal (one Euler step of dt)."""
-        from .kernels import adapt
         acc = np.zeros(2) if acc is None else np.asarray(acc, dtype=float)
         adapt(self.law_id, self.estimates, self.context(), np.asarray(d, dtype=float), np.asarray(x, dtype=float), acc, self.dt)
 
     def control(self, d: np.ndarray, x: np.ndarray) -> np.ndarray:
         """This law's torque contribution for one sample; the PD node adds u_PD of (8) beside it."""
-        from .kernels import control
         out = np.empty(2)
         control(self.law_id, self.estimates, self.context(), np.asarray(d, dtype=float), np.asarray(x, dtype=float), out)
         return out
 
     def regressor(self, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> np.ndarray:
-        """The regressor of this law's error equation: W (42), W_d (42) with desired signals, or W_d (38)."""
+        """The regressor of this law's error equation: W (42), W_d (42) of the desired signals, or W_d (38)."""
         raise NotImplementedError
 
     # --- (37) mapping ------------------------------------------------------------------------------------
@@ -115,6 +114,15 @@ class LearningLaw:
         return self.pendulum.compact() if len(self.labels) == 4 else self.pendulum.weights()
 
 
+def compact_regressor(length: float, q, dq, ddq) -> np.ndarray:
+    """(42) W (2 x 4) at (q, dq, ddq): measured signals for Craig, desired ones (W_d) for (44)."""
+    l2 = length**2
+    return np.array([
+        [ddq[0], 0.0, l2 * (dq[0] - dq[1]), l2 * (q[0] - q[1])],
+        [0.0, ddq[1], l2 * (dq[1] - dq[0]), l2 * (q[1] - q[0])],
+    ])
+
+
 class CompactLaw(LearningLaw):
     labels = COMPACT_LABELS
 
@@ -124,5 +132,10 @@ class NetworkLaw(LearningLaw):
     default_gains = (1.0,) * 8
 
     def regressor(self, d, x, acc=None):
-        from .network import regressor
-        return regressor(np.asarray(d, dtype=float))
+        """(38) W_d (2 x 8), block-diagonal: row i holds x_i^T in neuron i's four columns (doc/paper-notes.md#4)."""
+        d = np.asarray(d, dtype=float)
+        w = np.zeros((2, 8))
+        x1 = d[DTH_D] - d[DTH_D + 1]
+        w[0, 0:4] = (d[DDTH_D], x1, d[TH_D], d[TH_D + 1])
+        w[1, 4:8] = (d[DDTH_D + 1], x1, d[TH_D], d[TH_D + 1])
+        return w

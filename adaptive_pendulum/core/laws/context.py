@@ -6,8 +6,8 @@ import numpy as np
 
 KP, KD, PSI = 0, 2, 4  # two entries each: Kp, Kd (8)/(34), Psi (6)
 LENGTH, MGL = 6, 7  # known L and m g L (29)
-MINV = 8  # two entries: the 1/I_i in (44)/(45) (true inertia, or 1 when lumped into Gamma, notes 9)
-INERTIA_MIN = 10  # Craig's lower bound on I-hat (notes 11)
+MINV = 8  # two entries: the 1/I_i in (44)/(45) (true inertia, or 1 when lumped into Gamma: doc/paper-notes.md#9)
+INERTIA_MIN = 10  # Craig's lower bound on I-hat (doc/paper-notes.md#11)
 GAINS = 11  # up to eight adaptation gains (Gamma diagonal, or eta per input)
 SIZE = GAINS + 8
 

@@ -15,7 +15,7 @@ import re
 import sys
 from pathlib import Path
 
-from . import BagError
+from ..core.errors import BadInput
 
 _TYPENAME = re.compile(r"^([a-zA-Z0-9_]+)/(?:msg/)?([a-zA-Z0-9_]+)$")
 _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
@@ -38,7 +38,7 @@ def share_dirs() -> list[Path]:
 def _split(type_name: str) -> tuple[str, str]:
     m = _TYPENAME.match(type_name)
     if not m:
-        raise BagError(f"message type name {type_name!r} is not pkg/msg/Type")
+        raise BadInput(f"message type name {type_name!r} is not pkg/msg/Type")
     return m.group(1), m.group(2)
 
 
@@ -48,7 +48,7 @@ def _msg_file(type_name: str, ext: str) -> Path:
         f = d / pkg / "msg" / f"{name}{ext}"
         if f.is_file():
             return f
-    raise BagError(f"no {name}{ext} for {type_name} under share/{pkg}/msg of {', '.join(map(str, share_dirs()))}")
+    raise BadInput(f"no {name}{ext} for {type_name} under share/{pkg}/msg of {', '.join(map(str, share_dirs()))}")
 
 
 def _dependencies(text: str, package: str) -> list[str]:
@@ -84,7 +84,7 @@ def type_hash(type_name: str) -> str:
     pkg, name = _split(type_name)
     try:
         doc = json.loads(_msg_file(type_name, ".json").read_text())
-    except (BagError, ValueError):
+    except ValueError:
         return ""
     full = f"{pkg}/msg/{name}"
     for h in doc.get("type_hashes", []):

@@ -1,11 +1,10 @@
-"""The compact parameterisation Pi = [I1, I2, b, k] (40) shared by Craig's law and GAS (44)."""
+"""Kernels of the compact parameterisation Pi = [I1, I2, b, k] (40), shared by Craig's law (41) and GAS (44)."""
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
-from .context import GAINS, LENGTH, MGL
+from ..context import GAINS, LENGTH, MGL
 
 
 @njit(cache=True)
@@ -21,19 +20,10 @@ def model_torque(est, c, q1, q2, dq1, dq2, ddq1, ddq2, out):
 
 @njit(cache=True)
 def gradient_step(est, c, dt, q1, q2, dq1, dq2, ddq1, ddq2, s1, s2):
-    """Euler step of dPi/dt = Gamma W^T s with W of (42) at (q, dq, ddq) and s = M^-1 E_f (41)/(44)."""
+    """Euler step of dPi/dt = Gamma W^T s, W of (42) at (q, dq, ddq), s = M^-1 E_f (41)/(44)."""
     l2 = c[LENGTH] * c[LENGTH]
     ds = s1 - s2
     est[0] += dt * c[GAINS] * ddq1 * s1
     est[1] += dt * c[GAINS + 1] * ddq2 * s2
     est[2] += dt * c[GAINS + 2] * l2 * (dq1 - dq2) * ds
     est[3] += dt * c[GAINS + 3] * l2 * (q1 - q2) * ds
-
-
-def regressor(length: float, q, dq, ddq) -> np.ndarray:
-    """(42) W (2 x 4) at (q, dq, ddq): measured signals for Craig, desired ones (W_d) for (44)."""
-    l2 = length**2
-    return np.array([
-        [ddq[0], 0.0, l2 * (dq[0] - dq[1]), l2 * (q[0] - q[1])],
-        [0.0, ddq[1], l2 * (dq[1] - dq[0]), l2 * (q[1] - q[0])],
-    ])

@@ -1,9 +1,11 @@
-"""CDR (little endian, XCDR1 as rmw_fastrtps writes it) of the graph's messages, many at a time with numpy.
+"""CDR (little endian, XCDR1 as rmw_fastrtps writes it) of the graph's messages: one at a time on the nodes' hot
+path, many at a time with numpy for bags.
 
-JointState, Float64MultiArray and Clock have a fixed byte layout once the names and array lengths are fixed,
-so n messages are one (n, size) uint8 array; decoding reads the layout of the first message and slices the
-columns of all. Other types (ParameterEvent) go through mcap_ros2's dynamic CDR codec. `sample_time_reader`
-gives a raw message's simulated time (the bag's log time) without decoding it fully.
+JointState, Float64MultiArray and Clock have a fixed byte layout once the names and array lengths are fixed, so
+n messages are one (n, size) uint8 array; decoding reads the layout of the first message and slices the columns
+of all. Other types (ParameterEvent, DiagnosticArray) go through mcap_ros2's dynamic CDR codec.
+`sample_time_reader` gives a raw message's simulated time without decoding it fully. codecs.py builds one
+codec per topic from these.
 """
 
 from __future__ import annotations
@@ -13,13 +15,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import BagError
+from ..core.errors import BadInput
+from .topics import CLOCK_TYPE as CLOCK
+from .topics import DIAGNOSTIC_TYPE as DIAGNOSTIC_ARRAY
+from .topics import JOINT_STATE_TYPE as JOINT_STATE
+from .topics import MULTI_ARRAY_TYPE as MULTI_ARRAY
+from .topics import PARAMETER_EVENT_TYPE as PARAMETER_EVENT
 
 HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation
-JOINT_STATE = "sensor_msgs/msg/JointState"
-MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
-CLOCK = "rosgraph_msgs/msg/Clock"
-PARAMETER_EVENT = "rcl_interfaces/msg/ParameterEvent"
+
+
+class CdrError(BadInput):
+    """Bytes that are not the expected message; one line naming the topic or type."""
 
 
 class _Layout:
@@ -207,11 +214,11 @@ class Decoded:
 
 def _rows(lengths: np.ndarray, blob: bytes, topic: str) -> np.ndarray:
     if lengths.size == 0:
-        raise BagError(f"no messages on {topic}")
+        raise CdrError(f"no messages on {topic}")
     if np.any(lengths != lengths[0]):
-        raise BagError(f"messages on {topic} do not all have one layout (sizes {sorted(set(lengths.tolist()))[:4]})")
+        raise CdrError(f"messages on {topic} do not all have one layout (sizes {sorted(set(lengths.tolist()))[:4]})")
     if len(blob) < 4 or blob[:4] != HEADER:
-        raise BagError(f"messages on {topic} are not little-endian CDR")
+        raise CdrError(f"messages on {topic} are not little-endian CDR")
     return np.frombuffer(blob, dtype=np.uint8).reshape(lengths.size, int(lengths[0]))
 
 
@@ -223,7 +230,7 @@ def _check_same(rows: np.ndarray, at: int, topic: str):
     """The count word at `at` must be the same in every message (same layout, not just same size)."""
     col = rows[:, at:at + 4]
     if np.any(col != col[0]):
-        raise BagError(f"messages on {topic} do not all have one layout")
+        raise CdrError(f"messages on {topic} do not all have one layout")
 
 
 def decode_joint_states(lengths: np.ndarray, blob: bytes, topic: str) -> Decoded:
@@ -299,9 +306,9 @@ def _row_time_reader():
 
 
 def sample_time_reader(type_name: str):
-    """A function giving the simulated time (ns) a raw CDR message belongs to: a stamp (JointState, Clock) or
-    element 0 (Float64MultiArray); None where the message has no valid (non-negative) one. One per stream."""
-    if type_name in (JOINT_STATE, CLOCK):
+    """A function giving the simulated time (ns) a raw CDR message belongs to: a stamp (JointState, Clock,
+    DiagnosticArray) or element 0 (Float64MultiArray); None where it has no valid (non-negative) one. One per stream."""
+    if type_name in (JOINT_STATE, CLOCK, DIAGNOSTIC_ARRAY):
         return _stamp_time
     if type_name == MULTI_ARRAY:
         return _row_time_reader()
@@ -322,11 +329,13 @@ _CODECS: dict[tuple[str, bool], object] = {}
 
 
 def encode(type_name: str, msg) -> bytes:
-    """Exact CDR bytes of a message given as nested dicts (or objects with the fields as attributes)."""
+    """CDR bytes of a message given as nested dicts (or objects with the fields as attributes), padded with zeros
+    to a multiple of 4 bytes as the middleware delivers (and a recorder stores) every message."""
     key = (type_name, True)
     if key not in _CODECS:
         _CODECS[key] = _codec(type_name, True)
-    return bytes(_CODECS[key](msg))
+    data = bytes(_CODECS[key](msg))
+    return data + b"\x00" * (-len(data) % 4)
 
 
 def decode(type_name: str, data):

@@ -1,0 +1,106 @@
+"""What the controllers share: driven by the plant's samples (joint_states at t_k plus the desired sample k).
+
+A controller computes sample k once it holds joint_states k and the desired sample k (and whatever ready(k)
+asks for), and publishes its torque contribution stamped t_k. Before sample 0 it holds its first message until
+the wait_for_nodes (the recorder) subscribe to each topic it publishes and every subscriber is matched.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ..wire import codecs, qos
+from ..wire.topics import DESIRED, JOINT_STATES
+from .params import ParametrizedNode
+
+
+class DesiredBuffer:
+    """Desired samples received in blocks, by sample index; old blocks are dropped as the run advances."""
+
+    def __init__(self, codec: codecs.Desired):
+        self.codec = codec
+        self.blocks: deque[tuple[int, np.ndarray]] = deque()
+
+    def add(self, data: bytes) -> None:
+        self.blocks.append(self.codec.decode(data))
+
+    def get(self, k: int) -> np.ndarray | None:
+        while self.blocks and self.blocks[0][0] + len(self.blocks[0][1]) <= k:
+            self.blocks.popleft()
+        for k0, rows in self.blocks:
+            if k0 <= k < k0 + len(rows):
+                return rows[k - k0]
+        return None
+
+
+class SampleController(ParametrizedNode):
+    """Subclasses implement compute(k, d, x) and may refine ready(k); warm_up() runs before any subscription."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.dt = self.param("dt")
+        self.states = codecs.JointStates(self.dt)
+        self.period_ns = self.states.period_ns
+        self.desired = DesiredBuffer(codecs.Desired(self.dt))
+        self.efforts = codecs.Effort(self.dt)
+        self.waiting: deque[tuple[int, np.ndarray]] = deque()
+        self.started = False
+        self.wait_for = [n for n in self.param("wait_for_nodes") if n]
+        self.warm_up()
+        self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, qos.profile(qos.desired()), raw=True)
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, qos.profile(qos.DATA), raw=True)
+
+    def warm_up(self) -> None:
+        """Compile (or load) every kernel this node may run, so that no sample waits on a compiler."""
+
+    def on_desired(self, data: bytes) -> None:
+        self.desired.add(data)
+        self.drain()
+
+    def on_state(self, data: bytes) -> None:
+        """joint_states arrive raw: the CDR fields are read without building a message (hot path)."""
+        self.waiting.append(self.states.decode(data))
+        self.drain()
+
+    def _publishers_matched(self) -> bool:
+        """Before sample 0: the wait_for_nodes subscribe to each of our topics, and every subscriber that discovery
+        has shown is matched to our publishers (none misses the first messages)."""
+        for pub in self.publishers:
+            topic = pub.topic_name
+            if topic.endswith(("/rosout", "/parameter_events", "/diagnostics")):
+                continue
+            subs = self.get_subscriptions_info_by_topic(topic)
+            if any(n not in {i.node_name for i in subs} for n in self.wait_for):
+                return False
+            if pub.get_subscription_count() < len(subs):
+                return False
+        return True
+
+    def poll(self) -> None:
+        if self.waiting:
+            self.drain()
+
+    def drain(self) -> None:
+        if self.waiting and not self.started:
+            if not self._publishers_matched():
+                return
+            self.started = True
+        while self.waiting:
+            k, x = self.waiting[0]
+            d = self.desired.get(k)
+            if d is None or not self.ready(k):
+                return
+            self.waiting.popleft()
+            self.report_stamp_ns = k * self.period_ns
+            self.compute(k, d, x)
+
+    def ready(self, k: int) -> bool:
+        """Whether sample k can be computed now (Craig waits for the acceleration of sample k-1)."""
+        return True
+
+    def compute(self, k: int, d: np.ndarray, x: np.ndarray) -> None:
+        raise NotImplementedError

@@ -1,0 +1,122 @@
+"""One process lifecycle for every node executable, the recorder, the player and the composed graph.
+
+run_node(factory): rclpy up (without rclpy's own signal handlers), the nodes built, spun until one is done or a
+signal (SIGINT, SIGTERM, SIGHUP) arrives, then each asked to stop and spun while any is still finishing (the
+plant delivers its final report, the recorder drains and closes its bag), then destroyed.
+Exit codes: 0 done, or stopped by a signal; the node's own code when it failed (1); 2 bad input (one line on
+stderr, no traceback); 1 and the traceback for anything else, which is a bug. A second signal ends at once.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+import traceback
+from typing import Callable, Iterable
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+
+from ..core.errors import BadInput
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+STOP_BUDGET_S = 4.0  # after a stop request, the longest the nodes may keep finishing
+
+
+class StopRequest:
+    """Signals turned into a request the spin loop acts on (never an exception inside a callback)."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self.count = 0
+
+    def __call__(self, signum, _frame) -> None:
+        self.signum = signum
+        self.count += 1
+
+    @property
+    def reason(self) -> str:
+        return f"{signal.Signals(self.signum).name} received" if self.signum else ""
+
+    def install(self) -> None:
+        for s in SIGNALS:
+            signal.signal(s, self)
+
+
+def make_executor():
+    """EventsExecutor (about 2x faster here) unless AP_EXECUTOR=single; always spun with a finite timeout."""
+    if os.environ.get("AP_EXECUTOR", "events") == "single":
+        return SingleThreadedExecutor()
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
+
+
+def spin(nodes: list, stop: StopRequest) -> None:
+    """Spin until a node is done or a stop is requested; then stop every node and spin while any finishes."""
+    executor = make_executor()
+    for n in nodes:
+        executor.add_node(n)
+    never = Future()  # spin in the executor's own loop for 50 ms at a time: no Python between callbacks
+
+    def once():
+        executor.spin_until_future_complete(never, timeout_sec=0.05)
+        for n in nodes:
+            n.poll()
+
+    try:
+        while rclpy.ok() and stop.count == 0 and not any(n.done() for n in nodes):
+            once()
+        signalled = stop.count
+        reason = stop.reason or next((f"{n.get_name()} ended" for n in nodes if n.done()), "")
+        for n in nodes:
+            n.request_stop(reason)
+        deadline = time.monotonic() + STOP_BUDGET_S
+        while rclpy.ok() and any(n.finishing() for n in nodes) and time.monotonic() < deadline \
+                and stop.count <= signalled:
+            once()
+    finally:
+        for n in nodes:
+            executor.remove_node(n)
+        executor.shutdown(timeout_sec=0.1)
+
+
+def shutdown(nodes: Iterable) -> None:
+    """Destroy the nodes (last first; the recorder closes its bag here) and shut rclpy down."""
+    for n in reversed(list(nodes)):
+        try:
+            n.destroy_node()
+        except Exception as exc:  # noqa: BLE001 - one line, and the other nodes still stop
+            print(f"error while stopping {n.get_name()}: {exc}", file=sys.stderr)
+    rclpy.try_shutdown()
+
+
+def run_node(factory: Callable[[], object], args=None, *, prog: str) -> int:
+    """The main() of a node process: see the module docstring. `factory` returns a node or a list of nodes."""
+    stop = StopRequest()
+    stop.install()
+    try:
+        rclpy.init(args=sys.argv if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # noqa: BLE001 - RCLError and friends: a malformed params file or bad --ros-args
+        print(f"{prog}: error: {str(exc).split(', at /')[0]}", file=sys.stderr)
+        return 2
+    nodes: list = []
+    try:
+        made = factory()
+        nodes = list(made) if isinstance(made, (list, tuple)) else [made]
+        spin(nodes, stop)
+        return max([n.exit_code for n in nodes] + [0])
+    except (BadInput, ParameterException) as exc:  # bad parameters and overrides, unusable outputs
+        print(f"{prog}: error: {'' if isinstance(exc, BadInput) else 'bad parameter: '}{exc}", file=sys.stderr)
+        return 2
+    except Exception:  # noqa: BLE001 - a bug: say where
+        traceback.print_exc()
+        return 1
+    finally:
+        shutdown(nodes)
+        for s in SIGNALS:  # the process is ending anyway: a late stop request must not turn into a kill
+            signal.signal(s, signal.SIG_IGN)

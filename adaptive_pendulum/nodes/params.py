@@ -1,0 +1,157 @@
+"""Parameters from the core's table (core/parameters.py) as a node declares and validates them.
+
+Every parameter gets a ParameterDescriptor (description, range, read-only); every set, from `ros2 param set`,
+`ros2 param load` or a client, is checked by the table's own check (the same as for a parameter file) and
+refused with a reason naming the parameter and the bound. A refusal is also reported on `diagnostics`.
+"""
+
+from __future__ import annotations
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+
+from ..core.errors import BadInput
+from ..core.parameters import Spec, specs_for
+from ..wire import qos, status
+from ..wire.topics import DIAGNOSTICS
+
+
+class StartupError(BadInput):
+    """A node cannot start (bad parameter, unusable output): one line, exit code 2."""
+
+
+def descriptor(spec: Spec) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+    notes = []
+    if spec.kind is float:
+        d.dynamic_typing = True  # accept `-p duration:=2` and integer arrays; check() and coerce() make them doubles
+        if not isinstance(spec.default, list) and (spec.low is not None or spec.high is not None):
+            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low if spec.low is not None else -1e300),
+                                                         to_value=float(spec.high if spec.high is not None else 1e300))]
+    if spec.kind is int and not isinstance(spec.default, list) and spec.low is not None:
+        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high if spec.high is not None else 2**62))]
+    if isinstance(spec.default, list) and spec.low is not None:
+        notes.append(f"every element >= {spec.low:g}" + (f" and <= {spec.high:g}" if spec.high is not None else ""))
+    if spec.low_open:
+        notes.append(f"> {spec.low:g}")
+    if spec.length:
+        notes.append(f"{spec.length} elements")
+    if spec.choices:
+        notes.append("one of: " + ", ".join(spec.choices))
+    d.additional_constraints = "; ".join(notes)
+    return d
+
+
+class ParametrizedNode(Node):
+    """A Node whose parameters are declared from the core's table and validated on every set; it reports on
+    `diagnostics`. Subclasses set `node_key`, their name in the table (graph.py)."""
+
+    node_key: str = ""
+
+    def __init__(self, name: str | None = None, **kwargs):
+        super().__init__(name or self.node_key, **kwargs)
+        self._specs = {s.name: s for s in specs_for(self.node_key)}
+        for spec in self._specs.values():
+            self.declare_parameter(spec.name, spec.default, descriptor(spec))
+        for spec in self._specs.values():
+            reason = spec.check(spec.coerce(self.get_parameter(spec.name).value))
+            if reason:
+                raise StartupError(f"bad parameter: {reason}")
+        self.add_pre_set_parameters_callback(self._before_set)
+        self.add_on_set_parameters_callback(self._on_set)
+        self.changed: set[str] = set()
+        self.rejected: list[dict] = []
+        self.error: str | None = None
+        self.exit_code = 0
+        self.status_pub = self.create_publisher(status_message_type(), DIAGNOSTICS, qos.profile(qos.STATUS))
+        self.report_stamp_ns = 0  # the simulated time reports are stamped with (the node's latest sample)
+
+    # --- parameters ------------------------------------------------------------------------------------------
+    def param(self, name: str):
+        return self._specs[name].coerce(self.get_parameter(name).value)
+
+    def values(self) -> dict:
+        """Every parameter of this node from the table, in its declared type."""
+        return {name: self.param(name) for name in self._specs}
+
+    def refusal(self, p) -> str | None:
+        """Why a set of `p` is refused (read-only, or the table's check), or None."""
+        spec = self._specs.get(p.name)
+        if spec is None:
+            return None  # use_sim_time and other ROS parameters: rclpy's own checks
+        if spec.read_only:
+            return f"{p.name} is read-only (set it at start-up)"
+        return spec.check(spec.coerce(p.value))
+
+    def _before_set(self, params):
+        """Runs before rclpy's own checks (read-only, ranges): every refusal is recorded, whoever refuses it."""
+        for p in params:
+            reason = self.refusal(p)
+            if reason:
+                self.rejected.append({"name": p.name, "reason": reason})
+                self.report(status.PARAMETERS, status.WARN, f"refused {p.name}: {reason}",
+                            {"name": p.name, "reason": reason, "refused": len(self.rejected)})
+                self.get_logger().warning(f"refused a set of {p.name}: {reason}")
+        return params
+
+    def _on_set(self, params) -> SetParametersResult:
+        values = {}
+        for p in params:
+            reason = self.refusal(p)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            if p.name in self._specs:
+                values[p.name] = self._specs[p.name].coerce(p.value)
+        self.changed.update(values)  # applied at the next sample
+        return SetParametersResult(successful=True)
+
+    # --- reports ---------------------------------------------------------------------------------------------
+    def report(self, kind: str, level: int, message: str, values: dict, stamp_ns: int | None = None) -> None:
+        """Publish one report on diagnostics, stamped with simulated time (default: the node's latest sample)."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        ns = self.report_stamp_ns if stamp_ns is None else stamp_ns
+        r = status.Report(self.get_name(), kind, level, message, values)
+        msg = DiagnosticArray()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
+        msg.status = [DiagnosticStatus(level=bytes([level]), name=f"{self.get_fully_qualified_name()}: {kind}",
+                                       message=message, values=[KeyValue(key=kv["key"], value=kv["value"])
+                                                                for kv in r.key_values()])]
+        self.status_pub.publish(msg)
+
+    # --- guarded callbacks and the process lifecycle (lifecycle.py) -------------------------------------------
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        """Every callback guarded: an exception stops the node with one error line (EventsExecutor would crash)."""
+        def guarded(msg, fn=callback):
+            if self.error is not None:
+                return
+            try:
+                fn(msg)
+            except Exception as exc:  # noqa: BLE001 - reported, then the node stops with exit code 1
+                self.fail(f"stopping on an error in the {topic} callback: {type(exc).__name__}: {exc}")
+        return super().create_subscription(msg_type, topic, guarded, qos_profile, **kwargs)
+
+    def fail(self, what: str, code: int = 1) -> None:
+        if self.error is None:
+            self.error = what
+            self.exit_code = code
+            self.get_logger().error(what)
+
+    def done(self) -> bool:
+        """Nothing left to do: the process may end."""
+        return self.error is not None
+
+    def poll(self) -> None:
+        """Runs between spins (timeouts, start-up checks)."""
+
+    def request_stop(self, reason: str) -> None:
+        """A stop was asked for (a signal): stop stepping; finishing() says whether more spinning is needed."""
+
+    def finishing(self) -> bool:
+        return False
+
+
+def status_message_type():
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    return DiagnosticArray

@@ -1,0 +1,42 @@
+"""The graph's QoS, stated once: what its publishers offer and its subscribers (the recorder too) ask for.
+
+Plain data here (no ROS import); `profile()` makes the rclpy QoSProfile, bag/writer.py the rosbag2 metadata entry.
+"""
+
+from __future__ import annotations
+
+from . import topics as T
+
+#: Data topics: RELIABLE and KEEP_ALL. In lockstep only a few samples are in flight, and nothing may be dropped.
+DATA = {"reliability": "reliable", "history": "keep_all", "depth": 1000, "durability": "volatile"}
+#: Status (diagnostics): latched for late joiners (the bring-up, the recorder), a long history.
+STATUS = {"reliability": "reliable", "history": "keep_last", "depth": 1000, "durability": "transient_local"}
+#: /parameter_events as rclpy publishes it.
+PARAMETER_EVENTS = {"reliability": "reliable", "history": "keep_last", "depth": 1000, "durability": "volatile"}
+
+
+def desired(lookahead_blocks: int = 8) -> dict:
+    """Desired blocks: TRANSIENT_LOCAL so late joiners get the blocks already published (a few more than ahead)."""
+    return {"reliability": "reliable", "history": "keep_last", "depth": 4 * lookahead_blocks + 4,
+            "durability": "transient_local"}
+
+
+def offered(topic: str, lookahead_blocks: int = 8) -> dict:
+    """What the graph's publisher of `topic` (a contract name, or /parameter_events) offers."""
+    name = topic.rstrip("/").split("/")[-1] if topic != T.PARAMETER_EVENTS else topic
+    if topic.endswith(T.DESIRED):
+        return desired(lookahead_blocks)
+    if name == T.DIAGNOSTICS:
+        return STATUS
+    if topic == T.PARAMETER_EVENTS:
+        return PARAMETER_EVENTS
+    return DATA
+
+
+def profile(q: dict):
+    """The rclpy QoSProfile of a plain QoS dict."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(reliability=ReliabilityPolicy[q["reliability"].upper()],
+                      history=HistoryPolicy[q["history"].upper()], depth=int(q["depth"]),
+                      durability=DurabilityPolicy[q["durability"].upper()])

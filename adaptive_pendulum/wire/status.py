@@ -1,0 +1,79 @@
+"""What the nodes report on `diagnostics` (diagnostic_msgs/DiagnosticArray), one vocabulary for the nodes, the
+bring-up, the recorder and the analysis. The header stamp is the simulated time of the sample a report is about,
+so a bag orders reports among the samples.
+
+Reports (DiagnosticStatus name "<node>: <kind>"):
+  run            pendulum_plant, about once a second and at the end: state (running, complete, stopped,
+                 diverged, failed), the sample reached, rate, the reason of an early end, held torques, and the
+                 last sample it published or received on each topic (what a recorder must hold at the end)
+  configuration  feedforward_controller (each new segment: law, learning on/off, gains) and pd_controller (kp, kd)
+  parameters     any node: a parameter set it refused, with the reason
+Values are strings (DiagnosticStatus KeyValue); lists and dicts are JSON.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+from . import cdr
+from .topics import DIAGNOSTIC_TYPE
+
+OK, WARN, ERROR = 0, 1, 2
+RUN, CONFIGURATION, PARAMETERS, TIMING = "run", "configuration", "parameters", "timing"
+#: The plant's run states; the last four end a run.
+RUNNING, COMPLETE, STOPPED, DIVERGED, FAILED = "running", "complete", "stopped", "diverged", "failed"
+FINAL = (COMPLETE, STOPPED, DIVERGED, FAILED)
+
+
+@dataclass
+class Report:
+    """One DiagnosticStatus: who (node, kind), how bad (level), a line of text and typed values."""
+
+    node: str
+    kind: str
+    level: int = OK
+    message: str = ""
+    values: dict = field(default_factory=dict)
+    stamp_ns: int = 0
+
+    @property
+    def name(self) -> str:
+        return f"{self.node}: {self.kind}"
+
+    def key_values(self) -> list[dict]:
+        return [{"key": k, "value": v if isinstance(v, str) else json.dumps(v)} for k, v in self.values.items()]
+
+
+def _value(text: str):
+    try:
+        return json.loads(text)
+    except (ValueError, TypeError):
+        return text
+
+
+def reports_of(msg, stamp_ns: int | None = None) -> list[Report]:
+    """The reports in a decoded DiagnosticArray (rclpy message or mcap_ros2 record)."""
+    if stamp_ns is None:
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    out = []
+    for st in msg.status:
+        node, _, kind = st.name.partition(": ")
+        out.append(Report(node.rsplit("/", 1)[-1], kind, int(st.level if isinstance(st.level, int) else ord(st.level)),
+                          st.message, {kv.key: _value(kv.value) for kv in st.values}, stamp_ns))
+    return out
+
+
+def message_dict(reports: list[Report], stamp_ns: int) -> dict:
+    """A DiagnosticArray as nested dicts (cdr.encode)."""
+    return {"header": {"stamp": {"sec": stamp_ns // 1_000_000_000, "nanosec": stamp_ns % 1_000_000_000}, "frame_id": ""},
+            "status": [{"level": r.level, "name": r.name, "message": r.message, "hardware_id": "",
+                        "values": r.key_values()} for r in reports]}
+
+
+def encode(reports: list[Report], stamp_ns: int) -> bytes:
+    return cdr.encode(DIAGNOSTIC_TYPE, message_dict(reports, stamp_ns))
+
+
+def decode(data) -> list[Report]:
+    return reports_of(cdr.decode(DIAGNOSTIC_TYPE, data))
