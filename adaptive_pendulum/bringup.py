@@ -23,13 +23,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .core import config
-from .core.parameters import PLANT, RECORDER
+from .core.parameters import BY_NAME, PLANT, RECORDER
 from .core.scenario import Scenario
 from .graph import CONTROLLERS, GRAPH, PENDULUM_PLANT, module
 from .wire import status
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 STOP_S = 5.0  # every process gone within this after a signal
+DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 _LIBC = ctypes.CDLL(None, use_errno=True)
 PR_SET_PDEATHSIG = 1
 
@@ -264,16 +265,19 @@ class Bringup:
             time.sleep(0.1)
 
     def _stop(self, plant: Proc, recorder: Proc | None) -> None:
-        """The plant first, then the other nodes, the recorder last; SIGKILL what is left at the deadline."""
-        deadline = time.monotonic() + STOP_S
+        """The plant first, then the other nodes, the recorder last; SIGKILL what is left at the deadline.
+
+        After a signal every process is gone within STOP_S. After the plant's own end the recorder closes by itself
+        once the bag holds the last sample of every topic: it gets its drain time (drain_max) before a SIGINT."""
+        drain = 0.0 if self.stop_reason is not None else float(DRAIN_MAX_S)
+        deadline = time.monotonic() + STOP_S + drain
         plant.signal(signal.SIGINT)
         _reap(plant, max(0.0, min(2.0, deadline - time.monotonic())))
         for p in self.procs:
             if p is not recorder and p is not plant:
                 p.signal(signal.SIGINT)
         if recorder is not None and recorder is not plant:
-            # after a normal end the recorder closes by itself once every last sample is in; else it drains
-            _reap(recorder, 2.0 if self.stop_reason is None else 0.0)
+            _reap(recorder, drain)
             recorder.signal(signal.SIGINT)
         for p in self.procs:
             _reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
@@ -307,8 +311,6 @@ class Bringup:
             at = (m or {}).get("stopped_early", {}) or {}
             reason = self.stop_reason or final.get("reason") or f"{PENDULUM_PLANT} {plant.how()}"
             stopped = {"at_s": at.get("at_s", round((final.get("completed", 1) - 1) * pv["dt"], 9)), "reason": reason}
-        events = {k: v for k, v in (("held", final.get("held") or None), ("refused_parameters", watcher.refused() or None))
-                  if v}
         stats = {"scenario": self.sc.name, "samples": n, "dt": pv["dt"], "duration": pv["duration"], "wall_s": wall,
                  "composed": self.composed, "recorded": self.record, "completed": completed,
                  "state": final.get("state"), "stopped_early": stopped, "diverged_at_s": final.get("diverged_at_s"),
@@ -325,8 +327,6 @@ class Bringup:
         if m is not None:
             if stopped is not None and m.get("diverged_at_s") is None:
                 m["stopped_early"] = stopped
-            if events:
-                m["events"] = {**m.get("events", {}), **events}
             write_json(self.out / "metrics.json", m)
             if not self.quiet:
                 print(table(m))

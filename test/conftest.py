@@ -2,9 +2,11 @@
 
 import itertools
 import os
+from pathlib import Path
 
 import pytest
 
+ROOT = Path(__file__).resolve().parents[1]
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 # Each pytest process owns ten domains, picked by its pid, so concurrent runs on one machine do not meet.
@@ -20,4 +22,24 @@ def ros_env():
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(next(_domains))
     env["PYTHONUNBUFFERED"] = "1"
+    # this checkout's package in every node process, whatever their working directory (an older copy may be installed)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
     return env
+
+
+@pytest.fixture(autouse=True)
+def no_leftover_processes():
+    """Whatever a test started and left running is killed at its teardown (a leaked node in a reused ROS domain would
+    talk to the next test's graph). Processes of longer-lived fixtures were there before the test: left alone."""
+    import psutil
+
+    me = psutil.Process()
+    before = {p.pid for p in me.children(recursive=True)}
+    yield
+    for p in me.children(recursive=True):
+        if p.pid not in before:
+            try:
+                if p.status() != psutil.STATUS_ZOMBIE:
+                    p.kill()
+            except psutil.NoSuchProcess:
+                pass

@@ -42,7 +42,9 @@ def stop(procs, timeout: float = 10.0) -> dict[str, str]:
 class Watcher:
     """An rclpy node in the test process collecting feedforward/estimates and joint_states by sample."""
 
-    def __init__(self, env: dict, dt: float, namespace: str = ""):
+    def __init__(self, env: dict, dt: float, namespace: str = "", data: str = "estimates"):
+        """data: what to collect besides the reports: "estimates" (estimates and joint_states), "all" (also the
+        efforts and accelerations), "none". A watcher that cannot keep up throttles the graph (RELIABLE, KEEP_ALL)."""
         import os
 
         os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
@@ -64,11 +66,26 @@ class Watcher:
         self.dt = dt
         self.estimates: dict[int, tuple[str, np.ndarray]] = {}
         self.states: dict[int, np.ndarray] = {}
+        self.efforts: dict[str, dict[int, np.ndarray]] = {"pd/effort": {}, "feedforward/effort": {}}
+        self.accelerations: dict[int, np.ndarray] = {}
+        self.reports: list = []
         # joint_states (what the plant waits for, wait_for_nodes) only once the estimates are matched to their
         # publisher: then no estimate of the run can go out before this watcher hears it
-        self._est_sub = self.node.create_subscription(Float64MultiArray, "feedforward/estimates", self._on_est, DATA_QOS)
+        self._est_sub = self.node.create_subscription(Float64MultiArray, "feedforward/estimates", self._on_est, DATA_QOS) \
+            if data != "none" else None
         self._state_sub = None
         self._make_state_sub = lambda: self.node.create_subscription(JointState, "joint_states", self._on_state, DATA_QOS)
+        for topic, store in self.efforts.items() if data == "all" else ():
+            self.node.create_subscription(JointState, topic, lambda m, store=store: store.__setitem__(self._stamp_k(m), np.array(m.effort)), DATA_QOS)
+        if data == "all":
+            self.node.create_subscription(Float64MultiArray, "joint_accelerations",
+                                          lambda m: self.accelerations.__setitem__(self._k(m.data[0]), np.array(m.data[1:])), DATA_QOS)
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from adaptive_pendulum.wire import status
+
+        self.node.create_subscription(DiagnosticArray, "diagnostics", lambda m: self.reports.extend(status.reports_of(m)),
+                                      qos.profile(qos.STATUS))
         self.matched_after = None
         self._t0 = time.monotonic()
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -82,7 +99,7 @@ class Watcher:
         try:
             while not self._stop and self.context.ok():
                 self.executor.spin_once(timeout_sec=0.05)
-                if self._state_sub is None and self._est_sub.get_publisher_count() >= 1:
+                if self._state_sub is None and self._est_sub is not None and self._est_sub.get_publisher_count() >= 1:
                     self.matched_after = time.monotonic() - self._t0
                     self._state_sub = self._make_state_sub()
         except Exception as exc:  # noqa: BLE001 - reported by the tests
@@ -94,9 +111,11 @@ class Watcher:
     def _on_est(self, msg):
         self.estimates[self._k(msg.data[0])] = (msg.layout.dim[-1].label, np.array(msg.data[1:]))
 
+    def _stamp_k(self, msg) -> int:
+        return self._k(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+
     def _on_state(self, msg):
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.states[self._k(t)] = np.array(list(msg.position) + list(msg.velocity))
+        self.states[self._stamp_k(msg)] = np.array(list(msg.position) + list(msg.velocity))
 
     def wait_for(self, pred, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -120,6 +139,48 @@ class Watcher:
             time.sleep(0.01)
         assert fut.done(), f"{node}/set_parameters did not answer"
         return fut.result().results
+
+    # --- parameters through the node's services, with rclpy's own client (what `ros2 param` uses) ----------------
+    def _wait(self, fut, timeout: float, what: str):
+        deadline = time.monotonic() + timeout
+        while not fut.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert fut.done(), f"{what} did not answer within {timeout} s"
+        return fut.result()
+
+    def client(self, node: str):
+        from rclpy.parameter_client import AsyncParameterClient
+
+        c = self._clients.get(node) if hasattr(self, "_clients") else None
+        if c is None:
+            self._clients = getattr(self, "_clients", {})
+            c = self._clients[node] = AsyncParameterClient(self.node, node)
+            assert c.wait_for_services(timeout_sec=20), f"no parameter services of {node}"
+        return c
+
+    def set_params(self, node: str, values: dict, timeout: float = 10.0):
+        """SetParameters (as `ros2 param set`): one SetParametersResult per parameter."""
+        from rclpy.parameter import Parameter
+
+        fut = self.client(node).set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        return self._wait(fut, timeout, f"{node}/set_parameters").results
+
+    def get_params(self, node: str, names: list[str], timeout: float = 10.0) -> dict:
+        """GetParameters (as `ros2 param get`), as Python values (arrays as lists)."""
+        from rclpy.parameter import parameter_value_to_python
+
+        fut = self.client(node).get_parameters(names)
+        res = self._wait(fut, timeout, f"{node}/get_parameters")
+        out = {}
+        for n, v in zip(names, res.values):
+            value = parameter_value_to_python(v)
+            out[n] = list(value) if not isinstance(value, (str, bool, int, float)) else value
+        return out
+
+    def load_params(self, node: str, path, timeout: float = 10.0):
+        """`ros2 param load`: every parameter of the file in one SetParameters call."""
+        fut = self.client(node).load_parameter_file(str(path))
+        return self._wait(fut, timeout, f"{node} load_parameter_file").results
 
     def close(self):
         self._stop = True

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -75,7 +78,7 @@ def extra_parameters(cmd: list[str]) -> dict:
 def test_declares_the_scenario_and_the_run_options():
     description = get_launch_description_from_python_launch_file(str(LAUNCH_FILE))
     args = {a.name: a for a in description.entities if isinstance(a, DeclareLaunchArgument)}
-    assert set(args) == {"scenario", "duration", "record", "out", "namespace"}
+    assert set(args) == {"scenario", "duration", "record", "out", "overwrite", "namespace"}
     assert perform_substitutions(launch.LaunchContext(), args["scenario"].default_value) == "paper_gas_compact"
     assert perform_substitutions(launch.LaunchContext(), args["record"].default_value) == "true"
 
@@ -107,10 +110,11 @@ def test_records_into_out_bag_and_the_plant_waits_for_the_recorder(tmp_path):
 
 
 def test_bad_scenarios_fail_before_any_node_starts(tmp_path):
-    with pytest.raises(RuntimeError, match="does not exist"):
+    # the scenario is resolved and checked by the core, as `adaptive-pendulum run` does (one line naming the problem)
+    with pytest.raises(ScenarioError, match="does not exist"):
         expand(scenario=str(tmp_path / "missing.yaml"), record="false")
     if installed():
-        with pytest.raises(RuntimeError, match="unknown scenario 'no_such_scenario' \\(known: .*paper_gas_compact"):
+        with pytest.raises(ScenarioError, match="unknown scenario 'no_such_scenario' \\(known: .*paper_gas_compact"):
             expand(scenario="no_such_scenario", record="false")
     with pytest.raises(RuntimeError, match="not a number"):
         expand(scenario=str(SCENARIO), record="false", duration="soon")
@@ -123,6 +127,8 @@ def test_bad_scenarios_fail_before_any_node_starts(tmp_path):
     (tmp_path / "run" / "bag").mkdir(parents=True)
     with pytest.raises(RuntimeError, match="exists already"):
         expand(scenario=str(SCENARIO), out=str(tmp_path / "run"))
+    _, actions = expand(scenario=str(SCENARIO), out=str(tmp_path / "run"), overwrite="true")  # unless overwrite:=true
+    assert any(isinstance(a, Node) and a.node_executable == "mcap_recorder" for a in actions)
 
 
 @pytest.mark.skipif(not installed(), reason="adaptive_pendulum is not in the ament index (AMENT_PREFIX_PATH)")
@@ -146,3 +152,48 @@ def test_ros2_launch_runs_the_graph_to_the_end(tmp_path, ros_env):
     for exe in GRAPH | {"mcap_recorder"}:
         assert f"[{exe}-" in out and "process has died" not in out, out[-3000:]
     assert (tmp_path / "bag" / "metadata.yaml").is_file()
+
+
+def _launch(env, *args, cwd=None) -> "subprocess.Popen":
+    return subprocess.Popen(["ros2", "launch", "adaptive_pendulum", "experiment.launch.py", *args], env=env, cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.skipif(not installed() or shutil.which("ros2") is None, reason="needs ros2 and an installed package")
+def test_ros2_launch_runs_twice_without_out(tmp_path, ros_env):
+    for _ in range(2):
+        p = _launch(ros_env, "scenario:=paper_craig", "duration:=0.05", cwd=tmp_path)
+        out = p.communicate(timeout=200)[0]
+        assert p.returncode == 0, out[-3000:]
+    runs = sorted((tmp_path / "runs").iterdir())
+    assert len(runs) == 2 and all((r / "bag" / "metadata.yaml").is_file() for r in runs), runs
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.skipif(not installed() or shutil.which("ros2") is None, reason="needs ros2 and an installed package")
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
+def test_ros2_launch_stops_every_node_on_a_signal_and_closes_the_bag(tmp_path, ros_env, sig):
+    import psutil
+
+    from adaptive_pendulum.bag.analysis import load
+    from run_harness import alive, wait_gone
+    from adaptive_pendulum.bag.reader import Bag
+
+    p = _launch(ros_env, "scenario:=paper_gas_compact", "duration:=60", f"out:={tmp_path}")
+    lines = []
+    threading.Thread(target=lambda: [lines.append(x) for x in p.stdout], daemon=True).start()
+    deadline = time.monotonic() + 120
+    while not any("progress t =" in x for x in lines) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    children = psutil.Process(p.pid).children(recursive=True)
+    assert len(children) >= 5, "".join(lines)[-3000:]
+    p.send_signal(sig)
+    p.wait(timeout=30)
+    gone = wait_gone(children, 10)  # SIGTERM: launch itself leaves at once; its nodes stop when their parent is gone
+    out = "".join(lines)
+    assert gone is not None and gone < 6.0, [c.cmdline() for c in alive(children)]
+    assert "Traceback" not in out and "process has died" not in out, out[-3000:]
+    assert Bag(tmp_path / "bag", quiet=True).contents.complete and (tmp_path / "bag" / "metadata.yaml").is_file()
+    r = load(tmp_path / "bag", quiet=True)
+    assert r.stopped_early is not None and r.diverged_at is None and r.samples_recorded > 100

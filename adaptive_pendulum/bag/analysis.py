@@ -59,7 +59,7 @@ class RunData:
     @property
     def switches(self) -> list[tuple[float, str]]:
         """(time, 'a -> b') of each change of law."""
-        return [(s["start_k"] * self.dt, f"{p['law']} -> {s['law']}") for p, s in zip(self.segments, self.segments[1:])
+        return [(round(s["start_k"] * self.dt, 9), f"{p['law']} -> {s['law']}") for p, s in zip(self.segments, self.segments[1:])
                 if p["law"] != s["law"]]
 
     @property
@@ -70,7 +70,7 @@ class RunData:
             what = (f"{p['law']} -> {s['law']}" if p["law"] != s["law"] else
                     f"learning {'on' if s['learning_enabled'] else 'off'}" if p["learning_enabled"] != s["learning_enabled"]
                     else "gains")
-            out.append((s["start_k"] * self.dt, what))
+            out.append((round(s["start_k"] * self.dt, 9), what))
         return out
 
 
@@ -159,7 +159,8 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     notes, stopped = [], None
     if last < n - 1:
         short = sorted(name for name, e in ends.items() if e == last)
-        where = f"ends at t = {t[last]:.3f} s of {duration:.3f} s: {', '.join(short)} {'stops' if len(short) == 1 else 'stop'}"
+        who = "every topic stops" if len(short) == len(ends) else f"{', '.join(short)} {'stops' if len(short) == 1 else 'stop'}"
+        where = f"ends at t = {t[last]:.3f} s of {duration:.3f} s: {who}"
         notes.append(where)
         if diverged is None:
             reason = final.values.get("reason") if final is not None and final.values.get("state") != status.COMPLETE else None

@@ -72,8 +72,8 @@ class FeedforwardController(SampleController):
         law = self.ff.law
         if law.labels != self.estimates_labels:
             self._codec_for(law)
-        self.effort_pub.publish(self.efforts.encode(k, u))  # the plant waits for this one: first (measured +12 %)
-        self.estimates_pub.publish(self.estimates_out.encode(k, law.estimates))  # off the critical path
+        self.send(self.effort_pub, self.efforts.encode(k, u))  # the plant waits for this one: first (measured +12 %)
+        self.send(self.estimates_pub, self.estimates_out.encode(k, law.estimates))  # off the critical path
         for seg in self.ff.unannounced():
             self._announce(seg)
 

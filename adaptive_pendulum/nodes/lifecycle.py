@@ -2,7 +2,8 @@
 
 run_node(factory): rclpy up (without rclpy's own signal handlers), the nodes built, spun until one is done or a
 signal (SIGINT, SIGTERM, SIGHUP) arrives, then each asked to stop and spun while any is still finishing (the
-plant delivers its final report, the recorder drains and closes its bag), then destroyed.
+plant delivers its final report, the recorder drains and closes its bag), then destroyed. The death of the parent
+process (a `ros2 launch` ended by SIGTERM) counts as a SIGTERM.
 Exit codes: 0 done, or stopped by a signal; the node's own code when it failed (1); 2 bad input (one line on
 stderr, no traceback); 1 and the traceback for anything else, which is a bug. A second signal ends at once.
 """
@@ -25,6 +26,7 @@ from rclpy.task import Future
 from ..core.errors import BadInput
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+PR_SET_PDEATHSIG = 1
 STOP_BUDGET_S = 4.0  # after a stop request, the longest the nodes may keep finishing
 
 
@@ -46,6 +48,21 @@ class StopRequest:
     def install(self) -> None:
         for s in SIGNALS:
             signal.signal(s, self)
+
+
+def stop_with_parent(stop: StopRequest) -> None:
+    """A SIGTERM from the kernel when the parent process dies: `ros2 launch` exits on SIGTERM without stopping its
+    processes, and `ros2 run` leaves its node behind; with this the node stops cleanly instead of being orphaned."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the parent died before the request took hold
+        stop(signal.SIGTERM, None)
 
 
 def make_executor():
@@ -99,6 +116,7 @@ def run_node(factory: Callable[[], object], args=None, *, prog: str) -> int:
     """The main() of a node process: see the module docstring. `factory` returns a node or a list of nodes."""
     stop = StopRequest()
     stop.install()
+    stop_with_parent(stop)
     try:
         rclpy.init(args=sys.argv if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - RCLError and friends: a malformed params file or bad --ros-args

@@ -7,13 +7,19 @@ refused with a reason naming the parameter and the bound. A refusal is also repo
 
 from __future__ import annotations
 
+import time
+
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 
 from ..core.errors import BadInput
 from ..core.parameters import Spec, specs_for
 from ..wire import qos, status
 from ..wire.topics import DIAGNOSTICS
+
+
+SEND_LIMIT_S = 10.0
 
 
 class StartupError(BadInput):
@@ -104,6 +110,28 @@ class ParametrizedNode(Node):
                 values[p.name] = self._specs[p.name].coerce(p.value)
         self.changed.update(values)  # applied at the next sample
         return SetParametersResult(successful=True)
+
+    # --- publishing --------------------------------------------------------------------------------------------
+    def send(self, pub, data) -> None:
+        """Publish. A reliable reader that does not keep up fills a KEEP_ALL writer's history, and the middleware
+        then gives a publish up after its blocking time (Fast DDS: 100 ms): retry, so that the graph waits for the
+        reader instead of losing the sample; give up (and fail, naming the topic) after SEND_LIMIT_S."""
+        try:
+            pub.publish(data)
+        except RCLError:
+            self._send_waiting(pub, data)
+
+    def _send_waiting(self, pub, data) -> None:
+        t0 = time.monotonic()
+        self.get_logger().warning(f"publishing on {pub.topic_name} waits for a reader that does not keep up")
+        while True:
+            try:
+                pub.publish(data)
+                return
+            except RCLError as exc:
+                if time.monotonic() - t0 > SEND_LIMIT_S:
+                    raise RuntimeError(f"publishing on {pub.topic_name}: no reader took the sample for {SEND_LIMIT_S:g} s "
+                                       f"({str(exc).split(', at /')[0]})") from None
 
     # --- reports ---------------------------------------------------------------------------------------------
     def report(self, kind: str, level: int, message: str, values: dict, stamp_ns: int | None = None) -> None:

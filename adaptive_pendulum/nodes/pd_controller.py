@@ -42,7 +42,7 @@ class PdController(SampleController):
         if self.changed:
             self.configure(k)
         pd_output(self.kp, self.kd, d, x, self.u)
-        self.pub.publish(self.efforts.encode(k, self.u))
+        self.send(self.pub, self.efforts.encode(k, self.u))
 
 
 def main(args=None) -> int:

@@ -122,6 +122,7 @@ class PendulumPlant(ParametrizedNode):
                 self.state = status.RUNNING
                 self.t_start = self.t_last = self.t_report = self.t_warned = time.monotonic()
                 self.get_logger().info(f"all peers connected; running {self.n} samples")
+                self.report(status.RUN, status.OK, "running", self.run_values(), 0)
                 self.publish_sample()
             elif now - self.t_start > self.param("startup_timeout"):
                 self.end(status.FAILED, f"start-up timed out after {self.param('startup_timeout'):g} s: {reason}", 1)
@@ -141,10 +142,10 @@ class PendulumPlant(ParametrizedNode):
     def publish_sample(self) -> None:
         ns = self.k * self.period_ns
         self.report_stamp_ns = ns
-        self.state_pub.publish(self.states.encode(self.k, self.x, self.u_prev))  # the controllers wait for it: first
+        self.send(self.state_pub, self.states.encode(self.k, self.x, self.u_prev))  # the controllers wait for it: first
         self.last[JOINT_STATES] = self.k
         if self.k % self.clock_every == 0:
-            self.clock_pub.publish(self.clock.encode(self.k))  # off the critical path (the generator is ahead)
+            self.send(self.clock_pub, self.clock.encode(self.k))  # off the critical path (the generator is ahead)
             self.last[CLOCK] = self.k
 
     def on_effort(self, i: int, data: bytes) -> None:
@@ -169,7 +170,7 @@ class PendulumPlant(ParametrizedNode):
         self.last_effort = efforts
         u = efforts[0] + efforts[1]
         acc = self.plant.acceleration(self.x, u)
-        self.acc_pub.publish(self.accelerations.encode(self.k, acc))
+        self.send(self.acc_pub, self.accelerations.encode(self.k, acc))
         self.last[ACCELERATION] = self.k
         x_next = self.plant.step(self.x, u)
         if not np.all(np.abs(x_next) <= self.state_bound):

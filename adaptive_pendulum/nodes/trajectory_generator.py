@@ -46,7 +46,7 @@ class TrajectoryGenerator(ParametrizedNode):
         """Keep lookahead_blocks blocks published beyond sample k_now."""
         while self.next_k < self.n and self.next_k < k_now + self.lookahead * self.block:
             n = min(self.block, self.n - self.next_k)
-            self.pub.publish(self.codec.encode(self.next_k, self.trajectory.samples(self.next_k, n, self.dt)))
+            self.send(self.pub, self.codec.encode(self.next_k, self.trajectory.samples(self.next_k, n, self.dt)))
             self.next_k += n
 
     def on_clock(self, data: bytes) -> None:

@@ -1,0 +1,71 @@
+"""core/feedforward.py: the feedforward node's stepper runs exactly the offline loop's sequence, switches laws
+through (37) between samples, keeps segments, and warm_up() leaves no kernel to compile on the hot path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from adaptive_pendulum.core import feedforward
+from adaptive_pendulum.core.experiment import Experiment
+from adaptive_pendulum.core.parameters import FF
+from adaptive_pendulum.core.pendulum import compact_to_weights
+from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.wire import codecs
+
+
+def stepped(scenario: str, overrides: dict):
+    """The offline run, and the stepper fed the run's own samples as the node receives them (decoded messages)."""
+    sc = Scenario.load(scenario, overrides)
+    run = Experiment.from_scenario(sc).run()
+    ff = feedforward.Feedforward(sc.node_values(FF))
+    dt = ff.dt
+    des = codecs.Desired(dt)
+    k0, rows = des.decode(des.encode(0, run.desired))  # the desired rows as the node holds them
+    states = codecs.JointStates(dt)
+    est, uff = [], []
+    for k in range(run.t.size):
+        _, x = states.decode(states.encode(k, run.state[k], np.zeros(2)))
+        need = ff.waiting_for()
+        uff.append(ff.step(k, rows[k], x, None if need is None else run.acceleration[need]).copy())
+        est.append(ff.law.estimates.copy())
+    return run, ff, np.array(est), np.array(uff)
+
+
+@pytest.mark.parametrize("scenario,overrides", [
+    ("paper_craig", {"duration": 0.3}), ("paper_gas_compact", {"duration": 0.3}),
+    ("paper_gas_neural", {"duration": 0.3}), ("paper_delta", {"duration": 0.3}),
+    ("paper_non_pe", {"duration": 0.4, "dt": 0.001, "learning_stop_time": 0.2, "trajectory.starts": [0.0, 0.3]}),
+])
+def test_the_stepper_runs_the_offline_loops_sequence(scenario, overrides):
+    run, ff, est, uff = stepped(scenario, overrides)
+    assert np.array_equal(est, run.estimates), "estimates differ from the offline loop's (bit for bit)"
+    assert np.allclose(uff, run.torque - run.pd_torque, rtol=0, atol=1e-12)
+    offline = [(s.law, s.start_k, s.learning) for s in run.experiment.segments()]
+    assert [(s.law, s.start_k, s.learning) for s in ff.segments] == offline
+
+
+def test_a_switch_applies_between_samples_through_37():
+    sc = Scenario.load("paper_gas_compact", {"duration": 0.1})
+    values = sc.node_values(FF)
+    ff = feedforward.Feedforward(values)
+    d, x = np.array([0.1, 0.9, 0.2, -0.1, 0.0, 0.3]), np.array([0.0, 1.0, 0.0, 0.0])
+    for k in range(5):
+        ff.step(k, d, x)
+    before = ff.law.estimates.copy()
+    ff.request({**values, "learning_law": "delta", "learning_enabled": False})
+    assert ff.law.name == "gas_compact", "a request waits for the next step"
+    ff.step(5, d, x)
+    assert ff.law.name == "delta" and ff.switches == [(5, "gas_compact", "delta")]
+    assert np.allclose(ff.law.estimates, compact_to_weights(before, 1.0, 9.81))  # learning off: (37) only
+    assert [(s.law, s.start_k, s.end_k, s.learning) for s in ff.segments] == [
+        ("gas_compact", 0, 4, True), ("delta", 5, None, False)]
+    assert [s.start_k for s in ff.unannounced()] == [0, 5] and ff.unannounced() == []
+
+
+def test_warm_up_compiles_every_signature_the_node_uses():
+    feedforward.warm_up()
+    before = {f: len(f.signatures) for f in (feedforward.output, feedforward.after)}
+    for scenario in ("paper_craig", "paper_gas_neural"):
+        stepped(scenario, {"duration": 0.01})
+    assert {f: len(f.signatures) for f in before} == before, "a sample compiled a new kernel signature"
