@@ -20,14 +20,14 @@ from datetime import datetime
 
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy
 
 from ..bag import BagError
 from ..bag.params import apply_event, parameter_event, python_value
 from ..bag.writer import BagWriter, qos_entry
 from ..core.parameters import RECORDER
 from ..graph import GRAPH
-from ..wire import cdr, status
+from ..wire import cdr, qos, status
 from ..wire import topics as T
 from .lifecycle import run_node
 from .messages import message_class
@@ -109,12 +109,11 @@ class McapRecorder(ParametrizedNode):
         latched_by_contract = full.endswith("/" + T.DESIRED) or full.endswith("/" + T.DIAGNOSTICS)
         latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in offers) if offers \
             else latched_by_contract
-        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1000,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        profile = qos.profile({**qos.DATA, "durability": "transient_local" if latched else "volatile"})  # KEEP_ALL
         stream = _Stream(self, full, typ, clock_like=typ not in (T.PARAMETER_EVENT_TYPE, T.DIAGNOSTIC_TYPE)
                          and not full.endswith("/" + T.DESIRED))
         self.subs[full] = stream
-        self.create_subscription(message_class(typ), full, stream.callback, qos, raw=True)
+        self.create_subscription(message_class(typ), full, stream.callback, profile, raw=True)
 
     def stream_callback(self, s: _Stream):
         """The callback writing one topic's raw messages; log time = the sample time each carries (or the latest).
