@@ -37,6 +37,7 @@
   <test_depend>python3-pil</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
+  <test_depend>python3-ruff-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

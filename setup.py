@@ -60,11 +60,13 @@ setup(
     # the ros-jazzy-* wheels in a plain venv (README), so they are not listed here.
     install_requires=["numpy>=1.26", "scipy>=1.11", "numba>=0.58", "pyyaml>=6.0", "mcap>=1.1", "mcap-ros2-support>=0.5",
                       "matplotlib>=3.6", "setuptools"],
-    extras_require={"test": ["pytest", "pytest-timeout", "rosbags>=0.10", "psutil", "colcon-common-extensions"]},
+    extras_require={"test": ["pytest", "pytest-timeout", "rosbags>=0.10", "psutil", "colcon-common-extensions",
+                            "ruff"]},
     zip_safe=True,
     maintainer="adaptive_pendulum developers",
     maintainer_email="dev@adaptive-pendulum.org",
-    description="Nordgren & Meckl (1993): neural-network vs. model-based adaptive control of a double pendulum, as ROS 2 nodes",
+    description="Nordgren & Meckl (1993): neural-network vs. model-based adaptive control of a double pendulum, "
+                "as ROS 2 nodes",
     license="Apache-2.0",
     entry_points={"console_scripts": [f"{exe} = {module}:main" for exe, module in SCRIPTS.items()]},
 )

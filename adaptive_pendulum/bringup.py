@@ -31,6 +31,7 @@ from .wire import status
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 STOP_S = 5.0  # every process gone within this after a signal
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
+ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
 _LIBC = ctypes.CDLL(None, use_errno=True)
 PR_SET_PDEATHSIG = 1
 
@@ -269,15 +270,17 @@ class Bringup:
 
         After a signal every process is gone within STOP_S. After the plant's own end the recorder closes by itself
         once the bag holds the last sample of every topic: it gets its drain time (drain_max) before a SIGINT."""
-        drain = 0.0 if self.stop_reason is not None else float(DRAIN_MAX_S)
+        stopped = self.stop_reason is not None
+        drain = 0.0 if stopped else float(DRAIN_MAX_S)
         deadline = time.monotonic() + STOP_S + drain
-        plant.signal(signal.SIGINT)
-        _reap(plant, max(0.0, min(2.0, deadline - time.monotonic())))
-        for p in self.procs:
+        plant.signal(signal.SIGINT)  # no sample after this one; the plant reports where it stopped
+        if not stopped:  # the plant ends by itself once its readers have acknowledged every sample
+            _reap(plant, max(0.0, min(ACK_WAIT_S, deadline - time.monotonic())))
+        for p in self.procs:  # each delivers what is in flight, then leaves
             if p is not recorder and p is not plant:
                 p.signal(signal.SIGINT)
         if recorder is not None and recorder is not plant:
-            _reap(recorder, drain)
+            _reap(recorder, drain)  # after a normal end it closes by itself once every last sample is in
             recorder.signal(signal.SIGINT)
         for p in self.procs:
             _reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
@@ -334,7 +337,8 @@ class Bringup:
         elif not self.record and completed:
             print("not recorded (--no-record): no metrics.json", file=sys.stderr)
         rate = final.get("samples_per_s")
-        print(f"run_stats: {self.out / 'run_stats.json'}" + (f"; {rate:.0f} samples/s" if rate else ""), file=sys.stderr)
+        print(f"run_stats: {self.out / 'run_stats.json'}" + (f"; {rate:.0f} samples/s" if rate else ""),
+              file=sys.stderr)
         if self.signum is not None:
             return 128 + self.signum
         return 0 if completed and not failed else 1

@@ -27,7 +27,8 @@ def check(metrics: dict[str, dict]) -> list[Claim]:
     for name in converging:
         m = metrics.get(name)
         s5 = _i1(m)["settle_5pct_s"] if m else None
-        claims.append(Claim(f"Figs. 5-6: {name}: I1 within 5 % by 4 s and stays there", None if m is None else (s5 is not None and s5 <= 4.0),
+        claims.append(Claim(f"Figs. 5-6: {name}: I1 within 5 % by 4 s and stays there",
+                            None if m is None else (s5 is not None and s5 <= 4.0),
                             "not run" if m is None else f"5 % settling time {s5} s"))
     a, b = metrics.get("paper_gas_compact"), metrics.get("paper_gas_neural")
     if a and b:
@@ -39,7 +40,8 @@ def check(metrics: dict[str, dict]) -> list[Claim]:
         s2 = _i1(d)["settle_2pct_s"]
         others = {n: _i1(metrics[n])["max_abs_rel_error"].get(LAST) for n in converging}
         holds = (s2 is None or s2 > d["duration"] - 2.0) and all(v is not None and v <= 0.01 for v in others.values())
-        claims.append(Claim("Fig. 7: delta's I1 not converged (leaves 2 % in the last 2 s; the others stay within 1 %)", holds,
+        claims.append(Claim("Fig. 7: delta's I1 not converged (leaves 2 % in the last 2 s; the others stay within 1 %)",
+                            holds,
                             f"delta 2 % settling {s2} s, max abs I1 error in {LAST} s: "
                             + ", ".join(f"{n} {100 * v:.2f} %" for n, v in others.items())))
     f = metrics.get("paper_non_pe")
@@ -47,9 +49,11 @@ def check(metrics: dict[str, dict]) -> list[Claim]:
         e5 = _i1(f)["rel_error"].get("5.0")
         rms = f["tracking_rms"]
         ratio = rms[NOVEL]["norm"] / rms[TRAIN]["norm"] if TRAIN in rms and NOVEL in rms else None
-        claims.append(Claim("Fig. 8: I1 error at 5 s clearly nonzero (non-PE training)", e5 is not None and abs(e5) > 0.05,
+        claims.append(Claim("Fig. 8: I1 error at 5 s clearly nonzero (non-PE training)",
+                            e5 is not None and abs(e5) > 0.05,
                             f"I1 error at 5 s {100 * e5:.1f} %" if e5 is not None else "no 5.0 s value"))
-        claims.append(Claim("Fig. 8: RMS error on the novel trajectory >= 10x the training one, learning off", ratio is not None and ratio >= 10,
+        claims.append(Claim("Fig. 8: RMS error on the novel trajectory >= 10x the training one, learning off",
+                            ratio is not None and ratio >= 10,
                             f"RMS norm of E on {NOVEL} s / on {TRAIN} s = {ratio:.1f}" if ratio else "windows missing"))
     return claims
 

@@ -224,7 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
     pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, claims table, figures")
     pp.add_argument("--out", help="output directory (default: a new runs/paper-<date>-<time>/)")
     pp.add_argument("--overwrite", action="store_true", help="replace the outputs of a run already in --out")
-    pp.add_argument("--offline", action="store_true", help="the offline core instead of the node graph (seconds, not minutes)")
+    pp.add_argument("--offline", action="store_true",
+                    help="the offline core instead of the node graph (seconds, not minutes)")
     pp.add_argument("--composed", action="store_true", help="the node graph in one process (faster)")
     pp.add_argument("--duration", type=float, help="simulated seconds per scenario (default: 12)")
     pp.add_argument("-p", "--param", action="append", metavar="NAME:=VALUE", help="a parameter for every scenario")

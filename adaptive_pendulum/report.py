@@ -30,7 +30,8 @@ def table(m: dict) -> str:
         if group == "weights" and group in m:
             lines.append("weights (each against its own true value (37)):")
         for name, e in m.get(group, {}).items():
-            row = f"{name:<12}{e['true']:>9.4f}{_f(e['final'], '.5f'):>11}" + "".join(f"{_pct(e['rel_error'][t]):>12}" for t in times)
+            row = (f"{name:<12}{e['true']:>9.4f}{_f(e['final'], '.5f'):>11}"
+                   + "".join(f"{_pct(e['rel_error'][t]):>12}" for t in times))
             lines.append(row + f"{_s(e['settle_2pct_s']):>9}{_s(e['settle_5pct_s']):>9}")
     lines.append("RMS tracking error (rad):")
     for w, r in m["tracking_rms"].items():

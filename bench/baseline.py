@@ -88,7 +88,8 @@ def solve_ivp_loop(duration: float = 12.0, dt: float = 1e-4, rtol: float = 1e-8,
     n = int(round(duration / dt)) + 1
     t = np.arange(n) * dt
     q0 = desired(0.0)[0]
-    sol = solve_ivp(f, (0.0, t[-1]), np.concatenate([q0, [0.0, 0.0], PI0]), method="RK45", t_eval=t, rtol=rtol, atol=atol)
+    sol = solve_ivp(f, (0.0, t[-1]), np.concatenate([q0, [0.0, 0.0], PI0]), method="RK45", t_eval=t, rtol=rtol,
+                    atol=atol)
     if not sol.success:
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
     return t, sol.y[:4].T, sol.y[4:].T, sol.nfev

@@ -18,7 +18,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve()
 sys.path.insert(0, str(HERE.parent))
 
-LAWS = {"craig": "paper_craig", "gas_compact": "paper_gas_compact", "gas_neural": "paper_gas_neural", "delta": "paper_delta"}
+LAWS = {"craig": "paper_craig", "gas_compact": "paper_gas_compact", "gas_neural": "paper_gas_neural",
+        "delta": "paper_delta"}
 SCALING_DURATIONS = (1.0, 4.0, 12.0, 48.0)
 
 
@@ -40,9 +41,9 @@ def _child(scenario: str, reps: int, durations: list[float]) -> dict:
     a = time.perf_counter()
     metrics.of_run(run)
     t_metrics = time.perf_counter() - a
-    out = {"scenario": scenario, "samples": ex.n_samples, "import_s": t1 - t0, "setup_s": t2 - t1, "first_run_s": t3 - t2,
-           "warm_run_s": statistics.median(warm), "warm_min_s": min(warm), "warm_runs_s": warm, "metrics_s": t_metrics,
-           "samples_per_s": ex.n_samples / statistics.median(warm), "scaling": []}
+    out = {"scenario": scenario, "samples": ex.n_samples, "import_s": t1 - t0, "setup_s": t2 - t1,
+           "first_run_s": t3 - t2, "warm_run_s": statistics.median(warm), "warm_min_s": min(warm), "warm_runs_s": warm,
+           "metrics_s": t_metrics, "samples_per_s": ex.n_samples / statistics.median(warm), "scaling": []}
     for d in durations:
         exd = Experiment.from_scenario(Scenario.load(scenario, {"duration": d}))
         times = []
@@ -91,7 +92,8 @@ def baselines(reps: int, core_estimates=None) -> dict:
         times.append(time.perf_counter() - a)
     res["solve_ivp_rk45"] = {"run_s": statistics.median(times), "samples_per_s": t.size / statistics.median(times),
                              "nfev": int(nfev), "max_abs_diff_estimates": float(np.abs(pi - core.estimates).max()),
-                             "max_abs_diff_state": float(np.abs(x - core.state).max()), "final_estimates": pi[-1].tolist(),
+                             "max_abs_diff_state": float(np.abs(x - core.state).max()),
+                             "final_estimates": pi[-1].tolist(),
                              "note": "continuous closed loop (no ZOH): agrees to O(dt) only"}
     res["core_final_estimates"] = core.estimates[-1].tolist()
     return res
@@ -118,7 +120,8 @@ def sweep_bench(runs: int, reps: int) -> dict:
         batched.append(time.perf_counter() - a)
         a = time.perf_counter()
         for g, p in zip(gains, inits):
-            exi = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"gas_compact.gamma": g, "initial_estimates": p}))
+            exi = Experiment.from_scenario(Scenario.load("paper_gas_compact",
+                                                         {"gas_compact.gamma": g, "initial_estimates": p}))
             metrics.of_run(exi.run())
         single.append(time.perf_counter() - a)
     b, s = statistics.median(batched), statistics.median(single)

@@ -83,7 +83,8 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
 
         def publish_block(self):
             msg = _multiarray("t,th1d,th2d,dth1d,dth2d,ddth1d,ddth2d", BLOCK, 7)
-            msg.data = array.array("d", [float(self.end + i // 7) * 1e-4 if i % 7 == 0 else 0.5 for i in range(BLOCK * 7)])
+            msg.data = array.array("d", [float(self.end + i // 7) * 1e-4 if i % 7 == 0 else 0.5
+                                         for i in range(BLOCK * 7)])
             self.pub.publish(msg)
             self.end += BLOCK
 
@@ -156,7 +157,8 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
 
         def ready(self) -> bool:
             return (self.js.get_subscription_count() >= 3 and self.acc.get_subscription_count() >= 2
-                    and self.clock.get_subscription_count() >= 2 and all(s.get_publisher_count() >= 1 for s in self.subs)
+                    and self.clock.get_subscription_count() >= 2
+                    and all(s.get_publisher_count() >= 1 for s in self.subs)
                     and self.count_subscribers("feedforward/estimates") >= 1
                     and self.count_publishers("desired") >= 1)
 
@@ -310,10 +312,10 @@ def measure(layout: str, executor: str, samples: int, domain: int, warmup: int =
                         pass
                 time.sleep(0.2)
         finally:
-            for r, p in procs.items():
+            for p in procs.values():
                 if p.poll() is None:
                     p.send_signal(signal.SIGINT)
-            for r, p in procs.items():
+            for p in procs.values():
                 try:
                     p.wait(10)
                 except subprocess.TimeoutExpired:
@@ -326,9 +328,10 @@ def measure(layout: str, executor: str, samples: int, domain: int, warmup: int =
     if "samples_per_s" not in top:
         raise RuntimeError(f"floor {layout}/{executor}: no result ({top.get('error') or errs})")
     logger = res.get("logger" if layout == "separate" else "all", {})
-    return {"layout": layout, "executor": executor, "spin": spin, "samples": samples, "samples_per_s": top["samples_per_s"],
-            "seconds": top["seconds"], "discovery_s": top["discovery_s"],
-            "cpu_s": {r: v.get("cpu_s") for r, v in res.items()}, "peak_rss_mb": {r: v / 2**20 for r, v in peak.items()},
+    return {"layout": layout, "executor": executor, "spin": spin, "samples": samples,
+            "samples_per_s": top["samples_per_s"], "seconds": top["seconds"], "discovery_s": top["discovery_s"],
+            "cpu_s": {r: v.get("cpu_s") for r, v in res.items()},
+            "peak_rss_mb": {r: v / 2**20 for r, v in peak.items()},
             "logger_counts": logger.get("logger_counts")}
 
 

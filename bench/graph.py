@@ -50,7 +50,8 @@ def run_graph(scenario: str, duration: float, record: bool, composed: bool, doma
         wall = time.perf_counter() - t0
         stats_file = tmp / "out" / "run_stats.json"
         if not stats_file.exists():
-            raise RuntimeError(f"graph run wrote no run_stats.json (exit {out.returncode}): {out.stderr.strip()[-600:]}")
+            raise RuntimeError(f"graph run wrote no run_stats.json (exit {out.returncode}): "
+                               f"{out.stderr.strip()[-600:]}")
         stats = json.loads(stats_file.read_text())
         bag = tmp / "out" / "bag"
         stats["bag_mb"] = sum(f.stat().st_size for f in bag.rglob("*") if f.is_file()) / 2**20 if bag.exists() else None
@@ -77,7 +78,7 @@ def profile_composed(scenario: str, duration: float, domain: int, top: int = 25)
     with tempfile.TemporaryDirectory(prefix="graph_prof_") as tmp:
         prof = f"{tmp}/prof"
         cmd = [sys.executable, "-m", "cProfile", "-o", prof, "-m", "adaptive_pendulum.nodes.composed"]
-        cmd += ros_args(sc, sc.ros_overrides(), None, ["-p", "wait_for_nodes:=[\"\"]"])
+        cmd += ros_args(sc, None, ["-p", "wait_for_nodes:=[\"\"]"])
         out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
         if out.returncode != 0 or not Path(prof).exists():
             raise RuntimeError(f"profiled composed run failed (exit {out.returncode}): {out.stderr.strip()[-600:]}")
@@ -86,7 +87,7 @@ def profile_composed(scenario: str, duration: float, domain: int, top: int = 25)
                  if "run complete" in line), None)
     n = int(round(duration / sc.node_values("pendulum_plant")["dt"])) + 1
     rows = []
-    for (file, line, func), (cc, nc, tt, ct, _) in st.stats.items():
+    for (file, line, func), (_, nc, tt, ct, _) in st.stats.items():
         rows.append({"function": f"{Path(file).name}:{line}({func})", "calls": nc, "own_s": tt, "cum_s": ct,
                      "own_us_per_sample": tt / n * 1e6})
     rows.sort(key=lambda r: -r["own_s"])

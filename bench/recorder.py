@@ -99,7 +99,8 @@ def stream(samples: int, rate: float, result: str) -> int:
         # reliable writers still hold what the recorder has not acknowledged: wait for it before exiting
         acked = all(p.wait_for_all_acked(Duration(seconds=60)) for p in pubs.values())
         drain = time.perf_counter() - t0 - seconds
-        Path(result).write_text(json.dumps({"published": counts, "seconds": seconds, "all_acked": acked, "drain_s": drain}))
+        Path(result).write_text(json.dumps({"published": counts, "seconds": seconds, "all_acked": acked,
+                                            "drain_s": drain}))
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
@@ -139,7 +140,8 @@ def measure(samples: int, rate: float, domain: int) -> dict:
         rec = subprocess.Popen([sys.executable, "-m", "adaptive_pendulum.nodes.mcap_recorder", "--ros-args",
                                 "-p", f"output:={out_dir}", "-p", f"topics:={topics}"],
                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        streamer = subprocess.Popen([sys.executable, str(HERE), "--stream", str(samples), str(rate), f"{tmp}/stream.json"],
+        streamer = subprocess.Popen([sys.executable, str(HERE), "--stream", str(samples), str(rate),
+                                     f"{tmp}/stream.json"],
                                     env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         ps = psutil.Process(rec.pid)
         rss = []  # (seconds since the stream began, MB) while streaming
@@ -176,7 +178,8 @@ def measure(samples: int, rate: float, domain: int) -> dict:
         log = rec.stdout.read()
         sfile = Path(f"{tmp}/stream.json")
         if not sfile.exists():
-            raise RuntimeError(f"recorder bench: streamer gave no result: {streamer.stdout.read()[-400:]} / recorder: {log[-400:]}")
+            raise RuntimeError(f"recorder bench: streamer gave no result: {streamer.stdout.read()[-400:]} "
+                               f"/ recorder: {log[-400:]}")
         st = json.loads(sfile.read_text())
         recorded = {_norm(k): v for k, v in count_bag(out_dir).items()}
         bag_mb = sum(f.stat().st_size for f in out_dir.rglob("*") if f.is_file()) / 2**20 if out_dir.exists() else 0.0
@@ -193,8 +196,8 @@ def measure(samples: int, rate: float, domain: int) -> dict:
     return {"rate_samples_per_s": rate or None, "samples": samples, "messages": total, "seconds": st["seconds"],
             "messages_per_s": total / st["seconds"], "samples_per_s": samples / st["seconds"],
             "all_acked": st.get("all_acked"), "ack_wait_s": st.get("drain_s"),
-            "recorded": sum(recorded.values()), "drops": drops, "zero_drops": not drops, "recorder_exit": rec.returncode,
-            "recorder_cpu_s": cpu, "bag_mb": bag_mb,
+            "recorded": sum(recorded.values()), "drops": drops, "zero_drops": not drops,
+            "recorder_exit": rec.returncode, "recorder_cpu_s": cpu, "bag_mb": bag_mb,
             "rss_mb": {"idle": idle, **at, "peak": max(mem) if mem else None,
                        "growth_mb_per_min_second_half": slope},
             "recorder_log_tail": log.strip().splitlines()[-3:]}
@@ -203,5 +206,6 @@ def measure(samples: int, rate: float, domain: int) -> dict:
 if __name__ == "__main__":
     if len(sys.argv) == 5 and sys.argv[1] == "--stream":
         sys.exit(stream(int(sys.argv[2]), float(sys.argv[3]), sys.argv[4]))
-    print(json.dumps(measure(int(sys.argv[1]) if len(sys.argv) > 1 else 20000, float(sys.argv[2]) if len(sys.argv) > 2 else 0.0,
+    print(json.dumps(measure(int(sys.argv[1]) if len(sys.argv) > 1 else 20000,
+                             float(sys.argv[2]) if len(sys.argv) > 2 else 0.0,
                              int(sys.argv[3]) if len(sys.argv) > 3 else 164), indent=2))

@@ -69,8 +69,9 @@ class Bench:
             cpu = {role: median([r["cpu_s"][role] for r in rs]) for role in rs[0]["cpu_s"]}
             n = rs[0]["samples"] + 1000
             base = startup[key.split("/")[0]]
-            out[key] = {"samples_per_s": median([r["samples_per_s"] for r in rs]), "runs": [r["samples_per_s"] for r in rs],
-                        "samples": rs[0]["samples"], "cpu_s": cpu, "startup_cpu_s": base,
+            out[key] = {"samples_per_s": median([r["samples_per_s"] for r in rs]),
+                        "runs": [r["samples_per_s"] for r in rs], "samples": rs[0]["samples"], "cpu_s": cpu,
+                        "startup_cpu_s": base,
                         "cpu_us_per_sample": {role: (c - base[role]) / n * 1e6 for role, c in cpu.items()},
                         "peak_rss_mb": {role: max(r["peak_rss_mb"][role] for r in rs) for role in rs[0]["peak_rss_mb"]},
                         "logger_counts": rs[-1]["logger_counts"]}
@@ -114,7 +115,8 @@ class Bench:
             procs = {p: {"cpu_s": median([r["processes"][p]["cpu_s"] for r in rs]),
                          "peak_rss_mb": max(r["processes"][p]["peak_rss_mb"] for r in rs)} for p in rs[0]["processes"]}
             for p, v in procs.items():
-                v["cpu_us_per_sample"] = (v["cpu_s"] - base.get(p, 0.0)) / n * 1e6 if p in base else v["cpu_s"] / n * 1e6
+                v["cpu_us_per_sample"] = ((v["cpu_s"] - base.get(p, 0.0)) / n * 1e6 if p in base
+                                          else v["cpu_s"] / n * 1e6)
             out["configs"][key] = {"samples_per_s": median([r["samples_per_s"] for r in rs]),
                                    "runs": [r["samples_per_s"] for r in rs], "samples": n,
                                    "real_time_factor": median([r["real_time_factor"] for r in rs]),
@@ -123,7 +125,8 @@ class Bench:
                                    "final_estimates": rs[-1].get("final_estimates")}
         if self.a.profile:
             self.log("graph: composed run under cProfile")
-            out["profile_composed"] = graph.profile_composed(GRAPH_SCENARIO, min(self.a.duration, 1.0), next(self.domains))
+            out["profile_composed"] = graph.profile_composed(GRAPH_SCENARIO, min(self.a.duration, 1.0),
+                                                             next(self.domains))
         return out
 
     @staticmethod
@@ -149,7 +152,8 @@ class Bench:
                 "time_vs_one_process_floor": one["samples_per_s"] / g["samples_per_s"] if one else None,
                 # marginal CPU per sample, graph process against the floor role that stands for it
                 "cpu_us_per_sample": {p: {"graph": v["cpu_us_per_sample"],
-                                          "floor": same["cpu_us_per_sample"].get(FLOOR_ROLE.get(p, p)) if same else None}
+                                          "floor": (same["cpu_us_per_sample"].get(FLOOR_ROLE.get(p, p))
+                                                    if same else None)}
                                       for p, v in g["processes"].items()},
             }
         return out
@@ -181,8 +185,8 @@ class Bench:
         rates = [c["samples_per_s"] for c in (self.res.get("graph") or {}).get("configs", {}).values()]
         rate = max(rates) if rates else 3500.0
         r = recorder.measure(int(rate * self.a.recorder_seconds), rate, next(self.domains))
-        self.log(f"recorder paced at {rate:.0f} samples/s for {self.a.recorder_seconds:.0f} s: drops {r['drops'] or 'none'}, "
-                 f"RSS {r['rss_mb']['idle']:.0f} -> {r['rss_mb']['100%']:.0f} MB")
+        self.log(f"recorder paced at {rate:.0f} samples/s for {self.a.recorder_seconds:.0f} s: "
+                 f"drops {r['drops'] or 'none'}, RSS {r['rss_mb']['idle']:.0f} -> {r['rss_mb']['100%']:.0f} MB")
         out["paced"] = r
         return out
 
@@ -203,7 +207,8 @@ class Bench:
                     continue
                 s = graph.run_graph(GRAPH_SCENARIO, d, record, layout == "composed", next(self.domains))
                 peak = {p: v["peak_rss_mb"] for p, v in s["processes"].items()}
-                self.log(f"scaling {layout} {d:g} s: {s['samples_per_s']:.0f} samples/s, peak RSS {max(peak.values()):.0f} MB")
+                self.log(f"scaling {layout} {d:g} s: {s['samples_per_s']:.0f} samples/s, "
+                         f"peak RSS {max(peak.values()):.0f} MB")
                 rows.append({"duration_s": d, "samples": s["samples"], "samples_per_s": s["samples_per_s"],
                              "cpu_s_per_sim_s": s["cpu_s_per_sim_s"], "peak_rss_mb": peak})
             out["graph"][layout] = rows
@@ -246,8 +251,9 @@ def machine() -> dict:
         nb = numba.__version__
     except ImportError:
         nb = None
-    cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                if line.startswith("model name")), platform.processor()) if Path("/proc/cpuinfo").exists() else platform.processor()
+    cpu = (next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                 if line.startswith("model name")), platform.processor())
+           if Path("/proc/cpuinfo").exists() else platform.processor())
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "numpy": numpy.__version__,
             "numba": nb, "os": platform.platform(), "load_avg_at_start": os.getloadavg()}
 
@@ -272,13 +278,14 @@ def table(res: dict) -> str:
     nl = (base.get("numpy_loop") or {}).get("run_s")
     iv = (base.get("solve_ivp_rk45") or {}).get("run_s")
     if co.get("compile_cold_cache"):
-        rows.append(("core", "compile (empty numba cache)", f"{co['compile_cold_cache']['first_run_s']:.2f} s first run()", ""))
+        rows.append(("core", "compile (empty numba cache)",
+                     f"{co['compile_cold_cache']['first_run_s']:.2f} s first run()", ""))
     for law, v in co.get("laws", {}).items():
         ratio = f"{nl / v['warm_run_s']:.0f}x faster than NumPy loop" if nl else ""
         if iv and law == "gas_compact":
             ratio += f", {iv / v['warm_run_s']:.0f}x than solve_ivp"
-        rows.append(("core", f"{law} 12 s @ 0.1 ms", f"warm {v['warm_run_s'] * 1e3:.1f} ms ({v['samples_per_s'] / 1e6:.1f} M samples/s), "
-                     f"first call {v['first_run_s']:.2f} s", ratio))
+        rows.append(("core", f"{law} 12 s @ 0.1 ms", f"warm {v['warm_run_s'] * 1e3:.1f} ms "
+                     f"({v['samples_per_s'] / 1e6:.1f} M samples/s), first call {v['first_run_s']:.2f} s", ratio))
     if nl:
         rows.append(("core", "baseline NumPy loop (gas_compact)", f"{nl:.2f} s, estimates differ by "
                      f"{base['numpy_loop']['max_abs_diff_estimates']:.1e}", ""))
@@ -291,21 +298,25 @@ def table(res: dict) -> str:
                      f"(one by one {sw['one_by_one_runs_per_s']:.1f})", f"{sw['speedup']:.2f}x"))
     rec = res.get("recorder") or {}
     if rec:
-        rows.append(("recorder", "unpaced", f"{rec['unpaced_messages_per_s']:.0f} msg/s, zero drops: {rec['unpaced_zero_drops']}", ""))
+        rows.append(("recorder", "unpaced",
+                     f"{rec['unpaced_messages_per_s']:.0f} msg/s, zero drops: {rec['unpaced_zero_drops']}", ""))
         p = rec.get("paced")
         if p:
-            rows.append(("recorder", f"paced {p['rate_samples_per_s']:.0f} samples/s (got {p['samples_per_s']:.0f}), {p['seconds']:.0f} s",
-                         f"{p['messages_per_s']:.0f} msg/s, drops {p['drops'] or 'none'}, RSS idle {p['rss_mb']['idle']:.0f}, "
+            rows.append(("recorder", f"paced {p['rate_samples_per_s']:.0f} samples/s "
+                         f"(got {p['samples_per_s']:.0f}), {p['seconds']:.0f} s",
+                         f"{p['messages_per_s']:.0f} msg/s, drops {p['drops'] or 'none'}, "
+                         f"RSS idle {p['rss_mb']['idle']:.0f}, "
                          f"25% {p['rss_mb']['25%']:.0f}, end {p['rss_mb']['100%']:.0f} MB, "
                          f"{p['rss_mb']['growth_mb_per_min_second_half']:+.1f} MB/min", ""))
     sc = res.get("scaling") or {}
     for layout, rs in (sc.get("graph") or {}).items():
-        rows.append(("scaling", f"graph {layout}", ", ".join(f"{r['duration_s']:g} s: {r['samples_per_s']:.0f}" for r in rs)
-                     + " samples/s", ""))
+        rows.append(("scaling", f"graph {layout}",
+                     ", ".join(f"{r['duration_s']:g} s: {r['samples_per_s']:.0f}" for r in rs) + " samples/s", ""))
     if sc.get("core"):
-        rows.append(("scaling", "core gas_compact", ", ".join(f"{r['duration_s']:g} s: {r['samples_per_s'] / 1e6:.1f}M"
-                                                              + (f" (best {r['samples_per_s_best'] / 1e6:.1f}M)" if "samples_per_s_best" in r else "")
-                                                              for r in sc["core"]) + " samples/s", ""))
+        rows.append(("scaling", "core gas_compact",
+                     ", ".join(f"{r['duration_s']:g} s: {r['samples_per_s'] / 1e6:.1f}M"
+                               + (f" (best {r['samples_per_s_best'] / 1e6:.1f}M)" if "samples_per_s_best" in r else "")
+                               for r in sc["core"]) + " samples/s", ""))
     for k, v in (res.get("skipped") or {}).items():
         rows.append(("skipped", k, v, ""))
     for k, v in (res.get("errors") or {}).items():
@@ -322,12 +333,14 @@ def main(argv=None) -> int:
     p.add_argument("--samples", type=int, help="floor samples per run (default 20000, quick 5000)")
     p.add_argument("--duration", type=float, help="simulated seconds per graph run (default 12, quick 2)")
     p.add_argument("--recorder-samples", type=int, help="samples per unpaced recorder run (default 50000, quick 10000)")
-    p.add_argument("--recorder-seconds", type=float, help="wall seconds of the paced recorder run (default 120, quick 15)")
+    p.add_argument("--recorder-seconds", type=float,
+                   help="wall seconds of the paced recorder run (default 120, quick 15)")
     p.add_argument("--scaling-durations", default=None, help="simulated seconds (default 1,4,12,48; quick 1,4)")
     p.add_argument("--scaling-layouts", default="composed,separate")
     p.add_argument("--scaling-separate-max", type=float, default=12.0,
                    help="longest separate-process scaling run in simulated s (default 12: 48 s takes ~12 min)")
-    p.add_argument("--no-profile", dest="profile", action="store_false", help="skip the cProfile run of the composed graph")
+    p.add_argument("--no-profile", dest="profile", action="store_false",
+                   help="skip the cProfile run of the composed graph")
     p.add_argument("--domains", default="160-169", help="ROS_DOMAIN_ID range to use, one id per run")
     p.add_argument("--out", default=str(HERE / "results.json"))
     a = p.parse_args(argv)

@@ -14,7 +14,8 @@ import numpy as np
 NODES = ("trajectory_generator", "pd_controller", "feedforward_controller", "pendulum_plant")
 
 
-def start_node(name: str, scenario_file, env: dict, params: dict | None = None, namespace: str = "") -> subprocess.Popen:
+def start_node(name: str, scenario_file, env: dict, params: dict | None = None,
+               namespace: str = "") -> subprocess.Popen:
     cmd = [sys.executable, "-m", f"adaptive_pendulum.nodes.{name}", "--ros-args", "--params-file", str(scenario_file),
            "-p", "use_sim_time:=true"]
     if namespace:
@@ -27,7 +28,7 @@ def start_node(name: str, scenario_file, env: dict, params: dict | None = None, 
 def stop(procs, timeout: float = 10.0) -> dict[str, str]:
     """SIGINT every process still running; return each one's output."""
     out = {}
-    for name, p in procs.items():
+    for p in procs.values():
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
     for name, p in procs.items():
@@ -71,21 +72,25 @@ class Watcher:
         self.reports: list = []
         # joint_states (what the plant waits for, wait_for_nodes) only once the estimates are matched to their
         # publisher: then no estimate of the run can go out before this watcher hears it
-        self._est_sub = self.node.create_subscription(Float64MultiArray, "feedforward/estimates", self._on_est, DATA_QOS) \
-            if data != "none" else None
+        self._est_sub = self.node.create_subscription(Float64MultiArray, "feedforward/estimates", self._on_est,
+                                                      DATA_QOS) if data != "none" else None
         self._state_sub = None
-        self._make_state_sub = lambda: self.node.create_subscription(JointState, "joint_states", self._on_state, DATA_QOS)
+        self._make_state_sub = lambda: self.node.create_subscription(JointState, "joint_states", self._on_state,
+                                                                     DATA_QOS)
         for topic, store in self.efforts.items() if data == "all" else ():
-            self.node.create_subscription(JointState, topic, lambda m, store=store: store.__setitem__(self._stamp_k(m), np.array(m.effort)), DATA_QOS)
+            self.node.create_subscription(
+                JointState, topic, lambda m, store=store: store.__setitem__(self._stamp_k(m), np.array(m.effort)),
+                DATA_QOS)
         if data == "all":
-            self.node.create_subscription(Float64MultiArray, "joint_accelerations",
-                                          lambda m: self.accelerations.__setitem__(self._k(m.data[0]), np.array(m.data[1:])), DATA_QOS)
+            self.node.create_subscription(
+                Float64MultiArray, "joint_accelerations",
+                lambda m: self.accelerations.__setitem__(self._k(m.data[0]), np.array(m.data[1:])), DATA_QOS)
         from diagnostic_msgs.msg import DiagnosticArray
 
         from adaptive_pendulum.wire import status
 
-        self.node.create_subscription(DiagnosticArray, "diagnostics", lambda m: self.reports.extend(status.reports_of(m)),
-                                      qos.profile(qos.STATUS))
+        self.node.create_subscription(DiagnosticArray, "diagnostics",
+                                      lambda m: self.reports.extend(status.reports_of(m)), qos.profile(qos.STATUS))
         self.matched_after = None
         self._t0 = time.monotonic()
         self.executor = SingleThreadedExecutor(context=self.context)

@@ -52,7 +52,8 @@ def test_replay_feeds_a_subscriber_the_recorded_messages(ros_env, tmp_path):
     out = tmp_path / "again"
     rec = _recorder(ros_env, out)
     _wait_ready(rec, out)
-    p = _cli(ros_env, "replay", str(tmp_path / "sim" / "bag"), "--rate", "0", "--wait-for-subscribers", "1", timeout=120)
+    p = _cli(ros_env, "replay", str(tmp_path / "sim" / "bag"), "--rate", "0", "--wait-for-subscribers", "1",
+             timeout=120)
     assert p.returncode == 0, p.stderr
     _, err = _stop(rec)
     assert rec.returncode == 0, err
@@ -98,6 +99,7 @@ def test_player_qos_never_overwrites_an_unacknowledged_sample():
     assert (stream.reliability, stream.durability, stream.history) == (
         ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, HistoryPolicy.KEEP_ALL)
     latched = _qos([qos_entry(durability="transient_local", depth=36)])
-    assert (latched.durability, latched.history, latched.depth) == (DurabilityPolicy.TRANSIENT_LOCAL, HistoryPolicy.KEEP_LAST, 1000)
+    assert ((latched.durability, latched.history, latched.depth)
+            == (DurabilityPolicy.TRANSIENT_LOCAL, HistoryPolicy.KEEP_LAST, 1000))
     lossy = _qos([qos_entry(reliability="best_effort"), qos_entry()])
     assert (lossy.reliability, lossy.history) == (ReliabilityPolicy.BEST_EFFORT, HistoryPolicy.KEEP_LAST)

@@ -58,7 +58,8 @@ def test_bag_has_the_graph_topics_layouts_and_counts(sims):
                       "/diagnostics": 3}  # the pd and feedforward configurations, the plant's end-of-run report
     params = bag.parameters()
     assert params["/feedforward_controller"]["learning_law"] == "gas_neural"
-    assert params["/pendulum_plant"]["dt"] == 1e-4 and params["/trajectory_generator"]["trajectory.types"] == ["paper_pe"]
+    assert (params["/pendulum_plant"]["dt"] == 1e-4
+            and params["/trajectory_generator"]["trajectory.types"] == ["paper_pe"])
     assert params["/feedforward_controller"]["gas_neural.gamma"] == [1.0, 5.0, 100.0, 50.0, 1.0, 5.0, 50.0, 100.0]
 
 

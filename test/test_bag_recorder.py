@@ -1,9 +1,10 @@
-"""mcap_recorder against a stand-in publisher (this file run as a script): counts, rosbags/mcap readers, SIGINT, SIGKILL.
+"""mcap_recorder against a stand-in publisher (this file run as a script): counts, rosbags/mcap readers, SIGINT,
+SIGKILL.
 
 `python test/test_bag_recorder.py N [RATE]` publishes N samples of the graph's contract topics (joint_states,
 pd/effort, feedforward/effort, feedforward/estimates, joint_accelerations, /clock every 10th, desired blocks
-of 100) as a node named pendulum_plant with dt, duration and kp parameters (kp set to [30, 30] half way), and prints the published counts as
-JSON on its last line. RATE samples/s (0: as fast as possible).
+of 100) as a node named pendulum_plant with dt, duration and kp parameters (kp set to [30, 30] half way), and
+prints the published counts as JSON on its last line. RATE samples/s (0: as fast as possible).
 """
 
 from __future__ import annotations
@@ -57,8 +58,8 @@ def publish(n: int, rate: float) -> None:
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1000)
     latched = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1000,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    from std_msgs.msg import Float64MultiArray
-    pubs = {name: node.create_publisher(JointState if "JointState" in typ else Clock if "Clock" in typ else Float64MultiArray,
+    pubs = {name: node.create_publisher(JointState if "JointState" in typ
+                                        else Clock if "Clock" in typ else Float64MultiArray,
                                         name, latched if name == T.DESIRED else qos) for name, typ in T.TYPES.items()
             if name != T.DIAGNOSTICS}
     deadline = time.monotonic() + 20
@@ -75,7 +76,8 @@ def publish(n: int, rate: float) -> None:
         if k % 100 == 0:
             m = min(100, n - k)
             ts = (k + np.arange(m)) * 1e-4
-            pubs[T.DESIRED].publish(rows_message(T.DESIRED_LABELS, np.column_stack([ts] + [ts * i for i in range(1, 7)])))
+            pubs[T.DESIRED].publish(rows_message(T.DESIRED_LABELS,
+                                                 np.column_stack([ts] + [ts * i for i in range(1, 7)])))
             counts[T.DESIRED] += 1
         st = stamp(k, period)
         if k % 10 == 0:

@@ -13,8 +13,8 @@ pytestmark = pytest.mark.timeout(240)
 
 
 def cli(args, env, timeout=200):
-    return subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", *args], env=env, capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", *args], env=env, capture_output=True,
+                          text=True, timeout=timeout)
 
 
 def close(a, b, path="") -> list[str]:

@@ -87,7 +87,8 @@ def test_joint_state_reader_equals_the_full_parse_across_layout_changes():
     """The nodes' cached reader: any change of names, lengths or padding falls back to the full parse."""
     read = cdr.joint_state_reader()
     rng = np.random.default_rng(7)
-    streams = [(T.JOINT_NAMES, (2, 2, 2)), (T.JOINT_NAMES, (0, 0, 2)), (("a", "bee"), (2, 2, 2)), (T.JOINT_NAMES, (3, 1, 0))]
+    streams = [(T.JOINT_NAMES, (2, 2, 2)), (T.JOINT_NAMES, (0, 0, 2)), (("a", "bee"), (2, 2, 2)),
+               (T.JOINT_NAMES, (3, 1, 0))]
     for names, counts in streams + streams[:1]:
         pack = cdr.joint_state_packer(names, position=counts[0], velocity=counts[1], effort=counts[2])
         for k in range(3):

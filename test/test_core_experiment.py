@@ -9,7 +9,7 @@ from adaptive_pendulum.core.experiment import Experiment
 from adaptive_pendulum.core.feedforward import learning_mask
 from adaptive_pendulum.core.scenario import Scenario
 
-I, B, K, MGL = 1.33, 1.0, 1.0, 9.81  # Table I, L = m = 1
+I, B, K, MGL = 1.33, 1.0, 1.0, 9.81  # Table I, L = m = 1  # noqa: E741 - I is the paper's inertia
 M = np.diag([I, I])
 DM = B * np.array([[1.0, -1.0], [-1.0, 1.0]])
 KM = np.array([[MGL + K, -K], [-K, MGL + K]])

@@ -196,7 +196,8 @@ def test_take_over():
     assert np.array_equal(dst8.estimates, W0)  # 8 -> 8 copies the weights as they are
     dst4 = GasCompact(P, DT)
     dst4.take_over(src8)
-    assert np.allclose(dst4.estimates, src8.compact()) and not np.allclose(compact_to_weights(dst4.estimates, 0.9, MGL), W0)
+    assert (np.allclose(dst4.estimates, src8.compact())
+            and not np.allclose(compact_to_weights(dst4.estimates, 0.9, MGL), W0))
     craig = make(Craig, [1, 1, 2, 15])
     net = Delta(P, DT)
     net.take_over(craig)  # 4 -> 8 through (37)

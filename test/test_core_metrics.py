@@ -37,7 +37,7 @@ def test_rms_windows():
     assert rms_windows(1.0, -1.0, (0.0,)) == [(0.0, 1.0)]
 
 
-def synthetic(labels, n=1201, dt=0.01, pendulum=Pendulum()):
+def synthetic(labels, n=1201, dt=0.01, pendulum=Pendulum()):  # noqa: B008 - a frozen dataclass, safe to share
     """A 12 s run whose estimates approach the truth as exp(-t) and whose tracking error is known per window."""
     t = np.arange(n) * dt
     true = pendulum.compact() if labels == COMPACT_LABELS else pendulum.weights()

@@ -27,7 +27,8 @@ WAIT_WATCHER = {"wait_for_nodes": ["test_watcher"]}
 
 def start_graph(f, env, overrides: dict, plant_params: dict | None = None, namespace: str = "") -> dict:
     plant = {**WAIT_WATCHER, **(plant_params or {})}
-    return {n: start_node(n, f, env, {**overrides, **(plant if n == "pendulum_plant" else {})}, namespace) for n in NODES}
+    return {n: start_node(n, f, env, {**overrides, **(plant if n == "pendulum_plant" else {})}, namespace)
+            for n in NODES}
 
 
 def run_graph(scenario: str, overrides: dict, env: dict, watcher_dt: float):
@@ -57,7 +58,9 @@ def test_graph_equals_offline_core(scenario, overrides, ros_env):
     assert procs["pendulum_plant"].returncode == 0, out
     assert "run complete" in out["pendulum_plant"]
     ref = offline(scenario, overrides)
-    assert sorted(w.estimates) == list(range(len(ref))), f"every sample's estimates arrive once ({len(w.states)} states, {w.failure}, estimates matched after {w.matched_after} s)"
+    assert sorted(w.estimates) == list(range(len(ref))), (
+        f"every sample's estimates arrive once ({len(w.states)} states, {w.failure}, "
+        f"estimates matched after {w.matched_after} s)")
     got = np.array([w.estimates[k][1] for k in range(len(ref))])
     assert np.max(np.abs(got - ref)) <= 1e-9
     assert np.any(np.abs(got[-1] - got[0]) > 1e-6) or "non_pe" in scenario, "the estimates moved"
@@ -72,12 +75,15 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
         # the live graph has exactly the documented topics of each node
         assert w.wait_for(lambda: set(NODE_TOPICS) <= set(w.node.get_node_names()), 30), w.node.get_node_names()
         for node, (pubs, subs) in NODE_TOPICS.items():
-            got_pubs = {t for t, _ in w.node.get_publisher_names_and_types_by_node(node, "/")} - {"/rosout", "/parameter_events"}
-            got_subs = {t for t, _ in w.node.get_subscriber_names_and_types_by_node(node, "/")} - {"/parameter_events", "/clock"}
+            got_pubs = ({t for t, _ in w.node.get_publisher_names_and_types_by_node(node, "/")}
+                        - {"/rosout", "/parameter_events"})
+            got_subs = ({t for t, _ in w.node.get_subscriber_names_and_types_by_node(node, "/")}
+                        - {"/parameter_events", "/clock"})
             assert got_pubs == {"/" + t for t in pubs} | {"/diagnostics"}, (node, got_pubs)  # every node reports
             assert got_subs == {"/" + t for t in subs} - {"/clock"}, (node, got_subs)
         # bad sets are rejected with a reason, nothing changes
-        for values, word in [({"learning_law": "bogus"}, "learning_law"), ({"gas_compact.gamma": [2.0, -1.0, 4.0, 20.0]}, "gas_compact.gamma"),
+        for values, word in [({"learning_law": "bogus"}, "learning_law"),
+                             ({"gas_compact.gamma": [2.0, -1.0, 4.0, 20.0]}, "gas_compact.gamma"),
                              ({"dt": 0.01}, "read-only"), ({"kp": [25.0]}, "kp")]:
             res = w.set_parameters("feedforward_controller", values)
             assert not res[0].successful and word in res[0].reason, (values, res[0].reason)
@@ -116,7 +122,8 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
 
 def test_two_namespaced_experiments_in_one_domain(ros_env):
     """-r __ns:=/exp1 and /exp2 side by side: each equals its own offline run (no cross-talk)."""
-    runs = {"/exp1": ("paper_gas_neural", {"duration": 0.3, "dt": 0.001}), "/exp2": ("paper_craig", {"duration": 0.3, "dt": 0.001})}
+    runs = {"/exp1": ("paper_gas_neural", {"duration": 0.3, "dt": 0.001}),
+            "/exp2": ("paper_craig", {"duration": 0.3, "dt": 0.001})}
     watchers = {ns: Watcher(ros_env, 0.001, namespace=ns) for ns in runs}
     procs = {ns: start_graph(resolve(sc), ros_env, ov, namespace=ns) for ns, (sc, ov) in runs.items()}
     try:
@@ -187,8 +194,10 @@ def test_malformed_message_stops_the_node_with_one_error_line(ros_env):
     p = start_node("pd_controller", resolve("paper_gas_compact"), ros_env)
     try:
         pub = w.node.create_publisher(JointState, "joint_states", DATA_QOS)
-        subscribed = lambda: any(i.node_name == "pd_controller" for i in w.node.get_subscriptions_info_by_topic("/joint_states"))  # noqa: E731
-        assert w.wait_for(lambda: subscribed() and pub.get_subscription_count() >= 1, 60), "pd_controller did not subscribe"
+        subscribed = lambda: any(i.node_name == "pd_controller"  # noqa: E731
+                                 for i in w.node.get_subscriptions_info_by_topic("/joint_states"))
+        assert w.wait_for(lambda: subscribed() and pub.get_subscription_count() >= 1, 60), (
+            "pd_controller did not subscribe")
         time.sleep(0.3)
         pub.publish(JointState())
         try:

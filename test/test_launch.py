@@ -1,4 +1,5 @@
-"""launch/experiment.launch.py on a ROS install (skips where launch / launch_ros are absent, as with the PyPI wheels)."""
+"""launch/experiment.launch.py on a ROS install (skips where launch / launch_ros are absent, as with the PyPI
+wheels)."""
 
 from __future__ import annotations
 

@@ -64,7 +64,8 @@ def test_44_reaches_2pct_no_later_than_45(results):
 
 def test_delta_rule_i1_has_not_converged(results):
     """Fig. 7: "The inertia parameter estimate for the neural network with conventional delta rule learning fails
-    to converge within the 12 s": it still leaves the 2 % band in the last 2 s, where the other three stay within 1 %."""
+    to converge within the 12 s": it still leaves the 2 % band in the last 2 s, where the other three stay within
+    1 %."""
     assert results["paper_delta"].max_i1_error(10.0) > 0.02
     settle = results["paper_delta"].metrics["parameters"]["I1"]["settle_2pct_s"]
     assert settle is None or settle > 10.0

@@ -169,7 +169,8 @@ def test_valid_arrays_are_accepted_read_back_equal_and_take_effect_at_the_next_s
         if law != "gas_compact":
             (res,) = w.set_params("feedforward_controller", {"learning_law": law})
             assert res.successful, res.reason
-            # the node reports the new segment (law, from which sample) on diagnostics: wait until the watcher is past it
+            # the node reports the new segment (law, from which sample) on diagnostics: wait until the watcher is
+            # past it
             switched = lambda: [r.values["sample"] for r in list(w.reports) if r.kind == "configuration"  # noqa: E731
                                 and r.values.get("law") == law]
             assert w.wait_for(switched, 30), f"no configuration report for {law}"
@@ -207,7 +208,8 @@ def test_ros2_param_load_sets_every_live_parameter_and_refuses_only_read_only_on
     }
     for node, values in files.items():
         path = tmp_path / f"{node}.yaml"
-        path.write_text(yaml.safe_dump({f"/{node}": {"ros__parameters": values}}, sort_keys=False))  # as ros2 param dump
+        # as ros2 param dump
+        path.write_text(yaml.safe_dump({f"/{node}": {"ros__parameters": values}}, sort_keys=False))
         results = w.load_params(node, path)
         assert len(results) == len(values) and all(r.successful for r in results), [r.reason for r in results]
         assert w.get_params(node, list(values)) == values

@@ -211,7 +211,8 @@ def test_errors_bad_input_is_one_line_a_bug_is_a_traceback_a_closed_pipe_is_quie
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     proc.stdout.close()  # the reader is gone before a byte is written
     err = proc.stderr.read()
-    assert proc.wait(60) in (0, 141) and "Traceback" not in err and "Broken pipe" not in err and "Errno 32" not in err, err
+    assert (proc.wait(60) in (0, 141) and "Traceback" not in err and "Broken pipe" not in err
+            and "Errno 32" not in err), err
 
 
 def test_offline_runs_write_only_finite_json(tmp_path):

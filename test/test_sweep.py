@@ -26,7 +26,8 @@ def _close(a, b, path=""):
 
 @pytest.mark.parametrize("scenario, law, gains", [
     ("paper_gas_compact", "gas_compact", [[2.0, 2.0, 4.0, 20.0], [8.0, 1.0, 0.5, 40.0], [0.5, 3.0, 10.0, 5.0]]),
-    ("paper_gas_neural", "gas_neural", [[1.0, 5.0, 100.0, 50.0, 1.0, 5.0, 50.0, 100.0], [3.0] * 8, [0.2, 9.0, 20.0, 80.0] * 2]),
+    ("paper_gas_neural", "gas_neural",
+     [[1.0, 5.0, 100.0, 50.0, 1.0, 5.0, 50.0, 100.0], [3.0] * 8, [0.2, 9.0, 20.0, 80.0] * 2]),
 ])
 def test_sweep_equals_single_runs(scenario, law, gains):
     inits = [[1.0, 1.0, 0.8, 0.8], [2.0, 0.5, 1.5, 0.2], [1.33, 1.33, 1.0, 1.0]]
@@ -37,7 +38,8 @@ def test_sweep_equals_single_runs(scenario, law, gains):
         batch = sweep(ex, gains=gains, initial_estimates=inits, memory_mb=memory_mb)
         assert len(batch) == len(gains)
         for g, pi, m in zip(gains, inits, batch):
-            single = Experiment.from_scenario(Scenario.load(scenario, {**SHORT, f"{law}.gamma": g, "initial_estimates": pi})).run()
+            single = Experiment.from_scenario(Scenario.load(scenario, {**SHORT, f"{law}.gamma": g,
+                                                                       "initial_estimates": pi})).run()
             assert m.pop("sweep") == {"gains": g, "initial_estimates": pi}
             _close(metrics.of_run(single), m)
     assert (ex.law.estimates == own).all()  # the experiment's own law is untouched

@@ -59,8 +59,8 @@ class RunData:
     @property
     def switches(self) -> list[tuple[float, str]]:
         """(time, 'a -> b') of each change of law."""
-        return [(round(s["start_k"] * self.dt, 9), f"{p['law']} -> {s['law']}") for p, s in zip(self.segments, self.segments[1:])
-                if p["law"] != s["law"]]
+        return [(round(s["start_k"] * self.dt, 9), f"{p['law']} -> {s['law']}")
+                for p, s in zip(self.segments, self.segments[1:]) if p["law"] != s["law"]]
 
     @property
     def marks(self) -> list[tuple[float, str]]:
@@ -68,8 +68,8 @@ class RunData:
         out = []
         for p, s in zip(self.segments, self.segments[1:]):
             what = (f"{p['law']} -> {s['law']}" if p["law"] != s["law"] else
-                    f"learning {'on' if s['learning_enabled'] else 'off'}" if p["learning_enabled"] != s["learning_enabled"]
-                    else "gains")
+                    f"learning {'on' if s['learning_enabled'] else 'off'}"
+                    if p["learning_enabled"] != s["learning_enabled"] else "gains")
             out.append((round(s["start_k"] * self.dt, 9), what))
         return out
 
@@ -114,8 +114,9 @@ def _contiguous(k: np.ndarray, name: str, t: np.ndarray) -> int:
 def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     bag = Bag(path, list(READ), salvage=salvage, quiet=quiet)
     params = bag.initial_parameters() or bag.parameters()
-    plant = _need(params.get(node_key(params, PLANT) or ""), PLANT, ("dt", "duration", "pendulum.length", "pendulum.mass",
-                                                                     "pendulum.inertia", "pendulum.gravity"), bag.path)
+    plant = _need(params.get(node_key(params, PLANT) or ""), PLANT,
+                  ("dt", "duration", "pendulum.length", "pendulum.mass", "pendulum.inertia", "pendulum.gravity"),
+                  bag.path)
     ff = _need(params.get(node_key(params, FF) or ""), FF, ("learning_law",), bag.path)
     traj = params.get(node_key(params, TRAJ) or "") or plant
     dt, duration = float(plant["dt"]), float(plant["duration"])
@@ -155,17 +156,21 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
 
     reports = bag.reports()
     final = next((r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL), None)
-    diverged = float(final.values["diverged_at_s"]) if final is not None and final.values.get("state") == status.DIVERGED else None
+    diverged = (float(final.values["diverged_at_s"])
+                if final is not None and final.values.get("state") == status.DIVERGED else None)
     notes, stopped = [], None
     if last < n - 1:
         short = sorted(name for name, e in ends.items() if e == last)
-        who = "every topic stops" if len(short) == len(ends) else f"{', '.join(short)} {'stops' if len(short) == 1 else 'stop'}"
+        who = ("every topic stops" if len(short) == len(ends)
+               else f"{', '.join(short)} {'stops' if len(short) == 1 else 'stop'}")
         where = f"ends at t = {t[last]:.3f} s of {duration:.3f} s: {who}"
         notes.append(where)
         if diverged is None:
-            reason = final.values.get("reason") if final is not None and final.values.get("state") != status.COMPLETE else None
+            reason = (final.values.get("reason")
+                      if final is not None and final.values.get("state") != status.COMPLETE else None)
             lacks = (bag.metadata or {}).get("custom_data", {}).get("lacks") if bag.metadata else None
-            stopped = {"at_s": round(float(t[last]), 9), "reason": reason or where + (f" (the recorder lacks {lacks})" if lacks else "")}
+            stopped = {"at_s": round(float(t[last]), 9),
+                       "reason": reason or where + (f" (the recorder lacks {lacks})" if lacks else "")}
     if not bag.contents.complete:
         notes.append(f"salvaged a truncated bag: samples up to t = {t[last]:.6g} s")
 
@@ -203,17 +208,19 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
 
 def _segments(reports, ff: dict, groups, last: int, dt: float) -> list[dict]:
     """The segments from the feedforward's configuration reports (or, in a bag without them, from its parameters)."""
-    conf = [r.values for r in reports if r.kind == status.CONFIGURATION and "law" in r.values and r.values["sample"] <= last]
+    conf = [r.values for r in reports
+            if r.kind == status.CONFIGURATION and "law" in r.values and r.values["sample"] <= last]
     if not conf:
         labels = groups[0].labels
         learn = learning_mask(last + 1, dt, ff.get("learning_enabled", True), ff.get("learning_stop_time", -1.0))
         cuts = [0] + (np.flatnonzero(np.diff(learn.astype(np.int8))) + 1).tolist()
-        conf = [{"sample": a, "law": ff["learning_law"], "learning": bool(learn[a]), "gains": {}, "labels": list(labels)}
-                for a in cuts]
+        conf = [{"sample": a, "law": ff["learning_law"], "learning": bool(learn[a]), "gains": {},
+                 "labels": list(labels)} for a in cuts]
     conf = sorted({c["sample"]: c for c in conf}.values(), key=lambda c: c["sample"])  # one per sample, the latest
     segs = []
     for c, nxt in zip(conf, conf[1:] + [None]):
-        segs.append({"law": c["law"], "start_k": int(c["sample"]), "end_k": last if nxt is None else int(nxt["sample"]) - 1,
+        segs.append({"law": c["law"], "start_k": int(c["sample"]),
+                     "end_k": last if nxt is None else int(nxt["sample"]) - 1,
                      "learning_enabled": bool(c["learning"]), "gains": c.get("gains", {}), "labels": list(c["labels"])})
     return segs
 
@@ -248,9 +255,11 @@ def setup_lines(r: RunData) -> list[str]:
         lines.append(f"{s['start_k'] * r.dt:8.4f} - {s['end_k'] * r.dt:8.4f} s: law {s['law']}, learning "
                      f"{'on' if s['learning_enabled'] else 'off'}" + (f"; {gains}" if gains else ""))
     lines += [f"initial estimates {ff.get('initial_estimates')}"
-              + (f", learning stops at {ff.get('learning_stop_time'):g} s" if ff.get("learning_stop_time", -1) >= 0 else ""),
+              + (f", learning stops at {ff.get('learning_stop_time'):g} s"
+                 if ff.get("learning_stop_time", -1) >= 0 else ""),
               f"dt {plant.get('dt')} s, duration {plant.get('duration')} s, integrator {plant.get('integrator')}",
-              "pendulum: " + ", ".join(f"{k.split('.', 1)[1]} = {v}" for k, v in plant.items() if k.startswith("pendulum.")),
+              "pendulum: " + ", ".join(f"{k.split('.', 1)[1]} = {v}"
+                                       for k, v in plant.items() if k.startswith("pendulum.")),
               f"trajectory {traj.get('trajectory.types')} from {traj.get('trajectory.starts')} s"]
     for log, node, changed in r.changes:
         lines.append(f"at t = {log * 1e-9:.4f} s {node} set " + ", ".join(f"{k} = {v}" for k, v in changed.items()))

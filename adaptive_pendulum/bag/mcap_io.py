@@ -204,9 +204,10 @@ class McapWriter:
             parts.append(body)
         self._out(b"".join(parts))
         self._chunk_indexes.append(ChunkIndex(
-            message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time, chunk_start_offset=start,
-            chunk_length=length, message_index_offsets=offsets, message_index_length=pos - index_start, compression="",
-            compressed_size=len(data), uncompressed_size=len(data)))
+            message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
+            chunk_start_offset=start, chunk_length=length, message_index_offsets=offsets,
+            message_index_length=pos - index_start, compression="", compressed_size=len(data),
+            uncompressed_size=len(data)))
         for cid, (t, off) in self._index.items():
             if len(t):
                 self._flushed[cid] += len(t)
@@ -287,8 +288,9 @@ def _decompress(chunk: Chunk) -> bytes:
 def scan(path: str, wanted=None, *, salvage: bool = False, progress=None):
     """Read an MCAP file front to back. Returns (contents, {channel id: (log times, sizes, concatenated data)}).
 
-    Each value also carries the messages' ordinals in the file (4th element). Only messages of topics for which `wanted(topic)` is true (wanted None: all) are kept. A file without footer is an error unless
-    `salvage` (then every complete chunk before the cut is read, as after a killed recorder).
+    Each value also carries the messages' ordinals in the file (4th element). Only messages of topics for which
+    `wanted(topic)` is true (wanted None: all) are kept. A file without footer is an error unless `salvage` (then
+    every complete chunk before the cut is read, as after a killed recorder).
     """
     size = os.path.getsize(path)
     with open(path, "rb") as f:

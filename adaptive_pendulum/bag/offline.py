@@ -29,7 +29,8 @@ def _offered(name: str, lookahead_blocks: int) -> list[dict]:
 def _reports(run, n: int, period: int, clock_every: int) -> list[tuple[int, list[status.Report]]]:
     """(stamp, reports) as the nodes would have published them."""
     ex = run.experiment
-    out = [(0, [status.Report(PD, status.CONFIGURATION, values={"sample": 0, "kp": ex.kp.tolist(), "kd": ex.kd.tolist()})])]
+    out = [(0, [status.Report(PD, status.CONFIGURATION,
+                              values={"sample": 0, "kp": ex.kp.tolist(), "kd": ex.kd.tolist()})])]
     for seg in ex.segments():
         if seg.start_k < n:
             out.append((seg.start_k * period, [status.Report(FF, status.CONFIGURATION, values={
@@ -62,13 +63,15 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
     x, u, d, est = run.state[:n], run.torque[:n], run.desired[:n], run.estimates[:n]
     upd, acc = run.pd_torque[:n], run.acceleration[:n]
     ns = namespace.rstrip("/") + "/"
-    w = BagWriter(directory, library="adaptive_pendulum offline", custom_data={"scenario": ex.scenario, "source": "offline"})
+    w = BagWriter(directory, library="adaptive_pendulum offline",
+                  custom_data={"scenario": ex.scenario, "source": "offline"})
     topic = {name: w.add_topic(("/" if name in (T.CLOCK, T.DIAGNOSTICS) and not namespace else ns) + name
                                if name != T.CLOCK else "/clock", typ, _offered(name, lookahead))
              for name, typ in T.TYPES.items()}
     events = w.add_topic(T.PARAMETER_EVENTS, T.PARAMETER_EVENT_TYPE, _offered(T.PARAMETER_EVENTS, lookahead))
     for node in GRAPH:
-        w.write(events, 0, cdr.encode(T.PARAMETER_EVENT_TYPE, parameter_event(ns + node, scenario.node_values(node), new=True)))
+        w.write(events, 0, cdr.encode(T.PARAMETER_EVENT_TYPE,
+                                      parameter_event(ns + node, scenario.node_values(node), new=True)))
     held = np.vstack([np.zeros((1, 2)), u[:-1]]) if n else np.zeros((0, 2))
     effort = codecs.Effort(ex.dt)
     clock = codecs.Clock(ex.dt)
@@ -81,7 +84,7 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
         (T.CLOCK, lambda: clock.encode_many(k[::clock_every])),
     ]
     period = effort.period_ns
-    for i, (blocks_k, data) in enumerate(codecs.Desired(ex.dt).encode_many(k, d, block)):
+    for blocks_k, data in codecs.Desired(ex.dt).encode_many(k, d, block):
         w.write(topic[T.DESIRED], blocks_k * period, data)
     for i, (name, make) in enumerate(parts):
         if progress:

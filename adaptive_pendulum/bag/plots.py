@@ -30,7 +30,8 @@ def _plt():
 
 
 def _errors(run) -> dict[str, np.ndarray]:
-    return {name: (s - true) / true for name, (true, s) in parameter_series(run.labels, run.estimates, run.pendulum).items()}
+    return {name: (s - true) / true
+            for name, (true, s) in parameter_series(run.labels, run.estimates, run.pendulum).items()}
 
 
 def is_fig8(run) -> bool:

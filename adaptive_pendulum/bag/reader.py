@@ -118,8 +118,8 @@ class Bag:
                 t, n, blob, seq = msgs.get(cid, empty)
                 prev = self.topics.get(ch.topic)
                 if prev is not None:  # one topic on two channels: concatenate
-                    t, n, blob, seq = (np.concatenate([prev.log_ns, t]), np.concatenate([prev.sizes, n]), prev.blob + blob,
-                                       np.concatenate([prev.seq, seq]))
+                    t, n, blob, seq = (np.concatenate([prev.log_ns, t]), np.concatenate([prev.sizes, n]),
+                                       prev.blob + blob, np.concatenate([prev.seq, seq]))
                 self.topics[ch.topic] = Topic(ch.topic, typ, int(t.size), t, n, blob, seq)
         self.info = c.metadata.get("adaptive_pendulum", {})
         rosbag2 = c.metadata.get("rosbag2", {}).get("serialized_metadata")
@@ -133,7 +133,8 @@ class Bag:
             self._cross_check()
 
     def _cross_check(self) -> None:
-        want = {e["topic_metadata"]["name"]: e["message_count"] for e in self.metadata_yaml.get("topics_with_message_count") or []}
+        want = {e["topic_metadata"]["name"]: e["message_count"]
+                for e in self.metadata_yaml.get("topics_with_message_count") or []}
         for name, count in want.items():
             if name in self.topics and self.topics[name].count != count:
                 raise BagError(f"{self.path}: metadata.yaml says {count} messages on {name}, the .mcap holds "
@@ -199,7 +200,8 @@ class Bag:
                 try:
                     out += status.decode(data)
                 except Exception as exc:  # noqa: BLE001 - a corrupt report names itself
-                    raise BagError(f"{self.path}: unreadable DiagnosticArray on {name} at log time {log} ns ({exc})") from None
+                    raise BagError(f"{self.path}: unreadable DiagnosticArray on {name} "
+                                   f"at log time {log} ns ({exc})") from None
         return sorted(out, key=lambda r: r.stamp_ns)
 
     def parameter_changes(self) -> list[tuple[int, str, dict]]:

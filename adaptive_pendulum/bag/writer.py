@@ -23,7 +23,8 @@ INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 
 def qos_entry(history="keep_last", depth=10, reliability="reliable", durability="volatile", deadline=None,
-              lifespan=None, liveliness="automatic", liveliness_lease_duration=None, avoid_ros_namespace_conventions=False):
+              lifespan=None, liveliness="automatic", liveliness_lease_duration=None,
+              avoid_ros_namespace_conventions=False):
     """One offered QoS profile in metadata v9 form (policy names as rmw_qos_*_to_str spells them)."""
     return {"history": history, "depth": int(depth), "reliability": reliability, "durability": durability,
             "deadline": dict(deadline or INFINITE), "lifespan": dict(lifespan or INFINITE), "liveliness": liveliness,
@@ -80,8 +81,8 @@ class BagWriter:
         m = self.mcap
         start = m.start_time or 0
         duration = m.end_time - start if m.message_count else 0
-        topics = [{"topic_metadata": {"name": name, "type": t, "serialization_format": "cdr", "offered_qos_profiles": qos,
-                                      "type_description_hash": type_hash(t)},
+        topics = [{"topic_metadata": {"name": name, "type": t, "serialization_format": "cdr",
+                                      "offered_qos_profiles": qos, "type_description_hash": type_hash(t)},
                    "message_count": m.counts[cid]} for name, (cid, t, qos) in self.topics.items()]
         return {"version": 9, "storage_identifier": "mcap", "duration": {"nanoseconds": duration},
                 "starting_time": {"nanoseconds_since_epoch": start}, "message_count": m.message_count,

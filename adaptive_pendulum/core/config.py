@@ -31,8 +31,8 @@ def plant_from(values: dict) -> Plant:
 
 def law_settings(values: dict, cls: type[LearningLaw]) -> dict:
     """What LearningLaw.configure takes, from feedforward_controller's values for the law `cls`."""
-    return {"gains": values[f"{cls.name}.{cls.gain_name}"], "kp": values["kp"], "kd": values["kd"], "psi": values["psi"],
-            "lump_inertia": values["lump_inertia"], "inertia_min": values["craig.inertia_min"]}
+    return {"gains": values[f"{cls.name}.{cls.gain_name}"], "kp": values["kp"], "kd": values["kd"],
+            "psi": values["psi"], "lump_inertia": values["lump_inertia"], "inertia_min": values["craig.inertia_min"]}
 
 
 def law_from(values: dict, pendulum: Pendulum, name: str | None = None) -> LearningLaw:

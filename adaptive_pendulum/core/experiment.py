@@ -79,8 +79,9 @@ class Experiment:
         kd = np.repeat(self.kd[None, :], b, axis=0)
         p = self.plant
         diverged = closed_loop(self.law.law_id, self.law.adapt_first, est, np.ascontiguousarray(contexts, dtype=float),
-                               self.dt, p.ad, p.bd, p.minv, p.dmat, p.kmat, kp, kd, self.schedule.initial_state(self.dt),
-                               des, self.learn, self.state_bound, est_log, x_log, u_log, upd_log, acc_log)
+                               self.dt, p.ad, p.bd, p.minv, p.dmat, p.kmat, kp, kd,
+                               self.schedule.initial_state(self.dt), des, self.learn, self.state_bound, est_log, x_log,
+                               u_log, upd_log, acc_log)
         t = np.arange(n) * self.dt
         return [Run(self, t, des, x_log[i], u_log[i], est_log[i], upd_log[i], acc_log[i],
                     None if diverged[i] < 0 else float(t[min(diverged[i], n - 1)])) for i in range(b)]

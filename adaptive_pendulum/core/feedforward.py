@@ -12,7 +12,7 @@ gains and one learning state is a `Segment`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -70,7 +70,8 @@ class Segment:
 
 def law_gains(law: LearningLaw) -> dict[str, list[float]]:
     """The gains a segment records: the law's own and the PD / filter gains it uses."""
-    return {law.gain_parameter: law.gains.tolist(), "kp": law.kp.tolist(), "kd": law.kd.tolist(), "psi": law.psi.tolist()}
+    return {law.gain_parameter: law.gains.tolist(), "kp": law.kp.tolist(), "kd": law.kd.tolist(),
+            "psi": law.psi.tolist()}
 
 
 def segments_of(law: LearningLaw, learn: np.ndarray) -> list[Segment]:

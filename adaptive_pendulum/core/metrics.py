@@ -34,12 +34,14 @@ def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> float | None:
     return 0.0 if idx.size == 0 else round(float(t[idx[-1] + 1]), 9)
 
 
-def parameter_series(labels: tuple[str, ...], est: np.ndarray, pendulum: Pendulum) -> dict[str, tuple[float, np.ndarray]]:
+def parameter_series(labels: tuple[str, ...], est: np.ndarray,
+                     pendulum: Pendulum) -> dict[str, tuple[float, np.ndarray]]:
     """Each physical parameter's (true value, estimate series); the 8-weight laws give each mapping (37) apart."""
     true = dict(zip(COMPACT_LABELS, pendulum.compact()))
     if tuple(labels) == COMPACT_LABELS:
         return {name: (true[name], est[:, j]) for j, name in enumerate(labels)}
-    return {name: (true[name.split("(")[0]], s) for name, s in weight_mappings(est, pendulum.length, pendulum.mgl).items()}
+    return {name: (true[name.split("(")[0]], s)
+            for name, s in weight_mappings(est, pendulum.length, pendulum.mgl).items()}
 
 
 def as_compact(labels: tuple[str, ...], est: np.ndarray, pendulum: Pendulum) -> np.ndarray:
@@ -64,7 +66,8 @@ def _entry(t, series, true, times, windows, t_end: float) -> dict:
     rel = (series - true) / true
     dt = t[1] - t[0] if t.size > 1 else 1.0
     out = {"true": float(true), "final": _num(series[-1]) if series.size else None,
-           "rel_error": {time_key(x): (_num(rel[min(first_sample_at(x, dt), t.size - 1)]) if x <= t_end + 1e-9 else None)
+           "rel_error": {time_key(x): (_num(rel[min(first_sample_at(x, dt), t.size - 1)])
+                                       if x <= t_end + 1e-9 else None)
                          for x in times}}
     for key, band in BANDS.items():
         out[key] = settling_time(t, rel, band)
@@ -84,7 +87,8 @@ def report_times(duration: float, learning_stop_time: float) -> list[float]:
 def rms_windows(duration: float, learning_stop_time: float, starts) -> list[tuple[float, float]]:
     """The last 2 s, and (with a freeze or a switch) each span between freeze, switches and the end."""
     windows = [(max(0.0, duration - 2.0), duration)]
-    marks = sorted({s for s in starts if 0 < s < duration} | ({learning_stop_time} if 0 < learning_stop_time < duration else set()))
+    marks = sorted({s for s in starts if 0 < s < duration}
+                   | ({learning_stop_time} if 0 < learning_stop_time < duration else set()))
     for a, b in zip(marks, marks[1:] + [duration]):
         if (a, b) not in windows:
             windows.append((a, b))
@@ -130,8 +134,10 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
         out["parameters"][name] = _entry(t, series, true, times, windows, t_end)
     if tuple(labels) == WEIGHT_LABELS:
         true_w = pendulum.weights()
-        out["weights"] = {name: _entry(t, estimates[:, j], true_w[j], times, windows, t_end) for j, name in enumerate(labels)}
-    out["tracking_rms"] = {f"{time_key(a)}-{time_key(b)}": (tracking_rms(t, desired, state, a, b, last) if b <= t_end + 1e-9 else None)
+        out["weights"] = {name: _entry(t, estimates[:, j], true_w[j], times, windows, t_end)
+                          for j, name in enumerate(labels)}
+    out["tracking_rms"] = {f"{time_key(a)}-{time_key(b)}": (tracking_rms(t, desired, state, a, b, last)
+                                                            if b <= t_end + 1e-9 else None)
                            for a, b, last in windows}
     if segments is not None:
         out["segments"] = []

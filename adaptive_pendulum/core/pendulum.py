@@ -84,7 +84,8 @@ def weights_to_compact(w: np.ndarray, length: float, mgl: float) -> np.ndarray:
 
 
 def weight_mappings(w: np.ndarray, length: float, mgl: float) -> dict[str, np.ndarray]:
-    """Each physical parameter read from each weight that carries it (doc/paper-notes.md#metrics), on a (..., 8) array."""
+    """Each physical parameter read from each weight that carries it (doc/paper-notes.md#metrics), on a (..., 8)
+    array."""
     w = np.asarray(w, dtype=float)
     l2 = length**2
     return {

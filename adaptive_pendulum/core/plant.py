@@ -1,4 +1,5 @@
-"""Plant (27)-(29) under a zero-order hold (doc/paper-notes.md#14): x[k+1] = Ad x[k] + Bd u[k], x = [th1, th2, dth1, dth2].
+"""Plant (27)-(29) under a zero-order hold (doc/paper-notes.md#14): x[k+1] = Ad x[k] + Bd u[k],
+x = [th1, th2, dth1, dth2].
 
 Ad, Bd come from the matrix exponential (exact) or from RK4 substeps (the RK4 map of a linear system with a
 held input is itself linear); both integrators step through the same kernel, so they differ only in Ad, Bd.
@@ -65,7 +66,8 @@ def step(ad: np.ndarray, bd: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.n
 
 
 @njit(cache=True)
-def acceleration(minv: np.ndarray, dmat: np.ndarray, kmat: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+def acceleration(minv: np.ndarray, dmat: np.ndarray, kmat: np.ndarray, x: np.ndarray, u: np.ndarray,
+                 out: np.ndarray) -> None:
     """(27) measured acceleration at the start of the held sample: M^-1 (u - D dth - K th) (doc/paper-notes.md#11)."""
     for i in range(2):
         f = u[i]

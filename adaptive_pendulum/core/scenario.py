@@ -127,7 +127,8 @@ class Scenario:
         return sc
 
     def node_values(self, node: str) -> dict[str, object]:
-        """Every parameter `node` declares, resolved: default, then `/**`, then the node's own section, then overrides."""
+        """Every parameter `node` declares, resolved: default, then `/**`, then the node's own section, then
+        overrides."""
         values = {s.name: s.default for s in SPECS if node in s.nodes}
         for wildcard in (True, False):
             for section, body in self.sections:
@@ -138,7 +139,7 @@ class Scenario:
 
     def validate(self) -> None:
         where = str(self.path) if self.path else self.name
-        for section, body in self.sections + [("override", self.overrides)]:
+        for _, body in self.sections + [("override", self.overrides)]:
             for key, value in body.items():
                 spec = SCENARIO_PARAMETERS.get(key)
                 if spec is None:

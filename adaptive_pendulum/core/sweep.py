@@ -68,6 +68,7 @@ def sweep(experiment: Experiment, gains: Sequence | None = None, initial_estimat
                 for seg in m["segments"]:
                     seg["gains"][experiment.law.gain_parameter] = [float(v) for v in gains[i]]
             m["sweep"] = {"gains": None if gains is None else [float(v) for v in gains[i]],
-                          "initial_estimates": None if initial_estimates is None else [float(v) for v in initial_estimates[i]]}
+                          "initial_estimates": (None if initial_estimates is None
+                                                else [float(v) for v in initial_estimates[i]])}
             out.append(m)
     return out

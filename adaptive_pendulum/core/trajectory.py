@@ -2,8 +2,8 @@
 
 Every trajectory type is a constant plus a sum of sinusoids per joint, th_id(t) = c_i + sum a sin(w t + phi),
 so its derivatives are analytic and its spectral lines (what persistent excitation (50) counts) are data.
-A schedule is a list of (type, start time) segments: Fig. 8's switch at 2 pi s is data, not code (doc/paper-notes.md#16).
-Each segment is evaluated on the absolute time t.
+A schedule is a list of (type, start time) segments: Fig. 8's switch at 2 pi s is data, not code
+(doc/paper-notes.md#16). Each segment is evaluated on the absolute time t.
 """
 
 from __future__ import annotations
@@ -43,7 +43,8 @@ class Schedule:
         if not self.types:
             raise BadInput("trajectory.types is empty: give at least one trajectory type")
         if len(self.types) != len(self.starts):
-            raise BadInput(f"trajectory.types has {len(self.types)} entries but trajectory.starts has {len(self.starts)}")
+            raise BadInput(f"trajectory.types has {len(self.types)} entries "
+                           f"but trajectory.starts has {len(self.starts)}")
         for name in self.types:
             if name not in TRAJECTORY_TYPES:
                 raise BadInput(f"unknown trajectory type {name!r} (expected one of {', '.join(TRAJECTORY_TYPES)})")

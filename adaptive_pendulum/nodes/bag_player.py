@@ -57,7 +57,8 @@ class BagPlayer(ParametrizedNode):
         if wanted and not names:
             raise BagError(f"{path}: none of the topics {', '.join(wanted)} has messages "
                            f"(recorded: {', '.join(sorted(self.bag.types))})")
-        self.pubs = {n: self.create_publisher(message_class(self.bag.topics[n].type), n, player_qos(self.bag.offered_qos(n)))
+        self.pubs = {n: self.create_publisher(message_class(self.bag.topics[n].type), n,
+                                              player_qos(self.bag.offered_qos(n)))
                      for n in names}
         self.clock_pub = None
         if CLOCK not in self.pubs and self.param("clock"):
@@ -66,7 +67,8 @@ class BagPlayer(ParametrizedNode):
         # one schedule for all topics: (log time, file ordinal) order
         log = np.concatenate([self.bag.topics[n].log_ns for n in names]) if names else np.zeros(0, np.int64)
         seq = np.concatenate([self.bag.topics[n].seq for n in names]) if names else np.zeros(0, np.int64)
-        self.topic_of = np.concatenate([np.full(self.bag.topics[n].count, i) for i, n in enumerate(names)]) if names else seq
+        self.topic_of = (np.concatenate([np.full(self.bag.topics[n].count, i) for i, n in enumerate(names)])
+                         if names else seq)
         self.index_in = np.concatenate([np.arange(self.bag.topics[n].count) for n in names]) if names else seq
         self.order = np.lexsort((seq, log))
         self.log = log

@@ -50,8 +50,8 @@ def _qos_of(profile) -> dict:
         return p.name.lower()
 
     return qos_entry(history=name(profile.history), depth=profile.depth, reliability=name(profile.reliability),
-                     durability=name(profile.durability), deadline=dur(profile.deadline), lifespan=dur(profile.lifespan),
-                     liveliness=name(profile.liveliness),
+                     durability=name(profile.durability), deadline=dur(profile.deadline),
+                     lifespan=dur(profile.lifespan), liveliness=name(profile.liveliness),
                      liveliness_lease_duration=dur(profile.liveliness_lease_duration),
                      avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
 
@@ -99,7 +99,8 @@ class McapRecorder(ParametrizedNode):
         self.closed_summary: str | None = None
         self.create_timer(0.25, self._housekeeping)
         self.get_logger().info(f"recording {len(self.subs)} topics to {self.writer.dir}"
-                               + (f" (waiting for the types of {', '.join(self.pending_types)})" if self.pending_types else ""))
+                               + (f" (waiting for the types of {', '.join(self.pending_types)})"
+                                  if self.pending_types else ""))
 
     # --- subscriptions -----------------------------------------------------------------------------------
     def _subscribe(self, name: str, typ: str) -> None:
@@ -233,7 +234,8 @@ class McapRecorder(ParametrizedNode):
             return  # superseded, or asked again at the next round
         values = {n: python_value(v) for n, v in zip(names, res.values)}
         values.update(self.seen_while_asking.pop(fqn, {}))  # sets that crossed the reply (see _note_event)
-        event = parameter_event(fqn, {k: v for k, v in values.items() if v is not None}, new=True, stamp_ns=self.latest_time())
+        event = parameter_event(fqn, {k: v for k, v in values.items() if v is not None}, new=True,
+                                stamp_ns=self.latest_time())
         self._events_stream().callback(cdr.encode(T.PARAMETER_EVENT_TYPE, event))
         self.snapshots[fqn] = ("done", at)
         self.to_snapshot.discard(fqn.rsplit("/", 1)[-1])
@@ -258,7 +260,8 @@ class McapRecorder(ParametrizedNode):
         for topic, k in (self.final.get("last") or {}).items():
             if k < 0:
                 continue
-            stream = next((s for name, s in self.subs.items() if name == "/" + topic or name.endswith("/" + topic)), None)
+            stream = next((s for name, s in self.subs.items() if name == "/" + topic or name.endswith("/" + topic)),
+                          None)
             if stream is None:
                 continue  # not recorded
             last = None if stream.cid is None else self.writer.mcap.last_time(stream.cid)

@@ -11,6 +11,7 @@ import time
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from ..core.errors import BadInput
@@ -20,6 +21,7 @@ from ..wire.topics import DIAGNOSTICS
 
 
 SEND_LIMIT_S = 10.0
+ACK_LIMIT_S = 10.0  # at the end, the longest a node waits for its readers to acknowledge what it published
 
 
 class StartupError(BadInput):
@@ -35,7 +37,8 @@ def descriptor(spec: Spec) -> ParameterDescriptor:
             d.floating_point_range = [FloatingPointRange(from_value=float(spec.low if spec.low is not None else -1e300),
                                                          to_value=float(spec.high if spec.high is not None else 1e300))]
     if spec.kind is int and not isinstance(spec.default, list) and spec.low is not None:
-        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high if spec.high is not None else 2**62))]
+        d.integer_range = [IntegerRange(from_value=int(spec.low),
+                                        to_value=int(spec.high if spec.high is not None else 2**62))]
     if isinstance(spec.default, list) and spec.low is not None:
         notes.append(f"every element >= {spec.low:g}" + (f" and <= {spec.high:g}" if spec.high is not None else ""))
     if spec.low_open:
@@ -71,6 +74,7 @@ class ParametrizedNode(Node):
         self.exit_code = 0
         self.status_pub = self.create_publisher(status_message_type(), DIAGNOSTICS, qos.profile(qos.STATUS))
         self.report_stamp_ns = 0  # the simulated time reports are stamped with (the node's latest sample)
+        self.flush_until: float | None = None
 
     # --- parameters ------------------------------------------------------------------------------------------
     def param(self, name: str):
@@ -130,8 +134,8 @@ class ParametrizedNode(Node):
                 return
             except RCLError as exc:
                 if time.monotonic() - t0 > SEND_LIMIT_S:
-                    raise RuntimeError(f"publishing on {pub.topic_name}: no reader took the sample for {SEND_LIMIT_S:g} s "
-                                       f"({str(exc).split(', at /')[0]})") from None
+                    raise RuntimeError(f"publishing on {pub.topic_name}: no reader took the sample "
+                                       f"for {SEND_LIMIT_S:g} s ({str(exc).split(', at /')[0]})") from None
 
     # --- reports ---------------------------------------------------------------------------------------------
     def report(self, kind: str, level: int, message: str, values: dict, stamp_ns: int | None = None) -> None:
@@ -173,10 +177,21 @@ class ParametrizedNode(Node):
         """Runs between spins (timeouts, start-up checks)."""
 
     def request_stop(self, reason: str) -> None:
-        """A stop was asked for (a signal): stop stepping; finishing() says whether more spinning is needed."""
+        """A stop was asked for (a signal, or the run's end): stop stepping, then deliver what is in flight."""
+        if self.flush_until is None:
+            self.flush_until = time.monotonic() + ACK_LIMIT_S
 
     def finishing(self) -> bool:
-        return False
+        """Still delivering: a reliable reader (the recorder) has not acknowledged every sample yet. A writer that
+        went away earlier would take those samples with it (the tail of a bag would be lost)."""
+        return self.flush_until is not None and time.monotonic() < self.flush_until and not self.all_acked()
+
+    def all_acked(self) -> bool:
+        """Whether every matched reliable reader has acknowledged everything this node published (a non-blocking
+        poll, so that in the composed graph the other nodes keep spinning meanwhile)."""
+        zero = Duration(seconds=0)
+        return all(p.wait_for_all_acked(zero) for p in self.publishers
+                   if not p.topic_name.endswith(("/rosout", "/parameter_events")))
 
 
 def status_message_type():

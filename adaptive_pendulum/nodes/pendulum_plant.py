@@ -26,9 +26,9 @@ from ..wire.topics import ACCELERATION, CLOCK, DESIRED, EFFORT_TOPICS, ESTIMATES
 from .lifecycle import run_node
 from .params import ParametrizedNode, StartupError
 
-LINGER_S = 0.5  # after the last sample: reliable writers deliver what is in flight
 WARN_AFTER_S = 1.0  # a contribution missing this long is warned about (once a second)
 REPORT_EVERY_S = 1.0
+FAILED_FLUSH_S = 2.0
 
 
 class PendulumPlant(ParametrizedNode):
@@ -58,7 +58,6 @@ class PendulumPlant(ParametrizedNode):
         self.started = False
         self.state = "waiting"
         self.reason = ""
-        self.linger_until: float | None = None
         self.wait_for = [n for n in self.param("wait_for_nodes") if n]
         self.accelerations = codecs.accelerations(self.dt)
         self.clock = codecs.Clock(self.dt)
@@ -128,7 +127,8 @@ class PendulumPlant(ParametrizedNode):
                 self.end(status.FAILED, f"start-up timed out after {self.param('startup_timeout'):g} s: {reason}", 1)
             return
         # sample 0 also waits for the first desired block and first calls: allow the start-up timeout there
-        limit = self.param("step_timeout") if self.k > 0 else max(self.param("step_timeout"), self.param("startup_timeout"))
+        limit = (self.param("step_timeout") if self.k > 0
+                 else max(self.param("step_timeout"), self.param("startup_timeout")))
         waited = now - self.t_last
         if waited > limit:
             self.on_timeout(waited)
@@ -176,8 +176,8 @@ class PendulumPlant(ParametrizedNode):
         if not np.all(np.abs(x_next) <= self.state_bound):
             t = (self.k + 1) * self.dt
             self.k += 1  # sample k is complete; k + 1 is the state that left the bound
-            self.end(status.DIVERGED, f"diverged at t = {t:.4f} s: state {np.array2string(x_next, precision=3)} exceeds "
-                     f"state_bound {self.state_bound:g}", 1, diverged_at=t)
+            self.end(status.DIVERGED, f"diverged at t = {t:.4f} s: state {np.array2string(x_next, precision=3)} "
+                     f"exceeds state_bound {self.state_bound:g}", 1, diverged_at=t)
             return
         self.x, self.u_prev = x_next, u
         self.k += 1
@@ -196,7 +196,8 @@ class PendulumPlant(ParametrizedNode):
         who = []
         for i in self.missing():
             topic = self.effort_subs[i].topic_name
-            nodes = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in self.get_publishers_info_by_topic(topic))
+            nodes = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}"
+                           for p in self.get_publishers_info_by_topic(topic))
             who.append(f"{topic} (from {', '.join(nodes) if nodes else 'no publisher: node gone'})")
         return "; ".join(who)
 
@@ -237,7 +238,7 @@ class PendulumPlant(ParametrizedNode):
         self.t_report = now
 
     def end(self, state: str, reason: str, code: int, diverged_at: float | None = None) -> None:
-        """The run is over: say how, once, as data and as a log line; then linger for the writers."""
+        """The run is over: say how, once, as data and as a log line; then deliver what is in flight."""
         if self.finished:
             return
         self.state, self.reason, self.exit_code = state, reason, code
@@ -254,17 +255,16 @@ class PendulumPlant(ParametrizedNode):
             text = f"run {state} at sample {self.k} (t = {self.k * self.dt:.4f} s): {reason}"
             (self.get_logger().warning if state == status.STOPPED else self.get_logger().error)(text)
         self.report(status.RUN, level, text, v)
-        self.linger_until = time.monotonic() + LINGER_S
+        super().request_stop(reason)  # deliver what is in flight before the writers go (finishing)
+        if state == status.FAILED:  # a dead peer's readers never acknowledge: nothing new is in flight anyway
+            self.flush_until = min(self.flush_until, time.monotonic() + FAILED_FLUSH_S)
 
     def request_stop(self, reason: str) -> None:
         if not self.finished:
             self.end(status.STOPPED, reason or "stopped", 0)
 
-    def finishing(self) -> bool:
-        return self.linger_until is not None and time.monotonic() < self.linger_until
-
     def done(self) -> bool:
-        """Finished, after a short linger so that reliable writers deliver what is in flight."""
+        """Finished, once every reader has acknowledged what the plant published (or ACK_LIMIT_S has passed)."""
         if self.error is not None and not self.finished:
             self.end(status.FAILED, self.error, 1)
         return self.finished and not self.finishing()

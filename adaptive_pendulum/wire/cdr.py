@@ -20,7 +20,6 @@ from .topics import CLOCK_TYPE as CLOCK
 from .topics import DIAGNOSTIC_TYPE as DIAGNOSTIC_ARRAY
 from .topics import JOINT_STATE_TYPE as JOINT_STATE
 from .topics import MULTI_ARRAY_TYPE as MULTI_ARRAY
-from .topics import PARAMETER_EVENT_TYPE as PARAMETER_EVENT
 
 HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation
 

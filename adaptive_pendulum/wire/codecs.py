@@ -67,7 +67,8 @@ class JointStates(_Codec):
         d = cdr.decode_joint_states(sizes, blob, topic)
         pos, vel = d.arrays["position"], d.arrays["velocity"]
         if pos.shape[1] != 2 or vel.shape[1] != 2:
-            raise cdr.CdrError(f"{topic}: expected position and velocity of 2 joints, got {pos.shape[1]} and {vel.shape[1]}")
+            raise cdr.CdrError(f"{topic}: expected position and velocity of 2 joints, "
+                               f"got {pos.shape[1]} and {vel.shape[1]}")
         return self.k_of_stamps(d.stamp_ns, topic), np.hstack([pos, vel])
 
 
@@ -154,7 +155,8 @@ def decode_rows(codec: _Codec, sizes: np.ndarray, blob: bytes, topic: str) -> li
             raise cdr.CdrError(f"{topic}: rows labelled {names} do not start with t or do not divide the data")
         rows = data.reshape(-1, len(names))
         per = data.shape[1] // len(names)
-        out.append(LabelledRows(codec.k_of_times(rows[:, 0], topic), rows[:, 1:], tuple(names[1:]), np.repeat(idx, per)))
+        out.append(LabelledRows(codec.k_of_times(rows[:, 0], topic), rows[:, 1:], tuple(names[1:]),
+                                np.repeat(idx, per)))
     return out
 
 

@@ -25,7 +25,8 @@ DELIMITER = "=" * 80 + "\n"
 
 
 def share_dirs() -> list[Path]:
-    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix, "/opt/ros/jazzy"]
+    prefixes = ([p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+                + [sys.prefix, "/opt/ros/jazzy"])
     seen, out = set(), []
     for p in prefixes:
         d = Path(p) / "share"

@@ -66,7 +66,8 @@ def reports_of(msg, stamp_ns: int | None = None) -> list[Report]:
 
 def message_dict(reports: list[Report], stamp_ns: int) -> dict:
     """A DiagnosticArray as nested dicts (cdr.encode)."""
-    return {"header": {"stamp": {"sec": stamp_ns // 1_000_000_000, "nanosec": stamp_ns % 1_000_000_000}, "frame_id": ""},
+    return {"header": {"stamp": {"sec": stamp_ns // 1_000_000_000, "nanosec": stamp_ns % 1_000_000_000},
+                       "frame_id": ""},
             "status": [{"level": r.level, "name": r.name, "message": r.message, "hardware_id": "",
                         "values": r.key_values()} for r in reports]}
 

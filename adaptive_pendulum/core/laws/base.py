@@ -76,12 +76,14 @@ class LearningLaw:
     def adapt(self, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> None:
         """Adapt the estimates with one sample's training signal (one Euler step of dt)."""
         acc = np.zeros(2) if acc is None else np.asarray(acc, dtype=float)
-        adapt(self.law_id, self.estimates, self.context(), np.asarray(d, dtype=float), np.asarray(x, dtype=float), acc, self.dt)
+        adapt(self.law_id, self.estimates, self.context(), np.asarray(d, dtype=float), np.asarray(x, dtype=float), acc,
+              self.dt)
 
     def control(self, d: np.ndarray, x: np.ndarray) -> np.ndarray:
         """This law's torque contribution for one sample; the PD node adds u_PD of (8) beside it."""
         out = np.empty(2)
-        control(self.law_id, self.estimates, self.context(), np.asarray(d, dtype=float), np.asarray(x, dtype=float), out)
+        control(self.law_id, self.estimates, self.context(), np.asarray(d, dtype=float), np.asarray(x, dtype=float),
+                out)
         return out
 
     def regressor(self, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""Craig's adaptive computed-torque controller (2) with adaptation law (41), W of (42) from measured signals (Fig. 1)."""
+"""Craig's adaptive computed-torque controller (2) with adaptation law (41), W of (42) from measured signals
+(Fig. 1)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Neural controller with the delta rule (46)/(35): Delta w_i = eta_i (Kd_i E'_i + Kp_i E_i) x_i per sample; output (31)."""
+"""Neural controller with the delta rule (46)/(35): Delta w_i = eta_i (Kd_i E'_i + Kp_i E_i) x_i per sample;
+output (31)."""
 
 from __future__ import annotations
 

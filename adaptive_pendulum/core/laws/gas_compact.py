@@ -1,4 +1,5 @@
-"""Neural controller with the GAS law on the compact parameter vector (44): dPi/dt = Gamma W_d^T M^-1 E_f; output (7)."""
+"""Neural controller with the GAS law on the compact parameter vector (44): dPi/dt = Gamma W_d^T M^-1 E_f;
+output (7)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,139 @@
+"""The node classes in this process: construct a node, feed it the raw messages its subscriptions receive, read what
+it publishes (every publish goes through ParametrizedNode.send, captured here). Beside the subprocess tests, these
+check each node's I/O against the offline core exactly, without a middleware in between."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+from adaptive_pendulum.core.experiment import Experiment
+from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.nodes.params import ParametrizedNode, StartupError
+from adaptive_pendulum.wire import codecs, status
+from adaptive_pendulum.wire import topics as T
+
+DT = 1e-3
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    c = rclpy.Context()
+    rclpy.init(context=c)
+    yield c
+    rclpy.try_shutdown(context=c)
+
+
+@pytest.fixture
+def sent(monkeypatch):
+    """Every message a node publishes: (topic, bytes), in order."""
+    out: list[tuple[str, bytes]] = []
+    monkeypatch.setattr(ParametrizedNode, "send",
+                        lambda self, pub, data: out.append((pub.topic_name.lstrip("/"), data)))
+    return out
+
+
+def overrides(scenario: str, extra: dict | None = None) -> tuple[list[Parameter], object]:
+    sc = Scenario.load(scenario, {"duration": 0.2, "dt": DT, **(extra or {})})
+    values = {**sc.sections[0][1], **sc.overrides}
+    return [Parameter(k, value=v) for k, v in values.items()], Experiment.from_scenario(sc).run()
+
+
+def of(sent, topic):
+    return [data for t, data in sent if t == topic]
+
+
+def test_pd_controller_publishes_8_and_takes_a_live_kp_at_the_next_sample(ctx, sent):
+    from adaptive_pendulum.nodes.pd_controller import PdController
+
+    params, run = overrides("paper_gas_compact")
+    node = PdController(context=ctx, parameter_overrides=params)
+    try:
+        node.started = True  # no recorder to wait for
+        node.on_desired(codecs.Desired(DT).encode(0, run.desired))
+        states = codecs.JointStates(DT)
+        for k in range(50):
+            if k == 25:
+                assert node.set_parameters([Parameter("kp", value=[30.0, 20.0])])[0].successful
+            node.on_state(states.encode(k, run.state[k], np.zeros(2)))
+        got = [codecs.Effort(DT).decode(d) for d in of(sent, T.PD_EFFORT)]
+        assert [k for k, _ in got] == list(range(50))
+        e, de = run.desired[:50, 0:2] - run.state[:50, 0:2], run.desired[:50, 2:4] - run.state[:50, 2:4]
+        kp = np.where(np.arange(50)[:, None] < 25, [25.0, 25.0], [30.0, 20.0])
+        assert np.array_equal(np.array([u for _, u in got]), kp * e + 10.0 * de)
+    finally:
+        node.destroy_node()
+
+
+def test_feedforward_controller_publishes_the_offline_runs_estimates_for_every_law(ctx, sent):
+    from adaptive_pendulum.nodes.feedforward_controller import FeedforwardController
+
+    for scenario in ("paper_craig", "paper_gas_compact", "paper_gas_neural"):
+        sent.clear()
+        params, run = overrides(scenario)
+        node = FeedforwardController(context=ctx, parameter_overrides=params)
+        try:
+            node.started = True
+            node.on_desired(codecs.Desired(DT).encode(0, run.desired))
+            states, acc = codecs.JointStates(DT), codecs.accelerations(DT)
+            for k in range(run.t.size):  # the plant's order: joint_states k, then (after the efforts) acceleration k
+                node.on_state(states.encode(k, run.state[k], np.zeros(2)))
+                node.on_acceleration(acc.encode(k, run.acceleration[k]))
+            rows = codecs.estimates(DT, run.experiment.law.labels)
+            est = np.array([rows.decode(d)[1] for d in of(sent, T.ESTIMATES)])
+            assert np.array_equal(est, run.estimates), scenario
+            uff = np.array([codecs.Effort(DT).decode(d)[1] for d in of(sent, T.FF_EFFORT)])
+            assert np.allclose(uff, run.torque - run.pd_torque, rtol=0, atol=1e-12), scenario
+        finally:
+            node.destroy_node()
+
+
+def test_pendulum_plant_integrates_the_summed_contributions_like_the_offline_loop(ctx, sent):
+    from adaptive_pendulum.nodes.pendulum_plant import PendulumPlant
+
+    params, run = overrides("paper_gas_neural")
+    node = PendulumPlant(context=ctx, parameter_overrides=params)
+    reports = []
+    node.status_pub.publish = lambda msg: reports.extend(status.reports_of(msg))
+    try:
+        node.started, node.state = True, status.RUNNING
+        node.publish_sample()
+        effort = codecs.Effort(DT)
+        for k in range(run.t.size):
+            node.on_effort(1, effort.encode(k, (run.torque - run.pd_torque)[k]))  # either order: matched by stamp
+            node.on_effort(0, effort.encode(k, run.pd_torque[k]))
+        states = [codecs.JointStates(DT).decode(d) for d in of(sent, T.JOINT_STATES)]
+        assert [k for k, _ in states] == list(range(run.t.size))
+        assert np.allclose(np.array([x for _, x in states]), run.state, rtol=0, atol=1e-12)
+        acc = np.array([codecs.accelerations(DT).decode(d)[1] for d in of(sent, T.ACCELERATION)])
+        assert np.allclose(acc, run.acceleration, rtol=0, atol=1e-9)
+        assert len(of(sent, T.CLOCK)) == len(range(0, run.t.size, 10))
+        end = [r.values for r in reports if r.kind == status.RUN and r.values["state"] == status.COMPLETE]
+        assert len(end) == 1 and end[0]["completed"] == run.t.size and end[0]["last"]["joint_states"] == run.t.size - 1
+    finally:
+        node.destroy_node()
+
+
+def test_trajectory_generator_publishes_blocks_ahead_of_the_clock(ctx, sent):
+    from adaptive_pendulum.nodes.trajectory_generator import TrajectoryGenerator
+
+    params, run = overrides("paper_non_pe", {"trajectory.starts": [0.0, 0.1], "learning_stop_time": 0.05})
+    node = TrajectoryGenerator(context=ctx, parameter_overrides=params + [Parameter("block_size", value=20),
+                                                                          Parameter("lookahead_blocks", value=2)])
+    try:
+        assert len(of(sent, T.DESIRED)) == 2  # lookahead_blocks ahead of sample 0
+        node.on_clock(codecs.Clock(DT).encode(100))
+        blocks = [codecs.Desired(DT).decode(d) for d in of(sent, T.DESIRED)]
+        assert [k0 for k0, _ in blocks] == list(range(0, 140, 20))
+        assert np.array_equal(np.vstack([r for _, r in blocks]), run.desired[:140])
+    finally:
+        node.destroy_node()
+
+
+def test_a_bad_parameter_is_a_startup_error_naming_it(ctx):
+    from adaptive_pendulum.nodes.pd_controller import PdController
+
+    with pytest.raises(StartupError, match="kd must be >= 0"):
+        PdController(context=ctx, parameter_overrides=[Parameter("kd", value=[10.0, -1.0])])
