@@ -37,16 +37,21 @@ def recorder_available() -> str | None:
 
 
 def run_graph(scenario: str, duration: float, record: bool, composed: bool, domain: int, executor: str = "events",
-              timeout: float = 1800.0) -> dict:
-    """One `adaptive-pendulum run`; returns its run_stats.json plus what the bench derives from it."""
+              timeout: float = 1800.0, tree: str | None = None) -> dict:
+    """One `adaptive-pendulum run`; returns its run_stats.json plus what the bench derives from it.
+
+    tree: another checkout of the project to run instead of this one (its package first on the path, also in
+    every node process), for before/after figures measured side by side."""
     env = ros_env(domain)
     env["AP_EXECUTOR"] = executor
+    if tree:
+        env["PYTHONPATH"] = str(Path(tree).resolve())
     tmp = Path(tempfile.mkdtemp(prefix="graph_"))
     try:
         cmd = CLI + ["run", "--scenario", scenario, "--duration", str(duration), "--out", str(tmp / "out"), "--quiet"]
         cmd += ([] if record else ["--no-record"]) + (["--composed"] if composed else [])
         t0 = time.perf_counter()
-        out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
+        out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout, cwd=tree)
         wall = time.perf_counter() - t0
         stats_file = tmp / "out" / "run_stats.json"
         if not stats_file.exists():

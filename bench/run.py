@@ -103,14 +103,20 @@ class Bench:
         for composed in (False, True):  # CPU of start-up and shutdown alone (a 100-sample run)
             s = graph.run_graph(GRAPH_SCENARIO, 0.01, False, composed, next(self.domains))
             startup["composed" if composed else "separate"] = {p: v["cpu_s"] for p, v in s["processes"].items()}
+        trees = [None] + ([self.a.baseline] if self.a.baseline else [])
+        if self.a.baseline:
+            runs.update({"baseline:" + self.graph_key(c, r): [] for c, r in self.graph_configs()})
         for rep in range(self.a.reps):
             for composed, record in self.graph_configs():
-                s = graph.run_graph(GRAPH_SCENARIO, self.a.duration, record, composed, next(self.domains))
-                self.log(f"graph {self.graph_key(composed, record)} run {rep + 1}: {s['samples_per_s']:.0f} samples/s")
-                runs[self.graph_key(composed, record)].append(s)
+                for tree in trees:  # this checkout and the baseline one in turn: figures measured side by side
+                    s = graph.run_graph(GRAPH_SCENARIO, self.a.duration, record, composed, next(self.domains),
+                                        tree=tree)
+                    key = ("baseline:" if tree else "") + self.graph_key(composed, record)
+                    self.log(f"graph {key} run {rep + 1}: {s['samples_per_s']:.0f} samples/s")
+                    runs[key].append(s)
         out = {"scenario": GRAPH_SCENARIO, "duration_s": self.a.duration, "startup_cpu_s": startup, "configs": {}}
         for key, rs in runs.items():
-            base = startup[key.split("/")[0]]
+            base = startup[key.split(":")[-1].split("/")[0]]
             n = rs[0]["samples"]
             procs = {p: {"cpu_s": median([r["processes"][p]["cpu_s"] for r in rs]),
                          "peak_rss_mb": max(r["processes"][p]["peak_rss_mb"] for r in rs)} for p in rs[0]["processes"]}
@@ -142,7 +148,7 @@ class Bench:
         out = {}
         one_key, one = self.best_floor(fl, "one")
         for key, g in gr["configs"].items():
-            layout = key.split("/")[0]
+            layout = key.split(":")[-1].split("/")[0]
             same_key, same = self.best_floor(fl, "one" if layout == "composed" else "separate")
             out[key] = {
                 "floor": same_key,
@@ -156,6 +162,9 @@ class Bench:
                                                     if same else None)}
                                       for p, v in g["processes"].items()},
             }
+            base = gr["configs"].get("baseline:" + key)
+            if base:  # this checkout over the baseline checkout, interleaved runs of one invocation
+                out[key]["vs_baseline"] = g["samples_per_s"] / base["samples_per_s"]
         return out
 
     # --- 3 ----------------------------------------------------------------------------------------------
@@ -272,7 +281,8 @@ def table(res: dict) -> str:
         rss = max(p["peak_rss_mb"] for p in v["processes"].values())
         rows.append(("graph", key, f"{v['samples_per_s']:.0f} samples/s, RTF {v['real_time_factor']:.3f}, "
                      f"{v['cpu_s_per_sim_s']:.1f} CPU s/sim s, peak RSS {rss:.0f} MB",
-                     (f"{rt:.2f}x floor" if rt else "") + (f"; time {tt:.2f}x 1-proc floor" if tt else "")))
+                     (f"{rt:.2f}x floor" if rt else "") + (f"; time {tt:.2f}x 1-proc floor" if tt else "")
+                     + (f"; {r['vs_baseline']:.2f}x baseline" if r.get("vs_baseline") else "")))
     co = res.get("core") or {}
     base = (co.get("baseline") or {})
     nl = (base.get("numpy_loop") or {}).get("run_s")
@@ -342,6 +352,9 @@ def main(argv=None) -> int:
     p.add_argument("--no-profile", dest="profile", action="store_false",
                    help="skip the cProfile run of the composed graph")
     p.add_argument("--domains", default="160-169", help="ROS_DOMAIN_ID range to use, one id per run")
+    p.add_argument("--baseline", metavar="DIR",
+                   help="another checkout (e.g. a git worktree of an older commit): every graph run also runs from it, "
+                        "interleaved, and the table gives this checkout's rate over the baseline's")
     p.add_argument("--out", default=str(HERE / "results.json"))
     a = p.parse_args(argv)
     q = a.quick

@@ -9,8 +9,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
-# Each pytest process owns ten domains, picked by its pid, so concurrent runs on one machine do not meet.
-_BASE = 1 + (os.getpid() % 23) * 10
+# Each pytest process owns ten domains, picked by its pid (or AP_TEST_DOMAIN_BASE), so concurrent runs on one
+# machine do not meet.
+_BASE = int(os.environ.get("AP_TEST_DOMAIN_BASE") or 1 + (os.getpid() % 23) * 10)
 os.environ["ROS_DOMAIN_ID"] = str(_BASE)
 _domains = itertools.cycle(range(_BASE + 1, _BASE + 10))
 

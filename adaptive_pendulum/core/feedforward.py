@@ -100,6 +100,7 @@ class Feedforward:
         self.segments: list[Segment] = []
         self.switches: list[tuple[int, str, str]] = []  # (k, from law, to law)
         self._announced = 0
+        self._reconfigured = True
         self._zero = np.zeros(2)
         self._out = np.empty(2)
 
@@ -129,6 +130,7 @@ class Feedforward:
             self.law.configure(**config.law_settings(values, law_class(self.law.name)))
         self.values = values
         self._flags(values)
+        self._reconfigured = True
 
     def step(self, k: int, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> np.ndarray:
         law = self.law
@@ -150,8 +152,12 @@ class Feedforward:
         return self._out
 
     def _track(self, k: int, learn: bool) -> None:
-        gains = law_gains(self.law)
+        """A new segment where the law, its gains or learning change (the gains are compared only after a change)."""
         last = self.segments[-1] if self.segments else None
+        if last is not None and last.learning == learn and not self._reconfigured:
+            return
+        self._reconfigured = False
+        gains = law_gains(self.law)
         if last is None or (last.law, last.learning, last.gains) != (self.law.name, learn, gains):
             if last is not None:
                 last.end_k = k - 1
