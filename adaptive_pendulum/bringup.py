@@ -24,6 +24,7 @@ from pathlib import Path
 
 from .core import config
 from .core.parameters import BY_NAME, PLANT, RECORDER
+from .core.errors import BadInput
 from .core.scenario import Scenario
 from .graph import CONTROLLERS, GRAPH, PENDULUM_PLANT, module
 from .wire import status
@@ -165,10 +166,19 @@ class ReportWatcher:
 
 class Bringup:
     def __init__(self, sc: Scenario, out: Path, record: bool = True, composed: bool = False,
-                 namespace: str | None = None, quiet: bool = False):
+                 namespace: str | None = None, quiet: bool = False, nodes: list[str] | None = None):
+        """nodes: the graph's nodes to start on this host (default: all, and the recorder unless record is off);
+        without the plant here, the run ends when the plant (on another host) reports its end."""
         self.sc = sc
         self.out = out
-        self.record = record
+        self.nodes = list(nodes) if nodes else list(GRAPH) + ([RECORDER] if record else [])
+        self.waits = [RECORDER] if record else [""]  # the graph waits for a recorder wherever it runs
+        unknown = [n for n in self.nodes if n not in GRAPH + (RECORDER,)]
+        if unknown:
+            raise BadInput(f"--nodes {','.join(unknown)}: not a node of the graph ({', '.join(GRAPH + (RECORDER,))})")
+        if composed and nodes:
+            raise BadInput("--nodes and --composed do not go together (composed: every node in one process)")
+        self.record = RECORDER in self.nodes
         self.composed = composed
         self.namespace = namespace
         self.quiet = quiet
@@ -203,8 +213,7 @@ class Bringup:
     # --- the run -------------------------------------------------------------------------------------------
     def run(self) -> int:
         bag = self.out / "bag"
-        waits = [RECORDER] if self.record else [""]
-        wait_args = ["-p", f"wait_for_nodes:={json.dumps(waits)}"]
+        wait_args = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
         rec_args = ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"]
         old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
         t0 = time.monotonic()
@@ -216,9 +225,10 @@ class Bringup:
                 recorder = plant if self.record else None
             else:
                 recorder = self.start(RECORDER, module(RECORDER), rec_args) if self.record else None
-                for name in GRAPH:
-                    self.start(name, module(name), wait_args if name in CONTROLLERS + (PENDULUM_PLANT,) else [])
-                plant = self.procs[-1]
+                plant = None
+                for name in (n for n in GRAPH if n in self.nodes):
+                    p = self.start(name, module(name), wait_args if name in CONTROLLERS + (PENDULUM_PLANT,) else [])
+                    plant = p if name == PENDULUM_PLANT else plant
             for p in self.procs:
                 threading.Thread(target=_pump, args=(p, self.echo), daemon=True).start()
             watcher = ReportWatcher(self.namespace)
@@ -236,8 +246,9 @@ class Bringup:
             for s, h in old.items():
                 signal.signal(s, h)
 
-    def _watch(self, plant: Proc, recorder: Proc | None, watcher: ReportWatcher) -> None:
-        """Until the plant ends, a signal arrives or a node dies; progress from the plant's run reports."""
+    def _watch(self, plant: Proc | None, recorder: Proc | None, watcher: ReportWatcher) -> None:
+        """Until the plant ends (here, or its end is reported from another host), a signal arrives or a node dies;
+        progress from the plant's run reports."""
         while True:
             for r in watcher.take():
                 if r.kind == status.RUN and r.node == PENDULUM_PLANT and not self.quiet:
@@ -254,7 +265,7 @@ class Bringup:
                 return
             for p in self.procs:
                 _reap(p, 0.0)
-            if not plant.alive:
+            if (plant is not None and not plant.alive) or (plant is None and watcher.final() is not None):
                 return
             dead = next((p for p in self.procs if not p.alive and p is not plant
                          and not (p is recorder and watcher.final() is not None)), None)
@@ -265,7 +276,7 @@ class Bringup:
                 return
             time.sleep(0.1)
 
-    def _stop(self, plant: Proc, recorder: Proc | None) -> None:
+    def _stop(self, plant: Proc | None, recorder: Proc | None) -> None:
         """The plant first, then the other nodes, the recorder last; SIGKILL what is left at the deadline.
 
         After a signal every process is gone within STOP_S. After the plant's own end the recorder closes by itself
@@ -273,9 +284,10 @@ class Bringup:
         stopped = self.stop_reason is not None
         drain = 0.0 if stopped else float(DRAIN_MAX_S)
         deadline = time.monotonic() + STOP_S + drain
-        plant.signal(signal.SIGINT)  # no sample after this one; the plant reports where it stopped
-        if not stopped:  # the plant ends by itself once its readers have acknowledged every sample
-            _reap(plant, max(0.0, min(ACK_WAIT_S, deadline - time.monotonic())))
+        if plant is not None:
+            plant.signal(signal.SIGINT)  # no sample after this one; the plant reports where it stopped
+            if not stopped:  # the plant ends by itself once its readers have acknowledged every sample
+                _reap(plant, max(0.0, min(ACK_WAIT_S, deadline - time.monotonic())))
         for p in self.procs:  # each delivers what is in flight, then leaves
             if p is not recorder and p is not plant:
                 p.signal(signal.SIGINT)
@@ -291,7 +303,7 @@ class Bringup:
                 _reap(p, 2.0)
 
     # --- results -------------------------------------------------------------------------------------------
-    def finish(self, plant: Proc, watcher: ReportWatcher, wall: float) -> int:
+    def finish(self, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
         pv = self.sc.node_values(PLANT)
         n = config.sample_count(pv["duration"], pv["dt"])
         final = watcher.final() or {}
@@ -312,10 +324,11 @@ class Bringup:
         stopped = None
         if not completed:
             at = (m or {}).get("stopped_early", {}) or {}
-            reason = self.stop_reason or final.get("reason") or f"{PENDULUM_PLANT} {plant.how()}"
+            reason = self.stop_reason or final.get("reason") or (f"{PENDULUM_PLANT} {plant.how()}" if plant else
+                                                                 f"no end-of-run report from {PENDULUM_PLANT}")
             stopped = {"at_s": at.get("at_s", round((final.get("completed", 1) - 1) * pv["dt"], 9)), "reason": reason}
         stats = {"scenario": self.sc.name, "samples": n, "dt": pv["dt"], "duration": pv["duration"], "wall_s": wall,
-                 "composed": self.composed, "recorded": self.record, "completed": completed,
+                 "composed": self.composed, "recorded": self.record, "completed": completed, "nodes": self.nodes,
                  "state": final.get("state"), "stopped_early": stopped, "diverged_at_s": final.get("diverged_at_s"),
                  "samples_per_s": final.get("samples_per_s"), "real_time_factor": final.get("real_time_factor"),
                  "held": final.get("held") or {}, "held_first_s": final.get("held_first_s") or {},

@@ -96,8 +96,9 @@ def cmd_run(args, out: Path | None = None) -> int:
 
     sc = Scenario.load(args.scenario, _overrides(args))
     out = out or output_dir(args.out, sc.name, args.overwrite)
+    nodes = [n for n in (args.nodes or "").split(",") if n] or None
     return Bringup(sc, out, record=not args.no_record, composed=args.composed, namespace=args.namespace,
-                   quiet=args.quiet).run()
+                   quiet=args.quiet, nodes=nodes).run()
 
 
 def cmd_paper(args) -> int:
@@ -112,7 +113,7 @@ def cmd_paper(args) -> int:
     for i, name in enumerate(names):
         print(f"== [{i + 1}/{len(names)}] {name}", file=sys.stderr, flush=True)
         sub = argparse.Namespace(scenario=name, duration=args.duration, param=args.param, no_record=False,
-                                 composed=args.composed, namespace=None, quiet=False, no_bag=False)
+                                 composed=args.composed, namespace=None, quiet=False, no_bag=False, nodes=None)
         out = output_dir(str(root / name), name, overwrite=True)
         code = cmd_simulate(sub, out) if args.offline else cmd_run(sub, out)
         if code != 0:
@@ -220,6 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--composed", action="store_true", help="all nodes in one process on one executor")
     r.add_argument("--namespace", help="ROS namespace of this experiment (e.g. /exp2), for runs side by side")
     r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.add_argument("--nodes", metavar="A,B,...",
+                   help="only these nodes on this host (graph nodes and mcap_recorder; default: all); the others run "
+                        "on another host (README: Across machines)")
     r.set_defaults(func=cmd_run)
     pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, claims table, figures")
     pp.add_argument("--out", help="output directory (default: a new runs/paper-<date>-<time>/)")

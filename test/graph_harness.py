@@ -77,10 +77,13 @@ class Watcher:
         self._state_sub = None
         self._make_state_sub = lambda: self.node.create_subscription(JointState, "joint_states", self._on_state,
                                                                      DATA_QOS)
-        for topic, store in self.efforts.items() if data == "all" else ():
-            self.node.create_subscription(
-                JointState, topic, lambda m, store=store: store.__setitem__(self._stamp_k(m), np.array(m.effort)),
-                DATA_QOS)
+        for topic, store in self.efforts.items():
+            if data == "all":
+                self.node.create_subscription(
+                    JointState, topic, lambda m, store=store: store.__setitem__(self._stamp_k(m), np.array(m.effort)),
+                    DATA_QOS)
+            elif data != "none":  # a logger like the recorder subscribes to every topic a controller publishes
+                self.node.create_subscription(JointState, topic, lambda raw: None, DATA_QOS, raw=True)
         if data == "all":
             self.node.create_subscription(
                 Float64MultiArray, "joint_accelerations",
@@ -92,6 +95,10 @@ class Watcher:
         self.node.create_subscription(DiagnosticArray, "diagnostics",
                                       lambda m: self.reports.extend(status.reports_of(m)), qos.profile(qos.STATUS))
         self.matched_after = None
+        from diagnostic_msgs.msg import DiagnosticArray as _DA
+
+        self._status_pub = self.node.create_publisher(_DA, "diagnostics", qos.profile(qos.STATUS))
+        self._ready_sent = False
         self._t0 = time.monotonic()
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -107,6 +114,9 @@ class Watcher:
                 if self._state_sub is None and self._est_sub is not None and self._est_sub.get_publisher_count() >= 1:
                     self.matched_after = time.monotonic() - self._t0
                     self._state_sub = self._make_state_sub()
+                if not self._ready_sent and self._state_sub is not None and self._state_sub.get_publisher_count() >= 1:
+                    self._ready_sent = True  # as the graph's nodes do: the plant waits for it (wait_for_nodes)
+                    self._send_ready()
         except Exception as exc:  # noqa: BLE001 - reported by the tests
             self.failure = repr(exc)
 
@@ -115,6 +125,12 @@ class Watcher:
 
     def _on_est(self, msg):
         self.estimates[self._k(msg.data[0])] = (msg.layout.dim[-1].label, np.array(msg.data[1:]))
+
+    def _send_ready(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+        ns = self.namespace.rstrip("/") if self.namespace else ""
+        self._status_pub.publish(DiagnosticArray(status=[DiagnosticStatus(name=f"{ns}/test_watcher: ready")]))
 
     def _stamp_k(self, msg) -> int:
         return self._k(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)

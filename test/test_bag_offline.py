@@ -53,7 +53,10 @@ def test_bag_has_the_graph_topics_layouts_and_counts(sims):
     want = {"/" + k: v for k, v in T.TYPES.items()} | {"/parameter_events": "rcl_interfaces/msg/ParameterEvent"}
     assert bag.types == want
     counts = {k: t.count for k, t in bag.topics.items()}
-    assert counts == {"/desired": 3, "/joint_states": n, "/joint_accelerations": n, "/pd/effort": n,
+    from adaptive_pendulum.core.parameters import BY_NAME
+
+    blocks = -(-n // BY_NAME["block_size"].default)  # ceil: the last block is shorter
+    assert counts == {"/desired": blocks, "/joint_states": n, "/joint_accelerations": n, "/pd/effort": n,
                       "/feedforward/effort": n, "/feedforward/estimates": n, "/clock": 251, "/parameter_events": 4,
                       "/diagnostics": 3}  # the pd and feedforward configurations, the plant's end-of-run report
     params = bag.parameters()

@@ -26,9 +26,10 @@ WAIT_WATCHER = {"wait_for_nodes": ["test_watcher"]}
 
 
 def start_graph(f, env, overrides: dict, plant_params: dict | None = None, namespace: str = "") -> dict:
+    # the watcher is a logger like the recorder: the plant and the controllers wait for it (wait_for_nodes)
     plant = {**WAIT_WATCHER, **(plant_params or {})}
-    return {n: start_node(n, f, env, {**overrides, **(plant if n == "pendulum_plant" else {})}, namespace)
-            for n in NODES}
+    own = {n: plant if n == "pendulum_plant" else {} if n == "trajectory_generator" else WAIT_WATCHER for n in NODES}
+    return {n: start_node(n, f, env, {**overrides, **own[n]}, namespace) for n in NODES}
 
 
 def run_graph(scenario: str, overrides: dict, env: dict, watcher_dt: float):

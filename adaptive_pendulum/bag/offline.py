@@ -21,6 +21,9 @@ from .params import parameter_event
 from .writer import BagWriter, qos_entry
 
 
+WINDOW = 2000  # samples per time slice of the file
+
+
 def _offered(name: str, lookahead_blocks: int) -> list[dict]:
     q = qos.offered(name, lookahead_blocks)
     return [qos_entry(history=q["history"], depth=q["depth"], reliability=q["reliability"], durability=q["durability"])]
@@ -84,13 +87,27 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
         (T.CLOCK, lambda: clock.encode_many(k[::clock_every])),
     ]
     period = effort.period_ns
-    for blocks_k, data in codecs.Desired(ex.dt).encode_many(k, d, block):
-        w.write(topic[T.DESIRED], blocks_k * period, data)
+    blocks = codecs.Desired(ex.dt).encode_many(k, d, block)
+    encoded = {}
     for i, (name, make) in enumerate(parts):
         if progress:
             progress(i, len(parts), name)
-        if n:
-            w.write_many(topic[name], (k[::clock_every] if name == T.CLOCK else k) * period, make())
-    for stamp, reports in _reports(run, n, period, clock_every):
-        w.write(topic[T.DIAGNOSTICS], stamp, status.encode(reports, stamp))
+        encoded[name] = make() if n else None
+    reports = _reports(run, n, period, clock_every)
+    # in time order, a window of samples at a time (as a recorder writes them): a cut file loses every topic's tail
+    for a in range(0, max(n, 1), WINDOW):
+        b = min(a + WINDOW, n)
+        for k0, data in blocks:
+            if a <= k0 < b:
+                w.write(topic[T.DESIRED], k0 * period, data)
+        for name, data in encoded.items():
+            if data is None:
+                continue
+            sel = slice(-(-a // clock_every), -(-b // clock_every)) if name == T.CLOCK else slice(a, b)
+            ks = (k[::clock_every] if name == T.CLOCK else k)[sel]
+            if ks.size:
+                w.write_many(topic[name], ks * period, data[sel])
+        for stamp, rs in reports:
+            if a * period <= stamp < b * period or (b == n and stamp >= b * period):
+                w.write(topic[T.DIAGNOSTICS], stamp, status.encode(rs, stamp))
     return w.close()

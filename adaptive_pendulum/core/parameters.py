@@ -123,8 +123,8 @@ SPECS: tuple[Spec, ...] = (
     Spec("rk4_substeps", 10, "RK4 substeps per control period (integrator rk4)", (PLANT,), 1, 100000, read_only=True),
     Spec("state_bound", 1e3, "Stop the run when |angle| or |velocity| exceeds this (divergence)", (PLANT,), 0.0, 1e12,
          low_open=True),
-    Spec("step_timeout", 2.0, "Wall seconds the plant waits for a sample's contributions", (PLANT,), 0.0, 3600.0,
-         low_open=True),
+    Spec("step_timeout", 10.0, "Wall seconds the plant waits for a sample's contributions (it warns every second "
+         "before; a link cut of a few seconds pauses the run)", (PLANT,), 0.0, 3600.0, low_open=True),
     Spec("on_timeout", "stop", "On a missing contribution: stop the run, or hold the last torque and count the miss",
          (PLANT,), choices=("stop", "hold")),
     Spec("kp", [25.0, 25.0],
@@ -158,8 +158,10 @@ SPECS: tuple[Spec, ...] = (
 )
 # Node-only settings (no effect on the numbers): transport, flow control, start-up.
 SPECS += (
-    Spec("block_size", 1000, "Desired samples per published block", (TRAJ,), 1, 100000, read_only=True),
-    Spec("lookahead_blocks", 8, "Blocks published ahead of the plant's clock", (TRAJ,), 1, 1000, read_only=True),
+    Spec("block_size", 20, "Desired samples per published block (20 rows: one Ethernet frame; a larger block goes in "
+         "fragments, and across a lossy link a lost fragment costs the whole block)", (TRAJ,), 1, 100000,
+         read_only=True),
+    Spec("lookahead_blocks", 50, "Blocks published ahead of the plant's clock", (TRAJ,), 1, 1000, read_only=True),
     Spec("clock_every", 10, "Publish /clock every this many samples", (PLANT,), 1, 1000000),
     Spec("startup_timeout", 60.0, "Wall seconds the plant waits for the controllers to connect", (PLANT,), 0.0, 3600.0,
          low_open=True),

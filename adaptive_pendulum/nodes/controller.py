@@ -1,8 +1,11 @@
 """What the controllers share: driven by the plant's samples (joint_states at t_k plus the desired sample k).
 
 A controller computes sample k once it holds joint_states k and the desired sample k (and whatever ready(k)
-asks for), and publishes its torque contribution stamped t_k. Before sample 0 it holds its first message until
-the wait_for_nodes (the recorder) subscribe to each topic it publishes and every subscriber is matched.
+asks for), and publishes its torque contribution stamped t_k. Before sample 0 it reports `ready` on diagnostics
+once its readers have matched the plant's and the generator's writers and its writers are matched to every reader
+the graph shows, the wait_for_nodes (the recorder) among them; the plant sends sample 0 only after every
+contributor is ready. (A writer matched on its side only is not enough: across a lossy link discovery takes its
+time, and a reader that matches after a sample was sent never asks for it.)
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..wire import codecs, qos
+from ..wire import codecs, qos, status
 from ..wire.topics import DESIRED, JOINT_STATES
 from .params import ParametrizedNode
 
@@ -51,8 +54,10 @@ class SampleController(ParametrizedNode):
         self.started = False
         self.wait_for = [n for n in self.param("wait_for_nodes") if n]
         self.warm_up()
-        self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, qos.profile(qos.desired()), raw=True)
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, qos.profile(qos.DATA), raw=True)
+        self.inputs = [
+            self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, qos.profile(qos.DESIRED_READER),
+                                     raw=True),
+            self.create_subscription(JointState, JOINT_STATES, self.on_state, qos.profile(qos.DATA), raw=True)]
 
     def warm_up(self) -> None:
         """Compile (or load) every kernel this node may run, so that no sample waits on a compiler."""
@@ -81,14 +86,15 @@ class SampleController(ParametrizedNode):
         return True
 
     def poll(self) -> None:
+        if not self.started and all(s.get_publisher_count() >= 1 for s in self.inputs) and self._publishers_matched():
+            self.started = True
+            self.report(status.READY, status.OK, "ready", {"inputs": [s.topic_name for s in self.inputs]})
         if self.waiting:
             self.drain()
 
     def drain(self) -> None:
-        if self.waiting and not self.started:
-            if not self._publishers_matched():
-                return
-            self.started = True
+        if not self.started:
+            return  # samples wait until this node is ready (the plant sends none before, but a test may)
         while self.waiting:
             k, x = self.waiting[0]
             d = self.desired.get(k)

@@ -33,7 +33,8 @@ class FeedforwardController(SampleController):
         self.effort_pub = self.create_publisher(JointState, FF_EFFORT, qos.profile(qos.DATA))
         self.estimates_pub = self.create_publisher(Float64MultiArray, ESTIMATES, qos.profile(qos.DATA))
         self.accelerations_in = codecs.accelerations(self.dt)
-        self.create_subscription(Float64MultiArray, ACCELERATION, self.on_acceleration, qos.profile(qos.DATA), raw=True)
+        self.inputs.append(self.create_subscription(Float64MultiArray, ACCELERATION, self.on_acceleration,
+                                                    qos.profile(qos.DATA), raw=True))
         self.accelerations: deque[tuple[int, np.ndarray]] = deque()
         self._codec_for(self.ff.law)
         self.get_logger().info(f"learning law {self.ff.law.name}")

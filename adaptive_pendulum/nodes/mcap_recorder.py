@@ -96,6 +96,7 @@ class McapRecorder(ParametrizedNode):
         self.seen_while_asking: dict[str, dict] = {}  # node fqn -> parameters set while its snapshot is pending
         self.final: dict | None = None  # the plant's end-of-run report values
         self.stopping_since: float | None = None
+        self.ready_reported = False
         self.closed_summary: str | None = None
         self.create_timer(0.25, self._housekeeping)
         self.get_logger().info(f"recording {len(self.subs)} topics to {self.writer.dir}"
@@ -191,8 +192,20 @@ class McapRecorder(ParametrizedNode):
                     self._subscribe(name, known[full][0])
         if self.to_snapshot:
             self._snapshot(now)
+        self._report_ready()
         if self.final is not None and self.param("stop_at_end") and self.stopping_since is None and not self.lacks():
             self.request_stop("the run ended")
+
+    def _report_ready(self) -> None:
+        """Ready (status.READY) once the per-sample topics' readers have matched their writers: the plant sends
+        sample 0 only then (a reader that matches after a sample was sent never gets it)."""
+        if self.ready_reported:
+            return
+        streams = [s for s in self.subs.values() if any(s.name.endswith("/" + t) for t in T.PER_SAMPLE)]
+        subs = {sub.topic_name: sub for sub in self.subscriptions}
+        if streams and all(subs[s.name].get_publisher_count() >= 1 for s in streams if s.name in subs):
+            self.ready_reported = True
+            self.report(status.READY, status.OK, "ready", {"topics": [s.name for s in streams]})
 
     def _snapshot(self, now: float) -> None:
         ns = self.get_namespace().rstrip("/")

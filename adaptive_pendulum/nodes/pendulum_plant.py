@@ -22,9 +22,9 @@ from std_msgs.msg import Float64MultiArray
 from ..core import config
 from ..core.parameters import PLANT
 from ..wire import codecs, qos, status
-from ..wire.topics import ACCELERATION, CLOCK, DESIRED, EFFORT_TOPICS, ESTIMATES, JOINT_STATES
+from ..wire.topics import ACCELERATION, CLOCK, DESIRED, DIAGNOSTICS, EFFORT_TOPICS, ESTIMATES, JOINT_STATES
 from .lifecycle import run_node
-from .params import ParametrizedNode, StartupError
+from .params import ParametrizedNode, StartupError, status_message_type
 
 WARN_AFTER_S = 1.0  # a contribution missing this long is warned about (once a second)
 REPORT_EVERY_S = 1.0
@@ -70,6 +70,8 @@ class PendulumPlant(ParametrizedNode):
         self.effort_subs = [self.create_subscription(JointState, topic, lambda m, i=i: self.on_effort(i, m),
                                                      qos.profile(qos.DATA), raw=True)
                             for i, topic in enumerate(EFFORT_TOPICS)]
+        self.ready: set[str] = set()  # the nodes that reported ready (status.READY)
+        self.create_subscription(status_message_type(), DIAGNOSTICS, self.on_reports, qos.profile(qos.STATUS))
         self.t_start = self.t_last = self.t_report = self.t_warned = time.monotonic()
         self.get_logger().info(f"waiting for {', '.join(EFFORT_TOPICS)} publishers"
                                + (f" and {', '.join(self.wait_for)}" if self.wait_for else ""))
@@ -85,8 +87,14 @@ class PendulumPlant(ParametrizedNode):
         return self.state in status.FINAL
 
     # --- start-up --------------------------------------------------------------------------------------
+    def on_reports(self, msg) -> None:
+        for r in status.reports_of(msg):
+            if r.kind == status.READY:
+                self.ready.add(r.node)
+
     def _not_ready(self) -> str | None:
-        """Why sample 0 cannot go out yet, or None when every peer is connected."""
+        """Why sample 0 cannot go out yet, or None when every peer is connected: every contributor and every
+        wait_for node has reported ready (its readers match the plant's writers: wire/status.py READY)."""
         desired = self.resolve_topic_name(DESIRED)
         if not self.get_publishers_info_by_topic(desired):
             return f"no publisher on {desired} (is trajectory_generator running?)"
@@ -105,6 +113,11 @@ class PendulumPlant(ParametrizedNode):
         for pub in (self.state_pub, self.acc_pub):
             if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(pub.topic_name)):
                 return f"matching subscribers of {pub.topic_name}"
+        contributors = {i.node_name for sub in self.effort_subs
+                        for i in self.get_publishers_info_by_topic(sub.topic_name)}
+        waiting = sorted((contributors | set(self.wait_for)) - self.ready)
+        if waiting:
+            return f"waiting for {', '.join(waiting)} to report ready (their readers to match the plant's writers)"
         return None
 
     def poll(self) -> None:
@@ -116,7 +129,6 @@ class PendulumPlant(ParametrizedNode):
         if not self.started:
             reason = self._not_ready()
             if reason is None:
-                time.sleep(0.3)  # let the data plane finish matching what discovery has shown
                 self.started = True
                 self.state = status.RUNNING
                 self.t_start = self.t_last = self.t_report = self.t_warned = time.monotonic()

@@ -15,13 +15,19 @@ STATUS = {"reliability": "reliable", "history": "keep_last", "depth": 1000, "dur
 PARAMETER_EVENTS = {"reliability": "reliable", "history": "keep_last", "depth": 1000, "durability": "volatile"}
 
 
-def desired(lookahead_blocks: int = 8) -> dict:
-    """Desired blocks: TRANSIENT_LOCAL so late joiners get the blocks already published (a few more than ahead)."""
+def desired(lookahead_blocks: int = 50) -> dict:
+    """Desired blocks as the generator offers them: TRANSIENT_LOCAL so late joiners get the blocks already published
+    (the history holds four times the lookahead)."""
     return {"reliability": "reliable", "history": "keep_last", "depth": 4 * lookahead_blocks + 4,
             "durability": "transient_local"}
 
 
-def offered(topic: str, lookahead_blocks: int = 8) -> dict:
+#: Desired blocks as a reader asks for them: KEEP_ALL, so that no history depth of the reader's own drops part of
+#: what the writer replays to a late joiner (the writer's lookahead is not the reader's to know).
+DESIRED_READER = {"reliability": "reliable", "history": "keep_all", "depth": 1000, "durability": "transient_local"}
+
+
+def offered(topic: str, lookahead_blocks: int = 50) -> dict:
     """What the graph's publisher of `topic` (a contract name, or /parameter_events) offers."""
     name = topic.rstrip("/").split("/")[-1] if topic != T.PARAMETER_EVENTS else topic
     if topic.endswith(T.DESIRED):

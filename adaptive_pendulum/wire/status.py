@@ -6,6 +6,8 @@ Reports (DiagnosticStatus name "<node>: <kind>"):
   run            pendulum_plant, about once a second and at the end: state (running, complete, stopped,
                  diverged, failed), the sample reached, rate, the reason of an early end, held torques, and the
                  last sample it published or received on each topic (what a recorder must hold at the end)
+  ready          each controller, once before sample 0: its readers have matched the plant's writers (joint_states,
+                 desired) and its writers every reader the graph shows; the plant starts only when all are ready
   configuration  feedforward_controller (each new segment: law, learning on/off, gains) and pd_controller (kp, kd)
   parameters     any node: a parameter set it refused, with the reason
 Values are strings (DiagnosticStatus KeyValue); lists and dicts are JSON.
@@ -20,7 +22,7 @@ from . import cdr
 from .topics import DIAGNOSTIC_TYPE
 
 OK, WARN, ERROR = 0, 1, 2
-RUN, CONFIGURATION, PARAMETERS, TIMING = "run", "configuration", "parameters", "timing"
+RUN, READY, CONFIGURATION, PARAMETERS, TIMING = "run", "ready", "configuration", "parameters", "timing"
 #: The plant's run states; the last four end a run.
 RUNNING, COMPLETE, STOPPED, DIVERGED, FAILED = "running", "complete", "stopped", "diverged", "failed"
 FINAL = (COMPLETE, STOPPED, DIVERGED, FAILED)
