@@ -197,9 +197,10 @@ class McapRecorder(ParametrizedNode):
             self.request_stop("the run ended")
 
     def _report_ready(self) -> None:
-        """Ready (status.READY) once the per-sample topics' readers have matched their writers: the plant sends
-        sample 0 only then (a reader that matches after a sample was sent never gets it)."""
-        if self.ready_reported:
+        """Ready (status.READY) once the per-sample topics' readers have matched their writers and every graph node's
+        parameters are stored: the plant sends sample 0 only then (a reader that matches after a sample was sent
+        never gets it, and a service call may take many tries across a lossy link)."""
+        if self.ready_reported or self.to_snapshot:
             return
         streams = [s for s in self.subs.values() if any(s.name.endswith("/" + t) for t in T.PER_SAMPLE)]
         subs = {sub.topic_name: sub for sub in self.subscriptions}
