@@ -27,6 +27,7 @@ from .core.parameters import BY_NAME, PLANT, RECORDER
 from .core.errors import BadInput
 from .core.scenario import Scenario
 from .graph import CONTROLLERS, GRAPH, PENDULUM_PLANT, module
+from .nodes.timing import REALTIME_MIN_DT
 from .wire import status
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -179,6 +180,10 @@ class Bringup:
         if composed and nodes:
             raise BadInput("--nodes and --composed do not go together (composed: every node in one process)")
         self.record = RECORDER in self.nodes
+        pv = sc.node_values(PLANT)
+        if pv["sync"] == "realtime" and pv["dt"] < REALTIME_MIN_DT:
+            raise BadInput(f"sync realtime: dt = {pv['dt']:g} s is shorter than the wall clock can be ticked at here "
+                           f"({REALTIME_MIN_DT:g} s at least)")
         self.composed = composed
         self.namespace = namespace
         self.quiet = quiet
@@ -332,6 +337,7 @@ class Bringup:
                  "state": final.get("state"), "stopped_early": stopped, "diverged_at_s": final.get("diverged_at_s"),
                  "samples_per_s": final.get("samples_per_s"), "real_time_factor": final.get("real_time_factor"),
                  "held": final.get("held") or {}, "held_first_s": final.get("held_first_s") or {},
+                 "timing": final.get("timing"),
                  "refused_parameters": watcher.refused(),
                  "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
                                for p in self.procs}}

@@ -62,6 +62,8 @@ def _overrides(args) -> dict:
     values = parse_overrides(getattr(args, "param", None))
     if getattr(args, "duration", None) is not None:
         values["duration"] = float(args.duration)
+    if getattr(args, "sync", None):
+        values["sync"] = args.sync
     return values
 
 
@@ -72,6 +74,8 @@ def cmd_simulate(args, out: Path | None = None) -> int:
     from .report import table
 
     sc = Scenario.load(args.scenario, _overrides(args))
+    if sc.node_values("pendulum_plant")["sync"] != "lockstep":
+        raise BadInput("simulate runs the offline loop, which is lockstep; sync realtime needs the node graph (run)")
     ex = Experiment.from_scenario(sc)
     out = out or output_dir(args.out, sc.name, args.overwrite)
     t0 = time.perf_counter()
@@ -218,6 +222,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a scenario through the distributed ROS 2 nodes and write DIR/metrics.json")
     _scenario_options(r)
     r.add_argument("--no-record", action="store_true", help="do not start the MCAP recorder (no bag, no metrics)")
+    r.add_argument("--sync", choices=("lockstep", "realtime"),
+                   help="lockstep (default: the offline numbers) or realtime (the plant ticks on the wall clock)")
     r.add_argument("--composed", action="store_true", help="all nodes in one process on one executor")
     r.add_argument("--namespace", help="ROS namespace of this experiment (e.g. /exp2), for runs side by side")
     r.add_argument("--quiet", action="store_true", help="no progress output")

@@ -1,7 +1,7 @@
 """One run of the graph of Fig. 1 / Fig. 2 on a ROS 2 install: the four nodes plus the MCAP recorder.
 
     ros2 launch adaptive_pendulum experiment.launch.py scenario:=paper_gas_compact [duration:=2.0]
-        [record:=true] [out:=runs/try1] [overwrite:=false] [namespace:=exp1]
+        [record:=true] [out:=runs/try1] [overwrite:=false] [namespace:=exp1] [sync:=realtime]
 
 `scenario` is a name in share/adaptive_pendulum/config (without .yaml) or a path to a parameter file, resolved
 and checked as `adaptive-pendulum run` does (core/scenario.py); every node gets it as --params-file, with
@@ -41,11 +41,15 @@ def _graph(context):
         duration = float(arg("duration")) if arg("duration") else None
     except ValueError:
         raise RuntimeError(f"duration:={arg('duration')} is not a number of seconds") from None
-    sc = Scenario.load(arg("scenario"), {"duration": duration} if duration is not None else {})  # one line, no process
+    overrides = {**({"duration": duration} if duration is not None else {}),
+                 **({"sync": arg("sync")} if arg("sync") else {})}
+    sc = Scenario.load(arg("scenario"), overrides)  # a bad scenario is one line, before any process starts
     params = str(sc.path.resolve())
     record = arg("record") == "true"
     out = arg("out") or os.path.join("runs", f"{sc.name}-{datetime.now():%Y%m%d-%H%M%S}")
     common = {"use_sim_time": True, **({"duration": duration} if duration is not None else {})}
+    if arg("sync"):
+        common["sync"] = arg("sync")
     node = lambda exe, extra=None: Node(  # noqa: E731
         package=PACKAGE, executable=exe, name=exe, namespace=arg("namespace"), output="screen",
         parameters=[params, {**common, **(extra or {})}],
@@ -85,5 +89,7 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("overwrite", default_value="false", choices=["true", "false"],
                               description="replace a bag already in OUT/bag"),
         DeclareLaunchArgument("namespace", default_value="", description="ROS namespace of the whole graph"),
+        DeclareLaunchArgument("sync", default_value="", choices=["", "lockstep", "realtime"],
+                              description="the plant's sync (empty: the scenario's; lockstep by default)"),
         OpaqueFunction(function=_graph),
     ])

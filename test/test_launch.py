@@ -79,7 +79,7 @@ def extra_parameters(cmd: list[str]) -> dict:
 def test_declares_the_scenario_and_the_run_options():
     description = get_launch_description_from_python_launch_file(str(LAUNCH_FILE))
     args = {a.name: a for a in description.entities if isinstance(a, DeclareLaunchArgument)}
-    assert set(args) == {"scenario", "duration", "record", "out", "overwrite", "namespace"}
+    assert set(args) == {"scenario", "duration", "record", "out", "overwrite", "namespace", "sync"}
     assert perform_substitutions(launch.LaunchContext(), args["scenario"].default_value) == "paper_gas_compact"
     assert perform_substitutions(launch.LaunchContext(), args["record"].default_value) == "true"
 

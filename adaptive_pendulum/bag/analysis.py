@@ -53,6 +53,7 @@ class RunData:
     segments: list[dict] = field(default_factory=list)  # compute()'s segment dicts
     stopped_early: dict | None = None
     events: dict = field(default_factory=dict)
+    timing: dict | None = None  # the plant's timing summary (nodes/timing.py); None for an offline run
     changes: list = field(default_factory=list)  # (log time ns, node, {name: value}) of sets during the run
     notes: list[str] = field(default_factory=list)
 
@@ -196,13 +197,14 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     laws = [s["law"] for s in segments]
     law = " -> ".join(x for i, x in enumerate(laws) if i == 0 or laws[i - 1] != x)
     events = _events(final, reports, bag)
+    timing = final.values.get("timing") if final is not None and final.values.get("source") != "offline" else None
     sl = slice(0, last + 1)
     return RunData(path=str(bag.path), scenario=bag.scenario or "unknown", law=law, dt=dt, duration=duration,
                    t=t[sl], desired=desired[sl], state=state[sl], estimates=estimates[sl], labels=tuple(labels),
                    parameters=params, pendulum=config.pendulum_from(plant),
                    learning_stop_time=float(ff.get("learning_stop_time", -1.0)),
                    starts=tuple(float(s) for s in traj.get("trajectory.starts", [0.0])), diverged_at=diverged,
-                   samples_recorded=last + 1, segments=segments, stopped_early=stopped, events=events,
+                   samples_recorded=last + 1, segments=segments, stopped_early=stopped, events=events, timing=timing,
                    changes=bag.parameter_changes(), notes=notes)
 
 
@@ -272,7 +274,8 @@ def metrics_of(r: RunData) -> dict:
     return metrics.compute(scenario=r.scenario, law=r.law, dt=r.dt, duration=r.duration, labels=r.labels, t=r.t,
                            desired=r.desired, state=r.state, estimates=r.estimates, pendulum=r.pendulum,
                            learning_stop_time=r.learning_stop_time, starts=r.starts, diverged_at=r.diverged_at,
-                           segments=r.segments, stopped_early=r.stopped_early, events=r.events or None)
+                           segments=r.segments, stopped_early=r.stopped_early, events=r.events or None,
+                           timing=r.timing)
 
 
 def metrics_from_bag(path, *, salvage: bool = False, quiet: bool = True) -> dict:

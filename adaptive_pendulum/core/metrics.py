@@ -119,7 +119,8 @@ def _segment_entry(seg: dict, t, labels, est, pendulum: Pendulum) -> dict:
 
 def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, desired, state, estimates,
             pendulum: Pendulum, learning_stop_time: float = -1.0, starts=(0.0,), diverged_at=None,
-            segments: list[dict] | None = None, stopped_early: dict | None = None, events: dict | None = None) -> dict:
+            segments: list[dict] | None = None, stopped_early: dict | None = None, events: dict | None = None,
+            timing: dict | None = None) -> dict:
     """metrics.json: the same dict for an offline run, a graph run and a bag.
 
     The arrays hold the samples that were computed (t[-1] may be short of `duration`); `segments` are dicts with
@@ -149,6 +150,8 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
             out["segments"].append(_segment_entry(clean, t, own, est, pendulum))
     if events:
         out["events"] = events
+    if timing:
+        out["timing"] = timing  # a graph run's: how it ran, not what it computed
     return out
 
 

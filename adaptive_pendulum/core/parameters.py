@@ -125,6 +125,9 @@ SPECS: tuple[Spec, ...] = (
          low_open=True),
     Spec("step_timeout", 10.0, "Wall seconds the plant waits for a sample's contributions (it warns every second "
          "before; a link cut of a few seconds pauses the run)", (PLANT,), 0.0, 3600.0, low_open=True),
+    Spec("sync", "lockstep", "lockstep: each sample waits for every contribution (the offline numbers exactly); "
+         "realtime: ticks every dt of wall time on absolute deadlines, applies the newest contributions (zero-order "
+         "hold), counts late ones, never waits", (PLANT,), choices=("lockstep", "realtime"), read_only=True),
     Spec("on_timeout", "stop", "On a missing contribution: stop the run, or hold the last torque and count the miss",
          (PLANT,), choices=("stop", "hold")),
     Spec("kp", [25.0, 25.0],

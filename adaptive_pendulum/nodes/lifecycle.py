@@ -81,7 +81,10 @@ def spin(nodes: list, stop: StopRequest) -> None:
     never = Future()  # spin in the executor's own loop for 50 ms at a time: no Python between callbacks
 
     def once():
-        executor.spin_until_future_complete(never, timeout_sec=0.05)
+        # up to the nearest deadline a node asks for (the realtime plant's next tick), at most 50 ms
+        deadlines = [d for d in (n.next_deadline() for n in nodes) if d is not None]
+        wait = 0.05 if not deadlines else min(0.05, max(0.0, min(deadlines) - time.monotonic()))
+        executor.spin_until_future_complete(never, timeout_sec=wait)
         for n in nodes:
             n.poll()
 

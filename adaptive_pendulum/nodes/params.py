@@ -174,7 +174,11 @@ class ParametrizedNode(Node):
         return self.error is not None
 
     def poll(self) -> None:
-        """Runs between spins (timeouts, start-up checks)."""
+        """Runs between spins (timeouts, start-up checks, ticks)."""
+
+    def next_deadline(self) -> float | None:
+        """The monotonic time poll() must run at (the spin wakes up for it), or None."""
+        return None
 
     def request_stop(self, reason: str) -> None:
         """A stop was asked for (a signal, or the run's end): stop stepping, then deliver what is in flight."""

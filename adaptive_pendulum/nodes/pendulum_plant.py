@@ -1,12 +1,19 @@
-"""pendulum_plant: the simulated double pendulum (27)-(29) and the clock master of the lockstep graph.
+"""pendulum_plant: the simulated double pendulum (27)-(29) and the clock master of the graph.
 
-Publishes joint_states at t_k (and the measured acceleration of sample k, doc/paper-notes.md#11), then waits until
-it holds every torque contribution stamped t_k (pd/effort, feedforward/effort; matched by stamp), sums them
-(u = u_PD + u_FF), holds u over one period (#14) and publishes sample k+1. A contribution missing for a second is
-warned about, by topic; after step_timeout wall seconds the run stops (or, with on_timeout hold, the last torque
-is held and counted). Divergence (NaN, inf, state_bound) stops the run. The run's state is reported as data on
-diagnostics (wire/status.py): about once a second, and at the end with how it ended and the last sample of each
-topic, which the bring-up and the recorder read.
+sync lockstep (default): publishes joint_states at t_k (and the measured acceleration of sample k,
+doc/paper-notes.md#11), waits until it holds every torque contribution stamped t_k (pd/effort, feedforward/effort;
+matched by stamp), sums them (u = u_PD + u_FF), holds u over one period (#14) and publishes sample k+1. A
+contribution missing for a second is warned about, by topic; after step_timeout wall seconds the run stops (or, with
+on_timeout hold, the last torque is held and counted).
+
+sync realtime: ticks every dt of wall time on absolute deadlines (no drift). Tick k+1 integrates [t_k, t_{k+1}) with
+the newest contribution of each controller that has arrived (zero-order hold; on time it is the one computed from
+x_k, and the numbers equal lockstep), then publishes x_{k+1}. It never waits; a contribution that arrives after its
+tick is late, a tick that finds it absent applies an older one and counts a miss (nodes/timing.py).
+
+Divergence (NaN, inf, state_bound) stops the run. The run's state and timing are reported as data on diagnostics
+(wire/status.py): about once a second, and at the end with how it ended and the last sample of each topic, which
+the bring-up and the recorder read.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, CLOCK, DESIRED, DIAGNOSTICS, EFFORT_TOPICS, ESTIMATES, JOINT_STATES
 from .lifecycle import run_node
 from .params import ParametrizedNode, StartupError, status_message_type
+from .timing import REALTIME_MIN_DT, Timing
 
 WARN_AFTER_S = 1.0  # a contribution missing this long is warned about (once a second)
 REPORT_EVERY_S = 1.0
@@ -62,6 +70,14 @@ class PendulumPlant(ParametrizedNode):
         self.accelerations = codecs.accelerations(self.dt)
         self.clock = codecs.Clock(self.dt)
         self.effort_in = [codecs.Effort(self.dt) for _ in EFFORT_TOPICS]  # one cached reader per stream
+        self.sync = self.param("sync")
+        if self.sync == "realtime" and self.dt < REALTIME_MIN_DT:
+            raise StartupError(f"bad parameter: sync realtime: dt = {self.dt:g} s is shorter than the wall clock "
+                               f"can be ticked at here ({REALTIME_MIN_DT:g} s at least)")
+        self.timing = Timing(self.sync, EFFORT_TOPICS)
+        self.newest = [(-1, np.zeros(2)) for _ in EFFORT_TOPICS]  # realtime: (sample, effort) held per controller
+        self.arrived_at = [0.0] * len(EFFORT_TOPICS)
+        self.next_tick: float | None = None
         self.apply_changes()
 
         self.state_pub = self.create_publisher(JointState, JOINT_STATES, qos.profile(qos.DATA))
@@ -132,11 +148,17 @@ class PendulumPlant(ParametrizedNode):
                 self.started = True
                 self.state = status.RUNNING
                 self.t_start = self.t_last = self.t_report = self.t_warned = time.monotonic()
+                self.arrived_at = [self.t_start] * len(EFFORT_TOPICS)
+                if self.sync == "realtime":
+                    self.next_tick = self.t_start + self.dt
                 self.get_logger().info(f"all peers connected; running {self.n} samples")
                 self.report(status.RUN, status.OK, "running", self.run_values(), 0)
                 self.publish_sample()
             elif now - self.t_start > self.param("startup_timeout"):
                 self.end(status.FAILED, f"start-up timed out after {self.param('startup_timeout'):g} s: {reason}", 1)
+            return
+        if self.sync == "realtime":
+            self.poll_realtime(now)
             return
         # sample 0 also waits for the first desired block and first calls: allow the start-up timeout there
         limit = (self.param("step_timeout") if self.k > 0
@@ -150,11 +172,39 @@ class PendulumPlant(ParametrizedNode):
         if now - self.t_report > REPORT_EVERY_S:
             self.report_run(now)
 
+    # --- realtime --------------------------------------------------------------------------------------
+    def next_deadline(self) -> float | None:
+        return self.next_tick if self.started and not self.finished else None
+
+    def poll_realtime(self, now: float) -> None:
+        """Every tick that is due (a late wake-up runs the ones it missed at once: absolute deadlines)."""
+        while not self.finished and self.next_tick is not None and now >= self.next_tick:
+            self.tick(self.next_tick, now)
+            now = time.monotonic()
+        limit = max(self.param("step_timeout"), self.param("startup_timeout")) if self.k == 0 else self.param(
+            "step_timeout")
+        silent = [i for i, t in enumerate(self.arrived_at) if now - t > limit]
+        if silent and not self.finished:
+            names = ", ".join(self.effort_subs[i].topic_name for i in silent)
+            self.end(status.FAILED, f"no contribution on {names} for {limit:g} s (sync realtime)", 1)
+        elif now - self.t_report > REPORT_EVERY_S and not self.finished:
+            self.report_run(now)
+
+    def tick(self, planned: float, now: float) -> None:
+        """Tick k+1: integrate [t_k, t_{k+1}) with the newest contributions (zero-order hold), publish x_{k+1}."""
+        ages = [self.k - kc if kc >= 0 else self.k + 1 for kc, _ in self.newest]
+        self.timing.tick(planned, now, ages)
+        self.integrate([u for _, u in self.newest])
+        self.next_tick = planned + self.dt
+
     # --- lockstep --------------------------------------------------------------------------------------
     def publish_sample(self) -> None:
         ns = self.k * self.period_ns
         self.report_stamp_ns = ns
         self.send(self.state_pub, self.states.encode(self.k, self.x, self.u_prev))  # the controllers wait for it: first
+        self.timing.sent(self.k)
+        if self.k % 1000 == 0:
+            self.timing.forget_before(self.k - 1000)
         self.last[JOINT_STATES] = self.k
         if self.k % self.clock_every == 0:
             self.send(self.clock_pub, self.clock.encode(self.k))  # off the critical path (the generator is ahead)
@@ -163,11 +213,20 @@ class PendulumPlant(ParametrizedNode):
     def on_effort(self, i: int, data: bytes) -> None:
         """Contributions arrive raw: stamp and efforts are read from the CDR bytes (hot path)."""
         k, effort = self.effort_in[i].decode(data)
-        if self.finished or k < self.k:
+        if self.finished:
             return
         if len(effort) != 2:
             self.end(status.FAILED, f"{EFFORT_TOPICS[i]} sample {k} has {len(effort)} efforts, expected 2", 1)
             return
+        self.arrived_at[i] = time.monotonic()
+        if self.sync == "realtime":  # meant for tick k + 1: late if that tick has passed
+            self.timing.arrived(i, k, late=k < self.k)
+            if k > self.newest[i][0]:
+                self.newest[i] = (k, np.array(effort, dtype=float))
+            return
+        if k < self.k:
+            return
+        self.timing.arrived(i, k, late=False)
         self.pending.setdefault(k, {})[i] = np.array(effort, dtype=float)
         self.try_advance()
 
@@ -177,9 +236,17 @@ class PendulumPlant(ParametrizedNode):
             self.advance([got[i] for i in range(len(EFFORT_TOPICS))])
 
     def advance(self, efforts: list[np.ndarray]) -> None:
-        """Sum the contributions of sample k (in EFFORT_TOPICS order, as the offline loop), integrate one period."""
+        """Lockstep: sample k's contributions are in; integrate one period and go on."""
         self.pending.pop(self.k, None)
         self.last_effort = efforts
+        self.timing.step()
+        self.integrate(efforts)
+        if self.sync == "lockstep" and not self.finished:
+            self.try_advance()
+
+    def integrate(self, efforts: list[np.ndarray]) -> None:
+        """Sum the contributions (in EFFORT_TOPICS order, as the offline loop), hold u over [t_k, t_{k+1}), publish
+        the acceleration of sample k and the state of sample k+1."""
         u = efforts[0] + efforts[1]
         acc = self.plant.acceleration(self.x, u)
         self.send(self.acc_pub, self.accelerations.encode(self.k, acc))
@@ -198,7 +265,6 @@ class PendulumPlant(ParametrizedNode):
             self.end(status.COMPLETE, "", 0)
             return
         self.publish_sample()
-        self.try_advance()
 
     def missing(self) -> list[int]:
         got = self.pending.get(self.k, {})
@@ -236,7 +302,8 @@ class PendulumPlant(ParametrizedNode):
                   "completed": done, "dt": self.dt, "wall_s": round(wall, 3),
                   "samples_per_s": round(done / wall, 1), "real_time_factor": round(done * self.dt / wall, 4),
                   "held": {t: n for t, n in zip(EFFORT_TOPICS, self.held) if n},
-                  "held_first_s": {t: v for t, v in zip(EFFORT_TOPICS, self.held_first) if v is not None}}
+                  "held_first_s": {t: v for t, v in zip(EFFORT_TOPICS, self.held_first) if v is not None},
+                  "timing": self.timing.summary()}
         if self.finished:
             values["reason"] = self.reason
             values["last"] = {**self.last, **{t: done - 1 for t in EFFORT_TOPICS}, ESTIMATES: done - 1}
@@ -247,7 +314,19 @@ class PendulumPlant(ParametrizedNode):
         self.get_logger().info(f"progress t = {v['t']:.3f}/{(self.n - 1) * self.dt:.3f} s, {v['samples_per_s']:.0f} "
                                f"samples/s, real-time factor {v['real_time_factor']:.3f}")
         self.report(status.RUN, status.OK, "running", v)
+        self.report_timing(v["timing"])
         self.t_report = now
+
+    def report_timing(self, t: dict) -> None:
+        """The timing summary as flat key-values, for the ROS tools that read diagnostics (rqt_robot_monitor)."""
+        flat = {"sync": t["sync"], "ticks": t["ticks"]}
+        for key in ("late", "missed"):
+            flat.update({f"{key} {topic}": n for topic, n in t[key].items()})
+        for key in ("latency_s", "jitter_s"):
+            flat.update({f"{key[:-2]} {q} (s)": v for q, v in (t.get(key) or {}).items()})
+        lat = t["latency_s"]["p99"]
+        self.report(status.TIMING, status.OK, f"{t['sync']}: {t['ticks']} ticks" +
+                    (f", loop latency p99 {lat * 1e3:.3f} ms" if lat is not None else ""), flat)
 
     def end(self, state: str, reason: str, code: int, diverged_at: float | None = None) -> None:
         """The run is over: say how, once, as data and as a log line; then deliver what is in flight."""
@@ -267,6 +346,7 @@ class PendulumPlant(ParametrizedNode):
             text = f"run {state} at sample {self.k} (t = {self.k * self.dt:.4f} s): {reason}"
             (self.get_logger().warning if state == status.STOPPED else self.get_logger().error)(text)
         self.report(status.RUN, level, text, v)
+        self.report_timing(v["timing"])
         super().request_stop(reason)  # deliver what is in flight before the writers go (finishing)
         if state == status.FAILED:  # a dead peer's readers never acknowledge: nothing new is in flight anyway
             self.flush_until = min(self.flush_until, time.monotonic() + FAILED_FLUSH_S)

@@ -1,0 +1,86 @@
+"""sync realtime: the plant ticks on absolute wall-clock deadlines, applies the newest contributions (zero-order
+hold), never waits, and counts late and missed contributions (timing in metrics.json, run_stats.json, the bag)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from adaptive_pendulum import cli
+from adaptive_pendulum.core import config
+from adaptive_pendulum.core.scenario import Scenario
+from run_harness import RunProcess
+
+pytestmark = pytest.mark.timeout(240)
+
+
+def test_realtime_with_every_contribution_on_time_gives_the_lockstep_numbers(ros_env, tmp_path):
+    args = ["--scenario", "paper_gas_compact", "-p", "dt:=0.02", "--duration", "2.0"]  # 50 Hz: latency << dt
+    run = RunProcess(["run", *args, "--sync", "realtime", "--out", str(tmp_path / "rt")], ros_env)
+    assert run.wait(120) == 0, run.text[-3000:]
+    m = json.loads((tmp_path / "rt" / "metrics.json").read_text())
+    t = m["timing"]
+    assert t["sync"] == "realtime" and t["ticks"] == 101 and m["samples"] == 101
+    stats = json.loads((tmp_path / "rt" / "run_stats.json").read_text())
+    assert abs(stats["real_time_factor"] - 1.0) < 0.05, stats["real_time_factor"]  # ticks on the wall clock
+    assert stats["timing"] == t
+    # whatever the load: each tick integrated exactly the torque it applied (joint_states k+1 carries it)
+    x, u = states_and_held_torques(tmp_path / "rt" / "bag")
+    plant = config.plant_from(Scenario.load("paper_gas_compact", {"dt": 0.02}).node_values("pendulum_plant"))
+    assert np.allclose(x[1:], x[:-1] @ plant.ad.T + u[1:] @ plant.bd.T, rtol=0, atol=1e-10)
+    missed = sum(t["missed"].values())
+    assert missed <= 10 and (missed == 0 or t["jitter_s"]["max"] > 0.02), t  # a miss only where a tick ran late
+    if missed == 0:  # every contribution on time: the lockstep numbers, exactly
+        assert cli.main(["simulate", *args, "--out", str(tmp_path / "sim"), "--no-bag"]) == 0
+        assert m["parameters"] == json.loads((tmp_path / "sim" / "metrics.json").read_text())["parameters"]
+
+
+def states_and_held_torques(bag_dir):
+    """joint_states of a bag in sample order: the states x_k and the torque u held over [t_{k-1}, t_k)."""
+    from adaptive_pendulum.bag.reader import Bag
+    from adaptive_pendulum.wire import cdr
+
+    js = Bag(bag_dir, quiet=True).topics["/joint_states"]
+    d = cdr.decode_joint_states(js.sizes, js.blob, js.name)
+    order = np.argsort(d.stamp_ns)
+    x = np.hstack([d.arrays["position"], d.arrays["velocity"]])[order]
+    return x, d.arrays["effort"][order]
+
+
+def test_realtime_never_waits_for_a_paused_controller_and_counts_what_it_missed(ros_env, tmp_path):
+    args = ["--scenario", "paper_gas_compact", "-p", "dt:=0.01", "--duration", "4.0", "--sync", "realtime"]
+    run = RunProcess(["run", *args, "--out", str(tmp_path / "rt")], ros_env)
+    try:
+        assert run.wait_for("progress t =", 90), run.text[-3000:]
+        pd = run.child("nodes.pd_controller")
+        time.sleep(0.5)
+        pd.send_signal(signal.SIGSTOP)
+        time.sleep(0.5)
+        pd.send_signal(signal.SIGCONT)
+        rc = run.wait(120)
+    finally:
+        if run.popen.poll() is None:
+            run.popen.kill()
+    assert rc == 0, run.text[-3000:]
+    m = json.loads((tmp_path / "rt" / "metrics.json").read_text())
+    t = m["timing"]
+    assert t["ticks"] == 401 and m["samples"] == 401 and m["stopped_early"] is None
+    assert t["missed"]["pd/effort"] >= 30 and t["late"]["pd/effort"] >= 30, t  # 0.5 s at 10 ms: about 50 ticks
+    assert t["age_max"] >= 30 and t["missed"]["feedforward/effort"] < t["missed"]["pd/effort"], t
+    stats = json.loads((tmp_path / "rt" / "run_stats.json").read_text())
+    assert abs(stats["real_time_factor"] - 1.0) < 0.05, stats  # the plant did not wait
+
+
+def test_realtime_bad_input_is_one_line(ros_env, tmp_path, capsys):
+    r = RunProcess(["run", "--scenario", "paper_craig", "-p", "dt:=0.00005", "--sync", "realtime",
+                    "--out", str(tmp_path / "x")], ros_env)
+    assert r.wait(60) == 2 and "sync realtime" in r.text and "Traceback" not in r.text
+    assert len([x for x in "".join(r.err).splitlines() if x.strip()]) == 1
+    assert cli.main(["simulate", "-p", "sync:=realtime", "--out", str(tmp_path / "y")]) == 2
+    assert "lockstep" in capsys.readouterr().err
+    assert cli.main(["simulate", "-p", "sync:=sometimes", "--out", str(tmp_path / "z")]) == 2
+    assert "lockstep, realtime" in capsys.readouterr().err
