@@ -53,6 +53,7 @@ def run_graph(scenario: str, overrides: dict, env: dict, watcher_dt: float):
     ("paper_non_pe", {"duration": 0.4, "dt": 0.001, "learning_stop_time": 0.2,
                       "trajectory.starts": [0.0, 0.3]}),
     ("paper_craig", {"duration": 0.5, "dt": 0.001}),
+    ("paper_gas_compact", {"duration": 0.5, "dt": 0.001, "ff_lead": 0.5}),  # the hold-delay compensation (#17)
 ])
 def test_graph_equals_offline_core(scenario, overrides, ros_env):
     procs, out, w = run_graph(scenario, overrides, ros_env, overrides.get("dt", 1e-4))

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import config
-from .feedforward import Segment, after, learning_mask, output, segments_of
+from .feedforward import Segment, after, lead_sample, learning_mask, output, segments_of
 from .laws import LearningLaw
 from .parameters import FF, PD, PLANT, TRAJ
 from .pd import pd_output
@@ -41,6 +41,7 @@ class Experiment:
     learn: np.ndarray
     state_bound: float
     learning_stop_time: float = -1.0
+    ff_lead: float = 0.0  # feedforward output from the desired signals this many periods ahead (#17)
 
     @classmethod
     def from_scenario(cls, sc: Scenario) -> "Experiment":
@@ -52,7 +53,8 @@ class Experiment:
                    schedule=config.schedule_from(tv), plant=config.plant_from(pv), kp=np.asarray(dv["kp"], float),
                    kd=np.asarray(dv["kd"], float), law=law,
                    learn=learning_mask(n, dt, fv["learning_enabled"], fv["learning_stop_time"]),
-                   state_bound=pv["state_bound"], learning_stop_time=fv["learning_stop_time"])
+                   state_bound=pv["state_bound"], learning_stop_time=fv["learning_stop_time"],
+                   ff_lead=fv["ff_lead"])
 
     @property
     def n_samples(self) -> int:
@@ -81,7 +83,7 @@ class Experiment:
         diverged = closed_loop(self.law.law_id, self.law.adapt_first, est, np.ascontiguousarray(contexts, dtype=float),
                                self.dt, p.ad, p.bd, p.minv, p.dmat, p.kmat, kp, kd,
                                self.schedule.initial_state(self.dt), des, self.learn, self.state_bound, est_log, x_log,
-                               u_log, upd_log, acc_log)
+                               u_log, upd_log, acc_log, self.ff_lead)
         t = np.arange(n) * self.dt
         return [Run(self, t, des, x_log[i], u_log[i], est_log[i], upd_log[i], acc_log[i],
                     None if diverged[i] < 0 else float(t[min(diverged[i], n - 1)])) for i in range(b)]
@@ -109,7 +111,7 @@ class Run:
 
 @njit(cache=True, parallel=True)
 def closed_loop(law_id, adapt_first, est, ctx, dt, ad, bd, minv, dmat, kmat, kp, kd, x0, des, learn, bound,
-                est_log, x_log, u_log, upd_log, acc_log):
+                est_log, x_log, u_log, upd_log, acc_log, lead):
     nb = est.shape[0]
     n = des.shape[0]
     diverged = np.full(nb, -1)
@@ -120,12 +122,17 @@ def closed_loop(law_id, adapt_first, est, ctx, dt, ad, bd, minv, dmat, kmat, kp,
         uff = np.empty(2)
         u = np.empty(2)
         acc = np.zeros(2)
+        ahead = np.empty(6)
         e = est[b]
         c = ctx[b]
         for k in range(n):
             d = des[k]
             pd_output(kp[b], kd[b], d, x, upd)
-            output(law_id, adapt_first, learn[k], e, c, d, x, acc, dt, uff)
+            d_out = d
+            if lead != 0.0:
+                lead_sample(d, des[min(k + 1, n - 1)], lead, ahead)
+                d_out = ahead
+            output(law_id, adapt_first, learn[k], e, c, d, d_out, x, acc, dt, uff)
             u[0] = upd[0] + uff[0]
             u[1] = upd[1] + uff[1]
             est_log[b, k, :] = e

@@ -26,11 +26,20 @@ NEVER = 1 << 62
 
 
 @njit(cache=True)
-def output(law_id, adapt_first, learn, est, ctx, d, x, acc, dt, out):
-    """Sample k's contribution: the neural laws first adapt with sample k's signal (#13)."""
+def output(law_id, adapt_first, learn, est, ctx, d, d_out, x, acc, dt, out):
+    """Sample k's contribution: the neural laws first adapt with sample k's signal (#13); the output is formed from
+    d_out, the desired sample itself or the one ff_lead periods ahead (lead_sample)."""
     if adapt_first and learn:
         adapt(law_id, est, ctx, d, x, acc, dt)
-    control(law_id, est, ctx, d, x, out)
+    control(law_id, est, ctx, d_out, x, out)
+
+
+@njit(cache=True)
+def lead_sample(d, d_next, lead, out):
+    """The desired sample `lead` periods after d, between d and d_next (linear: second order in dt for the small leads
+    it is for). lead = 0.5 compensates the zero-order hold's half-period delay of the torque (doc/paper-notes.md#17)."""
+    for i in range(d.shape[0]):
+        out[i] = d[i] + lead * (d_next[i] - d[i])
 
 
 @njit(cache=True)
@@ -103,10 +112,12 @@ class Feedforward:
         self._reconfigured = True
         self._zero = np.zeros(2)
         self._out = np.empty(2)
+        self._ahead = np.empty(6)
 
     def _flags(self, values: dict) -> None:
         self.enabled = bool(values["learning_enabled"])
         self.stop_k = stop_sample(values["learning_stop_time"], self.dt)
+        self.lead = float(values["ff_lead"])
 
     def learning(self, k: int) -> bool:
         return self.enabled and k < self.stop_k
@@ -132,7 +143,9 @@ class Feedforward:
         self._flags(values)
         self._reconfigured = True
 
-    def step(self, k: int, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> np.ndarray:
+    def step(self, k: int, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None,
+             d_next: np.ndarray | None = None) -> np.ndarray:
+        """d_next: the desired sample k+1, for an ff_lead > 0 (the last sample has none: d itself stands in)."""
         law = self.law
         if self.pending is not None:
             kp, dp, xp, learn = self.pending
@@ -146,7 +159,12 @@ class Feedforward:
             law = self.law
         learn = self.learning(k)
         self._track(k, learn)
-        output(law.law_id, law.adapt_first, learn, law.estimates, law.context(), d, x, self._zero, self.dt, self._out)
+        d_out = d
+        if self.lead:
+            lead_sample(d, d if d_next is None else d_next, self.lead, self._ahead)
+            d_out = self._ahead
+        output(law.law_id, law.adapt_first, learn, law.estimates, law.context(), d, d_out, x, self._zero, self.dt,
+               self._out)
         if not law.adapt_first:
             self.pending = (k, d, x, learn)
         return self._out
@@ -176,9 +194,10 @@ def warm_up() -> None:
     from .pendulum import Pendulum
 
     d, x, acc, out = np.zeros(6), np.zeros(4), np.zeros(2), np.empty(2)
+    lead_sample(d, d, 0.5, np.empty(6))
     for cls in LAWS.values():
         law = cls(Pendulum(), 1e-4)
         est = law.estimates.copy()
         for learn in (False, True):
-            output(law.law_id, law.adapt_first, learn, est, law.context(), d, x, acc, 1e-4, out)
+            output(law.law_id, law.adapt_first, learn, est, law.context(), d, d, x, acc, 1e-4, out)
             after(law.law_id, law.adapt_first, learn, est, law.context(), d, x, acc, 1e-4)

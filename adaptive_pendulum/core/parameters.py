@@ -144,6 +144,9 @@ SPECS: tuple[Spec, ...] = (
     Spec("initial_estimates", [1.0, 1.0, 0.8, 0.8],
          "Initial Pi-hat = [I1, I2, b, k] (doc/paper-notes.md#7); mapped by (37) for the 8-weight laws",
          (FF,), length=4, read_only=True),
+    Spec("ff_lead", 0.0, "Form the feedforward torque from the desired signals this many control periods ahead; 0.5 "
+         "compensates the zero-order hold's half-period delay (doc/paper-notes.md#17). 0: the paper's", (FF,), 0.0,
+         2.0),
     Spec("lump_inertia", False,
          "GAS laws: lump M^-1 into Gamma (paper) instead of using the true inertia (doc/paper-notes.md#9)", (FF,)),
     Spec("craig.gamma", [1.0, 1.0, 2.0, 15.0], "Gamma = diag of (41) for [I1, I2, b, k] (Table II)", (FF,), 0.0, 1e9,

@@ -69,7 +69,8 @@ class FeedforwardController(SampleController):
             self.changed.clear()
             self.ff.request(self.values())
         need = self.ff.waiting_for()
-        u = self.ff.step(k, d, x, None if need is None else self._acceleration(need))
+        d_next = self.desired.get(k + 1) if self.ff.lead else None  # ff_lead: the blocks are published ahead
+        u = self.ff.step(k, d, x, None if need is None else self._acceleration(need), d_next)
         law = self.ff.law
         if law.labels != self.estimates_labels:
             self._codec_for(law)
