@@ -11,7 +11,6 @@ torques, refused parameter sets, and per process: exit code, CPU seconds, peak R
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import signal
@@ -34,13 +33,6 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 STOP_S = 5.0  # every process gone within this after a signal
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
-_LIBC = ctypes.CDLL(None, use_errno=True)
-PR_SET_PDEATHSIG = 1
-
-
-def _die_with_parent() -> None:  # runs in the child between fork and exec: a C call only
-    _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
 
 @dataclass
 class Proc:
@@ -204,8 +196,9 @@ class Bringup:
 
     def start(self, name: str, mod: str, extra: list[str], pre: list[str] | None = None) -> Proc:
         cmd = [sys.executable, "-m", mod] + (pre or []) + ros_args(self.sc, self.namespace, extra)
+        # each node asks the kernel for a SIGTERM when this process dies (nodes/lifecycle.py: stop_with_parent)
         popen = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                 start_new_session=True, preexec_fn=_die_with_parent)
+                                 start_new_session=True)
         proc = Proc(name, popen)
         self.procs.append(proc)
         return proc
@@ -224,6 +217,7 @@ class Bringup:
         t0 = time.monotonic()
         watcher = None
         try:
+            watcher = ReportWatcher(self.namespace)  # first: discovering the graph while it starts
             if self.composed:
                 plant = self.start("composed", module("composed"), wait_args + (rec_args if self.record else []),
                                    ["--record"] if self.record else [])
@@ -236,7 +230,6 @@ class Bringup:
                     plant = p if name == PENDULUM_PLANT else plant
             for p in self.procs:
                 threading.Thread(target=_pump, args=(p, self.echo), daemon=True).start()
-            watcher = ReportWatcher(self.namespace)
             self._watch(plant, recorder, watcher)
             self._stop(plant, recorder)
             wall = time.monotonic() - t0
@@ -308,10 +301,24 @@ class Bringup:
                 _reap(p, 2.0)
 
     # --- results -------------------------------------------------------------------------------------------
+    def _final_from_bag(self) -> dict | None:
+        """The plant's end-of-run report as the recorder kept it (a short run can end before this process's watcher
+        has discovered the plant)."""
+        if not self.record or not (self.out / "bag" / "metadata.yaml").is_file():
+            return None
+        from .bag import BagError
+        from .bag.reader import Bag
+
+        try:
+            reports = Bag(self.out / "bag", quiet=True).reports()
+        except BagError:
+            return None
+        return next((r.values for r in reversed(reports) if r.kind == status.RUN
+                     and r.values.get("state") in status.FINAL), None)
     def finish(self, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
         pv = self.sc.node_values(PLANT)
         n = config.sample_count(pv["duration"], pv["dt"])
-        final = watcher.final() or {}
+        final = watcher.final() or self._final_from_bag() or {}
         completed = final.get("state") == status.COMPLETE and self.stop_reason is None
         failed = [p for p in self.procs if p.returncode not in (0, None)]
         for p in failed:
