@@ -30,6 +30,7 @@ from .nodes.timing import REALTIME_MIN_DT
 from .wire import status
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+WATCHER = "run_bringup"  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
 STOP_S = 5.0  # every process gone within this after a signal
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
@@ -112,12 +113,14 @@ class ReportWatcher:
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node("run_bringup", namespace=namespace or "/", context=self.context,
+        self.node = Node(WATCHER, namespace=namespace or "/", context=self.context,
                          enable_rosout=False, start_parameter_services=False)
         self.reports: list[status.Report] = []
         self.new: list[status.Report] = []
         self.lock = threading.Lock()
-        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, qos.profile(qos.STATUS))
+        self.sub = self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, qos.profile(qos.STATUS))
+        self.pub = self.node.create_publisher(DiagnosticArray, DIAGNOSTICS, qos.profile(qos.STATUS))
+        self.ready_sent = False
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._stop = False
@@ -133,6 +136,19 @@ class ReportWatcher:
     def _spin(self) -> None:
         while not self._stop and self.context.ok():
             self.executor.spin_once(timeout_sec=0.05)
+            if not self.ready_sent:
+                self._ready()
+
+    def _ready(self) -> None:
+        """Ready (status.READY) once every report writer the graph shows, the plant's among them, is matched: the
+        plant (wait_for_nodes) starts only then, so no report of even the shortest run is missed."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+        writers = self.node.get_publishers_info_by_topic(self.sub.topic_name)
+        if any(i.node_name == PENDULUM_PLANT for i in writers) and self.sub.get_publisher_count() >= len(writers):
+            self.ready_sent = True
+            name = f"{self.node.get_fully_qualified_name()}: {status.READY}"
+            self.pub.publish(DiagnosticArray(status=[DiagnosticStatus(name=name, message="ready")]))
 
     def take(self) -> list[status.Report]:
         with self.lock:
@@ -212,6 +228,7 @@ class Bringup:
     def run(self) -> int:
         bag = self.out / "bag"
         wait_args = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
+        plant_waits = ["-p", f"wait_for_nodes:={json.dumps([w for w in self.waits if w] + [WATCHER])}"]
         rec_args = ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"]
         old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
         t0 = time.monotonic()
@@ -220,13 +237,14 @@ class Bringup:
             watcher = ReportWatcher(self.namespace)  # first: discovering the graph while it starts
             if self.composed:
                 plant = self.start("composed", module("composed"), wait_args + (rec_args if self.record else []),
-                                   ["--record"] if self.record else [])
+                                   ["--record", "--wait-for", WATCHER] if self.record else ["--wait-for", WATCHER])
                 recorder = plant if self.record else None
             else:
                 recorder = self.start(RECORDER, module(RECORDER), rec_args) if self.record else None
                 plant = None
                 for name in (n for n in GRAPH if n in self.nodes):
-                    p = self.start(name, module(name), wait_args if name in CONTROLLERS + (PENDULUM_PLANT,) else [])
+                    p = self.start(name, module(name), plant_waits if name == PENDULUM_PLANT else
+                                   wait_args if name in CONTROLLERS else [])
                     plant = p if name == PENDULUM_PLANT else plant
             for p in self.procs:
                 threading.Thread(target=_pump, args=(p, self.echo), daemon=True).start()

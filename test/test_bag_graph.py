@@ -40,6 +40,7 @@ def test_graph_run_bag_has_every_message_and_analyses_like_simulate(ros_env, tmp
         "/joint_accelerations": n, "/desired": math.ceil(n / block), "/clock": math.ceil(n / every)}
     graph = metrics_from_bag(tmp_path / "run" / "bag")
     offline = json.loads((tmp_path / "sim" / "metrics.json").read_text())
+    assert graph.pop("timing")["sync"] == "lockstep"  # how the graph ran; the offline loop has no such thing
     assert {**graph, "scenario": offline["scenario"]} == offline
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["parameters"] == offline["parameters"]
 

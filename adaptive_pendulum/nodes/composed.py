@@ -12,18 +12,22 @@ import sys
 from .lifecycle import run_node
 
 
-def graph_nodes(record: bool) -> list:
+def graph_nodes(record: bool, plant_waits: list[str]) -> list:
+    """The graph's nodes; plant_waits: further nodes the plant alone waits for (the bring-up's report watcher)."""
     from .feedforward_controller import FeedforwardController
     from .mcap_recorder import McapRecorder
     from .pd_controller import PdController
     from .pendulum_plant import PendulumPlant
     from .trajectory_generator import TrajectoryGenerator
 
+    from rclpy.parameter import Parameter
+
     nodes = []
     try:
-        for cls in ([McapRecorder] if record else []) + [TrajectoryGenerator, PdController, FeedforwardController,
-                                                         PendulumPlant]:
+        for cls in ([McapRecorder] if record else []) + [TrajectoryGenerator, PdController, FeedforwardController]:
             nodes.append(cls())
+        waits = [n for n in nodes[-1].param("wait_for_nodes") if n] + plant_waits  # the controllers' and these
+        nodes.append(PendulumPlant(parameter_overrides=[Parameter("wait_for_nodes", value=waits or [""])]))
     except BaseException:
         for n in reversed(nodes):
             n.destroy_node()
@@ -34,7 +38,10 @@ def graph_nodes(record: bool) -> list:
 def main(args=None) -> int:
     argv = list(sys.argv if args is None else args)
     record = "--record" in argv
-    return run_node(lambda: graph_nodes(record), [a for a in argv if a != "--record"], prog="composed")
+    waits = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--wait-for"]
+    rest = [a for i, a in enumerate(argv)
+            if a not in ("--record", "--wait-for") and (i == 0 or argv[i - 1] != "--wait-for")]
+    return run_node(lambda: graph_nodes(record, waits), rest, prog="composed")
 
 
 if __name__ == "__main__":

@@ -121,11 +121,6 @@ class PendulumPlant(ParametrizedNode):
                 return f"no publisher on {sub.topic_name}"
             if not pubs <= state_subs:
                 return f"{', '.join(sorted(pubs - state_subs))} not subscribed to {self.state_pub.topic_name}"
-        estimates = self.resolve_topic_name(ESTIMATES)
-        estimate_subs = {i.node_name for i in self.get_subscriptions_info_by_topic(estimates)}
-        for name in self.wait_for:  # loggers (the recorder): they need both from sample 0 on
-            if name not in state_subs or name not in estimate_subs:
-                return f"{name} not subscribed to {self.state_pub.topic_name} and {estimates}"
         for pub in (self.state_pub, self.acc_pub):
             if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(pub.topic_name)):
                 return f"matching subscribers of {pub.topic_name}"
@@ -214,6 +209,8 @@ class PendulumPlant(ParametrizedNode):
         """Contributions arrive raw: stamp and efforts are read from the CDR bytes (hot path)."""
         k, effort = self.effort_in[i].decode(data)
         if self.finished:
+            if self.sync == "realtime" and k >= self.k - 1:  # the last tick's contribution, after the last tick
+                self.timing.arrived(i, k, late=True)
             return
         if len(effort) != 2:
             self.end(status.FAILED, f"{EFFORT_TOPICS[i]} sample {k} has {len(effort)} efforts, expected 2", 1)
