@@ -25,7 +25,7 @@ from pathlib import Path
 from .core import config
 from .core.parameters import BY_NAME, PLANT, RECORDER
 from .core.scenario import Scenario
-from .graph import CONTROLLERS, GRAPH, PENDULUM_PLANT, module
+from .graph import CONTROLLERS, GRAPH, LIVE_VIEW, PENDULUM_PLANT, module
 from .wire import status
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -165,13 +165,14 @@ class ReportWatcher:
 
 class Bringup:
     def __init__(self, sc: Scenario, out: Path, record: bool = True, composed: bool = False,
-                 namespace: str | None = None, quiet: bool = False):
+                 namespace: str | None = None, quiet: bool = False, live: list[str] | None = None):
         self.sc = sc
         self.out = out
         self.record = record
         self.composed = composed
         self.namespace = namespace
         self.quiet = quiet
+        self.live = live  # --live: the live view's own ROS arguments (it is off the critical path, run_stats counts it)
         self.procs: list[Proc] = []
         self.env = dict(os.environ)
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -210,6 +211,8 @@ class Bringup:
         t0 = time.monotonic()
         watcher = None
         try:
+            if self.live is not None:  # its own process in either case, off the critical path; it stops with the nodes
+                self.start(LIVE_VIEW, module(LIVE_VIEW), self.live)
             if self.composed:
                 plant = self.start("composed", module("composed"), wait_args + (rec_args if self.record else []),
                                    ["--record"] if self.record else [])
@@ -256,7 +259,7 @@ class Bringup:
                 _reap(p, 0.0)
             if not plant.alive:
                 return
-            dead = next((p for p in self.procs if not p.alive and p is not plant
+            dead = next((p for p in self.procs if not p.alive and p is not plant and p.name != LIVE_VIEW
                          and not (p is recorder and watcher.final() is not None)), None)
             if dead is not None:
                 self.stop_reason = f"{dead.name} died ({dead.how()})"

@@ -95,9 +95,34 @@ def cmd_run(args, out: Path | None = None) -> int:
     from .core.scenario import Scenario
 
     sc = Scenario.load(args.scenario, _overrides(args))
+    live = _live_args(args)
     out = out or output_dir(args.out, sc.name, args.overwrite)
     return Bringup(sc, out, record=not args.no_record, composed=args.composed, namespace=args.namespace,
-                   quiet=args.quiet).run()
+                   quiet=args.quiet, live=live).run()
+
+
+def _live_args(args) -> list[str] | None:
+    """--live: the live view's ROS arguments, once its port is known to be free (a port in use is bad input)."""
+    if not getattr(args, "live", False):
+        return None
+    import socket
+
+    from .core.parameters import BY_NAME
+
+    spec = BY_NAME["port"]
+    reason = spec.check(args.live_port)
+    if reason:
+        raise BadInput(f"--live-port: {reason}")
+    if args.live_port:
+        with socket.socket() as s:
+            try:
+                s.bind((BY_NAME["address"].default, args.live_port))
+            except OSError as exc:
+                raise BadInput(f"--live-port {args.live_port}: {exc.strerror.lower()}") from None
+    print(f"live view: ws://{BY_NAME['address'].default}:{args.live_port or '<any free port>'} "
+          "(Foxglove or Lichtblick: open a Foxglove WebSocket connection; layout config/foxglove_layout.json)",
+          file=sys.stderr, flush=True)
+    return ["-p", f"port:={args.live_port}"]
 
 
 def cmd_paper(args) -> int:
@@ -186,8 +211,28 @@ def cmd_replay(args) -> int:
 
     if args.rate < 0 or args.start_offset < 0:
         raise BadInput("--rate and --start-offset must not be negative")
-    return replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop,
-                  wait_for_subscribers=args.wait_for_subscribers)
+    live = _live_args(args)
+    if live is None:
+        return replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop,
+                      wait_for_subscribers=args.wait_for_subscribers)
+    import signal
+    import subprocess
+
+    from .graph import LIVE_VIEW, module
+
+    view = subprocess.Popen([sys.executable, "-m", module(LIVE_VIEW), "--ros-args", *live])
+    try:
+        code = replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop,
+                      wait_for_subscribers=args.wait_for_subscribers)
+    finally:
+        if view.poll() is None:
+            view.send_signal(signal.SIGINT)
+        try:
+            view.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            view.kill()
+            view.wait()
+    return code or (view.returncode if view.returncode not in (0, -signal.SIGINT) else 0)
 
 
 def cmd_parameters(args) -> int:
@@ -207,6 +252,13 @@ def _scenario_options(p, overwrite: bool = True) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace the outputs of a run already in --out")
 
 
+def _live_options(p) -> None:
+    p.add_argument("--live", action="store_true",
+                   help="serve the topics to Foxglove / Lichtblick (Foxglove WebSocket, nodes/live_view.py)")
+    p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
+                   help="the live view's TCP port (default 8765; 0: any free port)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="adaptive-pendulum", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -220,6 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--composed", action="store_true", help="all nodes in one process on one executor")
     r.add_argument("--namespace", help="ROS namespace of this experiment (e.g. /exp2), for runs side by side")
     r.add_argument("--quiet", action="store_true", help="no progress output")
+    _live_options(r)
     r.set_defaults(func=cmd_run)
     pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, claims table, figures")
     pp.add_argument("--out", help="output directory (default: a new runs/paper-<date>-<time>/)")
@@ -254,6 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--loop", action="store_true", help="start over at the end (until Ctrl-C)")
     rp.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
                     help="wait (10 s at most) until every topic has N subscribers before the first message")
+    _live_options(rp)
     rp.set_defaults(func=cmd_replay)
     t = sub.add_parser("parameters", help="print the nodes' parameters (or topics) as a markdown table")
     t.add_argument("--node", help="only this node's parameters")

@@ -9,13 +9,14 @@ PD_CONTROLLER = "pd_controller"
 FEEDFORWARD_CONTROLLER = "feedforward_controller"
 MCAP_RECORDER = "mcap_recorder"
 BAG_PLAYER = "bag_player"
+LIVE_VIEW = "live_view"
 
 #: The experiment's nodes in start order: the plant, the clock master, last.
 GRAPH = (TRAJECTORY_GENERATOR, PD_CONTROLLER, FEEDFORWARD_CONTROLLER, PENDULUM_PLANT)
 #: The controllers: driven by the plant's samples, each publishes one torque contribution.
 CONTROLLERS = (PD_CONTROLLER, FEEDFORWARD_CONTROLLER)
 #: Every node executable (`ros2 run adaptive_pendulum <name>`).
-NODES = GRAPH + (MCAP_RECORDER, BAG_PLAYER)
+NODES = GRAPH + (MCAP_RECORDER, BAG_PLAYER, LIVE_VIEW)
 #: The command-line tool.
 CLI = "adaptive-pendulum"
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from ..graph import BAG_PLAYER as PLAYER
 from ..graph import FEEDFORWARD_CONTROLLER as FF
+from ..graph import LIVE_VIEW as LIVE
 from ..graph import MCAP_RECORDER as RECORDER
 from ..graph import PD_CONTROLLER as PD
 from ..graph import PENDULUM_PLANT as PLANT
@@ -21,7 +22,8 @@ from .laws import LAWS
 from .plant import INTEGRATORS
 from .trajectory import TRAJECTORY_TYPES
 
-__all__ = ["BY_NAME", "FF", "PD", "PLANT", "PLAYER", "RECORDER", "SPECS", "TRAJ", "Spec", "defaults", "specs_for"]
+__all__ = ["BY_NAME", "FF", "LIVE", "PD", "PLANT", "PLAYER", "RECORDER", "SPECS", "TRAJ", "Spec", "defaults",
+           "specs_for"]
 
 
 @dataclass(frozen=True)
@@ -196,6 +198,17 @@ SPECS += (
          read_only=True),
     Spec("wait_for_subscribers", 0, "Before the first message, wait until every topic has this many subscribers "
          "(10 s at most)", (PLAYER,), 0, 1000, read_only=True),
+)
+# The live view (nodes/live_view.py: the Foxglove WebSocket server; no effect on the numbers).
+SPECS += (
+    Spec("port", 8765, "TCP port of the Foxglove WebSocket server (0: any free port, printed at start)", (LIVE,), 0,
+         65535, read_only=True),
+    Spec("address", "127.0.0.1", "Address the Foxglove WebSocket server binds to (0.0.0.0: every interface)",
+         (LIVE,), read_only=True),
+    Spec("max_hz", 50.0, "At most this many messages per wall second per topic reach the clients (the newest "
+         "message of each topic at each tick)", (LIVE,), 0.0, 10000.0, low_open=True),
+    Spec("parameter_nodes", [""], "Nodes (in the live view's namespace) whose parameters the Foxglove Parameters "
+         "panel shows and sets; empty: the controllers and the live view", (LIVE,), read_only=True),
 )
 BY_NAME: dict[str, Spec] = {s.name: s for s in SPECS}
 

@@ -14,6 +14,12 @@ STATUS = {"reliability": "reliable", "history": "keep_last", "depth": 1000, "dur
 #: /parameter_events as rclpy publishes it.
 PARAMETER_EVENTS = {"reliability": "reliable", "history": "keep_last", "depth": 1000, "durability": "volatile"}
 
+#: The live view's taps (nodes/live_view.py): BEST_EFFORT, so a reader that does not keep up never holds a writer
+#: back (a RELIABLE one would: the graph's writers are KEEP_ALL), and KEEP_LAST 1, the newest sample, taken at
+#: the view's own rate. Event topics (diagnostics, parameter events, logs) keep a few more, each one matters.
+TAP = {"reliability": "best_effort", "history": "keep_last", "depth": 1, "durability": "volatile"}
+TAP_EVENTS = {"reliability": "best_effort", "history": "keep_last", "depth": 100, "durability": "volatile"}
+
 
 def desired(lookahead_blocks: int = 8) -> dict:
     """Desired blocks: TRANSIENT_LOCAL so late joiners get the blocks already published (a few more than ahead)."""

@@ -1,0 +1,540 @@
+"""live_view: the graph's topics, live, in Foxglove (or Lichtblick), over the Foxglove WebSocket protocol.
+
+A Foxglove WebSocket server (the Foxglove SDK for Python, subprotocol `foxglove.sdk.v1`) in the node's process:
+
+- every topic of the graph in the node's namespace (and its /clock) is advertised as a channel with message
+  encoding `cdr` and a `ros2msg` schema, the rosbag2-style concatenated definition of the installed .msg files
+  (wire/definitions.py); its messages go to the clients raw, as the middleware delivered them;
+- decimated to `max_hz` per topic (live): at each tick the newest message of each data topic is forwarded, if one
+  came; diagnostics, parameter events and logs (rare, and each one matters) pass in full;
+- a topic is subscribed only while a client subscribes to its channel, BEST_EFFORT with a KEEP_LAST history
+  (wire/qos.py TAP), from a second node that is never spun: the middleware keeps the newest sample, the view takes
+  it at its own rate, so no Python runs per sample and neither a slow client nor the view itself can hold a writer
+  of the graph back (its topics are RELIABLE, KEEP_ALL);
+- /clock is the Foxglove time (Time capability), so panels follow simulated time, live and in replay; each
+  message's log time is the simulated time of the sample it belongs to;
+- the Parameters capability shows the parameters of `parameter_nodes` (default: the controllers and the live
+  view) as `/node.parameter`; a set from the Foxglove panel goes to the node's own parameter service (rclpy's
+  AsyncParameterClient), so it is validated as `ros2 param set` is, and a refusal comes back to the panel as a
+  warning with the node's reason, the value left as it was;
+- `live_view/parameters` and `live_view/tracking` (JSON channels) carry what the topics do not: the estimates
+  against their true values with the relative errors, and the tracking error (core/monitor.py), from the plant's
+  parameters (asked for, or read from the parameter events of a replayed bag).
+
+A port in use or a bad parameter (max_hz:=0) is one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import queue
+import sys
+import threading
+import time
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.serialization import deserialize_message
+
+from ..bag.params import python_value
+from ..core import config
+from ..core.errors import BadInput
+from ..core.monitor import Monitor
+from ..core.parameters import LIVE
+from ..graph import CONTROLLERS, GRAPH, PENDULUM_PLANT
+from ..wire import cdr, qos
+from ..wire import topics as T
+from ..wire.definitions import definition
+from .lifecycle import run_node
+from .messages import message_class
+from .params import ParametrizedNode, StartupError
+
+try:
+    import foxglove
+    from foxglove.websocket import Capability, StatusLevel
+except ImportError:  # the node says so at start; everything else of the package works without it
+    foxglove = None
+
+EVENT_TYPES = (T.DIAGNOSTIC_TYPE, T.PARAMETER_EVENT_TYPE, "rcl_interfaces/msg/Log")
+SERVICE_PERIOD_S = 0.02  # requests from the server's threads, parameter replies: handled this often
+DISCOVERY_PERIOD_S = 1.0  # the graph's topics and nodes are looked at this often
+SET_TIMEOUT_S = 5.0  # a set from a client gives up after this (the node's service did not answer)
+PARAMETERS_TOPIC, TRACKING_TOPIC = "parameters", "tracking"  # the derived channels, under the node's name
+_VALUES = {"type": "object", "additionalProperties": {"type": ["number", "null"]}}
+_ESTIMATES = {"type": "object", "properties": {"estimate": _VALUES, "true": _VALUES, "rel_error": _VALUES}}
+PARAMETERS_SCHEMA = {"type": "object", "title": "adaptive_pendulum live parameters",
+                     "properties": {"t": {"type": "number"}, **_ESTIMATES["properties"], "physical": _ESTIMATES}}
+TRACKING_SCHEMA = {"type": "object", "title": "adaptive_pendulum live tracking error",
+                   "properties": {k: {"type": ["number", "null"]} for k in ("t", "E1", "E2", "norm")}
+                   | {"desired": {"type": "array", "items": {"type": "number"}},
+                      "actual": {"type": "array", "items": {"type": "number"}}}}
+
+
+class _Stream:
+    """One topic: its channel, its tap (a subscription of the taps node, while anyone wants it), its counts."""
+
+    __slots__ = ("name", "type", "channel", "tap", "wants", "event", "time_of", "forwarded", "last")
+
+    def __init__(self, name: str, typ: str, channel):
+        self.name, self.type, self.channel = name, typ, channel
+        self.tap = None
+        self.wants: set = set()  # client ids subscribed to the channel, and the derived channels that read it
+        self.event = typ in EVENT_TYPES
+        self.time_of = cdr.sample_time_reader(typ)
+        self.forwarded = 0
+        self.last = None  # the newest raw message taken
+
+
+class _Listener:
+    """The server's callbacks, in the server's own threads: they only queue work for the node, or read its cache."""
+
+    def __init__(self, view: "LiveView"):
+        self.view = view
+
+    def on_subscribe(self, client, channel) -> None:
+        self.view.requests.put(("subscribe", client.id, channel.topic))
+
+    def on_unsubscribe(self, client, channel) -> None:
+        self.view.requests.put(("unsubscribe", client.id, channel.topic))
+
+    def on_get_parameters(self, client, param_names, request_id=None):
+        with self.view.lock:
+            return [p for p in self.view._fox_parameters() if not param_names or p.name in param_names]
+
+    def on_set_parameters(self, client, parameters, request_id=None):
+        """Waits (in the server's thread) until the nodes' parameter services have answered."""
+        view = self.view
+        req = _SetRequest(parameters)
+        view.requests.put(("set", req))
+        if req.done.wait(SET_TIMEOUT_S):
+            return req.reply
+        names = {p.name for p in parameters}
+        view._status(f"no answer to the set of {', '.join(sorted(names))} within {SET_TIMEOUT_S:g} s",
+                     StatusLevel.Error)
+        with view.lock:
+            return [p for p in view._fox_parameters() if p.name in names]
+
+
+class _SetRequest:
+    """A set from a client, waiting in the server's thread for the node's services to answer."""
+
+    def __init__(self, params):
+        self.params = params
+        self.reply: list = []
+        self.done = threading.Event()
+        self.pending = 0
+
+
+def _fox_parameter(name: str, ptype: int, value):
+    """A ROS parameter value as a Foxglove Parameter (doubles keep their type, also when whole)."""
+    from foxglove import Parameter as FoxParameter, ParameterType
+
+    t = Parameter.Type
+    if value is None:
+        return FoxParameter(name)
+    if ptype == t.DOUBLE:
+        return FoxParameter(name, value=float(value), type=ParameterType.Float64)
+    if ptype == t.DOUBLE_ARRAY:
+        return FoxParameter(name, value=[float(v) for v in value], type=ParameterType.Float64Array)
+    if ptype == t.BYTE_ARRAY:
+        return FoxParameter(name, value=bytes(value), type=ParameterType.ByteArray)
+    return FoxParameter(name, value=list(value) if isinstance(value, (list, tuple)) else value)
+
+
+def _ros_parameter(name: str, value, ptype: int | None) -> Parameter:
+    """A value from a client as an rclpy Parameter, in the parameter's declared type where the value is one:
+    JSON does not tell 2 from 2.0. Anything else goes to the node as it is, and the node decides."""
+    t = Parameter.Type
+    number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)  # noqa: E731
+    if ptype == t.DOUBLE and number(value):
+        return Parameter(name, t.DOUBLE, float(value))
+    if ptype == t.DOUBLE_ARRAY and isinstance(value, list) and all(number(v) for v in value):
+        return Parameter(name, t.DOUBLE_ARRAY, [float(v) for v in value])
+    if ptype == t.INTEGER and isinstance(value, float) and value.is_integer():
+        return Parameter(name, t.INTEGER, int(value))
+    if isinstance(value, list) and not value and ptype is not None:
+        return Parameter(name, t(ptype), [])
+    try:
+        return Parameter(name, value=value)
+    except (TypeError, ValueError):
+        raise BadInput(f"{name}: {value!r} is not a ROS parameter value") from None
+
+
+class LiveView(ParametrizedNode):
+    node_key = LIVE
+
+    def __init__(self, **kwargs):
+        # The node's clock is never needed (message times come from the messages, Foxglove time from /clock): no
+        # /clock TimeSource, and the ticks run on wall time also where the graph's arguments set use_sim_time.
+        overrides = [Parameter("use_sim_time", value=False)] + list(kwargs.pop("parameter_overrides", None) or [])
+        super().__init__(parameter_overrides=overrides, **kwargs)
+        if foxglove is None:
+            raise StartupError("live_view needs the Foxglove SDK for Python: pip install foxglove-sdk")
+        self.ns = self.get_namespace().rstrip("/")
+        self.clock_topic = self.resolve_topic_name("/clock")
+        exposed = [n for n in self.param("parameter_nodes") if n] or [*CONTROLLERS, self.get_name()]
+        self.exposed = [n if n.startswith("/") else f"{self.ns}/{n}" for n in exposed]
+        self.plant = f"{self.ns}/{PENDULUM_PLANT}"
+        self.lock = threading.Lock()  # the parameter cache, read by the server's threads
+        self.cache: dict[str, dict[str, tuple[int, object]]] = {}  # node fqn -> name -> (ROS type, value)
+        self.fetching: dict[str, float] = {}  # node fqn -> when its parameters were asked for
+        self.fetched: set[str] = set()
+        self.param_clients: dict[str, AsyncParameterClient] = {}
+        self.requests: queue.SimpleQueue = queue.SimpleQueue()  # from the server's threads
+        self.streams: dict[str, _Stream] = {}
+        self.skipped: dict[str, str] = {}  # topic -> why it is not served
+        self.derived: dict[str, object] = {}  # derived channel topic -> channel
+        self.derived_clients: dict[str, set] = {}
+        self.monitor: Monitor | None = None
+        self.clock_ns = 0
+        self.clock_sent = -1
+        self.derived_count = 0
+        self.ticks = 0
+        self.cpu0, self.wall0 = time.process_time(), time.monotonic()
+        self.taps = Node(f"{self.get_name()}_taps", namespace=self.get_namespace() or "/", context=self.context,
+                         use_global_arguments=False, start_parameter_services=False, enable_rosout=False,
+                         parameter_overrides=[Parameter("use_sim_time", value=False)])
+        self.context_fx = foxglove.Context()
+        address, port = self.param("address"), self.param("port")
+        try:
+            self.server = foxglove.start_server(
+                name=f"adaptive_pendulum {self.get_fully_qualified_name()}", host=address, port=port,
+                capabilities=[Capability.Time, Capability.Parameters], supported_encodings=["cdr", "json"],
+                server_listener=_Listener(self), context=self.context_fx)
+        except RuntimeError as exc:
+            why = str(exc).split(": ", 1)[-1]
+            raise StartupError(f"cannot serve the live view on {address}:{port}: {why}") from None
+        self.port = self.server.port
+        self.url = f"ws://{address}:{self.port}"
+        for topic, schema in ((PARAMETERS_TOPIC, PARAMETERS_SCHEMA), (TRACKING_TOPIC, TRACKING_SCHEMA)):
+            full = f"{self.get_fully_qualified_name()}/{topic}"
+            self.derived[full] = foxglove.Channel(full, schema=schema, context=self.context_fx)
+            self.derived_clients[full] = set()
+        self.events = self._stream(self.resolve_topic_name(T.PARAMETER_EVENTS), T.PARAMETER_EVENT_TYPE)
+        self.events.wants.add("cache")  # always: the parameter cache and the monitor follow every change
+        self._tap(self.events)
+        self.tick_timer = self.create_timer(1.0 / self.param("max_hz"), self._tick)
+        self.create_timer(SERVICE_PERIOD_S, self._service)
+        self.next_discovery = 0.0
+        print(f"live_view: serving {self.url} (Foxglove WebSocket, subprotocol foxglove.sdk.v1); "
+              f"topics of {self.ns or '/'}, at most {self.param('max_hz'):g} Hz each", flush=True)
+
+    # --- streams and taps ---------------------------------------------------------------------------------------
+    def _stream(self, name: str, typ: str) -> _Stream:
+        s = self.streams.get(name)
+        if s is None:
+            s = self.streams[name] = _Stream(name, typ, None)
+        return s
+
+    def _in_scope(self, name: str) -> bool:
+        if name == self.clock_topic:
+            return True
+        if any(part.startswith("_") for part in name.split("/")):
+            return False
+        return not self.ns or name.startswith(self.ns + "/")
+
+    def _discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if not self._in_scope(name) or name in self.skipped:
+                continue
+            s = self.streams.get(name)
+            if s is not None and s.channel is not None:
+                continue
+            if len(types) != 1:
+                self._skip(name, f"it has {len(types)} types ({', '.join(types)})")
+                continue
+            try:
+                message_class(types[0])
+                schema = foxglove.Schema(name=types[0], encoding="ros2msg", data=definition(types[0]).encode())
+            except BadInput as exc:
+                self._skip(name, str(exc))
+                continue
+            s = self._stream(name, types[0])
+            s.channel = foxglove.Channel(name, schema=schema, message_encoding="cdr", context=self.context_fx)
+
+    def _skip(self, name: str, why: str) -> None:
+        self.skipped[name] = why
+        self.get_logger().warning(f"not serving {name}: {why}")
+
+    def _tap(self, s: _Stream) -> None:
+        """Subscribe (raw) while anyone wants the topic, not otherwise."""
+        if s.wants and s.tap is None:
+            profile = qos.profile(qos.TAP_EVENTS if s.event else qos.TAP)
+            s.tap = self.taps.create_subscription(message_class(s.type), s.name, _never, profile, raw=True)
+        elif not s.wants and s.tap is not None:
+            self.taps.destroy_subscription(s.tap)
+            s.tap = None
+            s.last = None
+
+    def _want(self, topic: str, who, on: bool) -> None:
+        s = self.streams.get(topic)
+        if s is None:
+            return
+        (s.wants.add if on else s.wants.discard)(who)
+        self._tap(s)
+
+    def _on_client(self, op: str, client_id: int, topic: str) -> None:
+        on = op == "subscribe"
+        if topic in self.derived:
+            (self.derived_clients[topic].add if on else self.derived_clients[topic].discard)(client_id)
+            sources = {f"{self.get_fully_qualified_name()}/{PARAMETERS_TOPIC}": T.ESTIMATES,
+                       f"{self.get_fully_qualified_name()}/{TRACKING_TOPIC}": T.JOINT_STATES}
+            source = self.resolve_topic_name(sources[topic])
+            if source not in self.streams:
+                self._stream(source, T.MULTI_ARRAY_TYPE if sources[topic] == T.ESTIMATES else T.JOINT_STATE_TYPE)
+            self._want(source, topic, bool(self.derived_clients[topic]))
+        else:
+            self._want(topic, client_id, on)
+        clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants) \
+            or any(self.derived_clients.values())
+        if clients and self.clock_topic not in self.streams:
+            self._stream(self.clock_topic, T.CLOCK_TYPE)
+        self._want(self.clock_topic, "time", clients)
+
+    # --- the tick: forward the newest message of each tapped topic ----------------------------------------------
+    def _tick(self) -> None:
+        self.ticks += 1
+        clock = self.streams.get(self.clock_topic)
+        if clock is not None and clock.tap is not None:
+            data = _take(clock.tap, newest=True)
+            if data is not None:
+                self.clock_ns = cdr.sample_time_reader(T.CLOCK_TYPE)(data) or self.clock_ns
+                self._forward(clock, data)
+        if self.clock_ns != self.clock_sent:
+            self.server.broadcast_time(self.clock_ns)
+            self.clock_sent = self.clock_ns
+        for s in list(self.streams.values()):
+            if s.tap is None or s is clock:
+                continue
+            if s.event:
+                while (data := _take(s.tap, newest=False)) is not None:
+                    self._forward(s, data)
+            else:
+                data = _take(s.tap, newest=True)
+                if data is not None:
+                    self._forward(s, data)
+
+    def _forward(self, s: _Stream, data: bytes) -> None:
+        t = s.time_of(data)
+        t = self.clock_ns if t is None else t
+        s.last = data
+        if s.channel is not None and any(isinstance(w, int) for w in s.wants):
+            s.channel.log(data, log_time=t)
+            s.forwarded += 1
+        if s is self.events:
+            self._on_parameter_event(data)
+        elif s.name == self.resolve_topic_name(T.ESTIMATES) or s.name == self.resolve_topic_name(T.JOINT_STATES):
+            self._derive(s, data, t)
+
+    def _derive(self, s: _Stream, data: bytes, t_ns: int) -> None:
+        monitor = self._monitor()
+        if monitor is None:
+            return
+        if s.type == T.MULTI_ARRAY_TYPE:
+            topic = f"{self.get_fully_qualified_name()}/{PARAMETERS_TOPIC}"
+            labels = cdr.decode_multi_arrays(np.array([len(data)]), data, s.name).labels
+            doc = monitor.parameters(labels[-1].split(",") if labels else (), cdr.multi_array_data(data))
+        else:
+            topic = f"{self.get_fully_qualified_name()}/{TRACKING_TOPIC}"
+            _, position, _, _ = cdr.joint_state_fields(data)
+            doc = monitor.tracking(t_ns * 1e-9, position)
+        if doc is not None and self.derived_clients[topic]:
+            self.derived[topic].log(doc, log_time=t_ns)
+            self.derived_count += 1
+
+    def _monitor(self) -> Monitor | None:
+        """The run's true values and trajectory, from the plant's parameters (once they are known)."""
+        if self.monitor is None:
+            with self.lock:
+                values = {k: v for k, (_, v) in self.cache.get(self.plant, {}).items()}
+            try:
+                self.monitor = Monitor(config.pendulum_from(values), config.schedule_from(values), values["dt"])
+            except (KeyError, TypeError, BadInput):
+                return None
+        return self.monitor
+
+    # --- the service timer: the server's requests, discovery, parameters ----------------------------------------
+    def _service(self) -> None:
+        while True:
+            try:
+                item = self.requests.get_nowait()
+            except queue.Empty:
+                break
+            if item[0] == "set":
+                self._set(item[1])
+            else:
+                self._on_client(*item)
+        if "max_hz" in self.changed:
+            self.changed.discard("max_hz")
+            self.destroy_timer(self.tick_timer)
+            self.tick_timer = self.create_timer(1.0 / self.param("max_hz"), self._tick)
+        now = time.monotonic()
+        if now >= self.next_discovery:
+            self.next_discovery = now + DISCOVERY_PERIOD_S
+            self._discover()
+            self._fetch(now)
+
+    def _client(self, fqn: str) -> AsyncParameterClient:
+        if fqn not in self.param_clients:
+            self.param_clients[fqn] = AsyncParameterClient(self, fqn)
+        return self.param_clients[fqn]
+
+    def _fetch(self, now: float) -> None:
+        """Ask every node of interest that is up for its parameters (again after 2 s without an answer)."""
+        up = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
+        wanted = set(self.exposed) | {self.plant} | {f"{self.ns}/{n}" for n in GRAPH}
+        for fqn in sorted(wanted - self.fetched):
+            if fqn not in up or now - self.fetching.get(fqn, -1e9) < 2.0:
+                continue
+            cli = self._client(fqn)
+            if not cli.services_are_ready():
+                continue
+            self.fetching[fqn] = now
+            cli.list_parameters().add_done_callback(lambda f, fqn=fqn, at=now: self._on_list(fqn, f, at))
+
+    def _on_list(self, fqn: str, fut, at: float) -> None:
+        if fut.result() is None or self.fetching.get(fqn) != at:
+            return
+        names = list(fut.result().result.names)
+        self._client(fqn).get_parameters(names).add_done_callback(
+            lambda f: self._on_get(fqn, names, f, at))
+
+    def _on_get(self, fqn: str, names: list[str], fut, at: float) -> None:
+        if fut.result() is None or self.fetching.get(fqn) != at:
+            return
+        with self.lock:
+            known = self.cache.setdefault(fqn, {})
+            for name, v in zip(names, fut.result().values):
+                known.setdefault(name, (v.type, python_value(v)))  # a parameter event that came first wins
+        self.fetched.add(fqn)
+        self._publish_values(fqn, names)
+
+    def _on_parameter_event(self, data: bytes) -> None:
+        from rcl_interfaces.msg import ParameterEvent
+
+        event = deserialize_message(data, ParameterEvent)
+        changed = []
+        with self.lock:
+            known = self.cache.setdefault(event.node, {})
+            for p in list(event.new_parameters) + list(event.changed_parameters):
+                known[p.name] = (p.value.type, python_value(p.value))
+                changed.append(p.name)
+            for p in event.deleted_parameters:
+                known.pop(p.name, None)
+        if event.node == self.plant:
+            self.monitor = None  # rebuilt from the new values at the next sample
+        self._publish_values(event.node, changed)
+
+    def _publish_values(self, fqn: str, names: list[str]) -> None:
+        if fqn not in self.exposed or not names:
+            return
+        with self.lock:
+            known = self.cache.get(fqn, {})
+            params = [_fox_parameter(f"{fqn}.{n}", *known[n]) for n in names if n in known]
+        self.server.publish_parameter_values(params)
+
+    def _fox_parameters(self) -> list:
+        """Every exposed parameter as a Foxglove Parameter (under self.lock)."""
+        return [_fox_parameter(f"{fqn}.{name}", ptype, value) for fqn in self.exposed
+                for name, (ptype, value) in sorted(self.cache.get(fqn, {}).items())]
+
+    def _set(self, req: _SetRequest) -> None:
+        """A client's set: one SetParameters call per node, through the node's own service."""
+        by_node: dict[str, list] = {}
+        for fp in req.params:
+            fqn, _, name = fp.name.partition(".")
+            if fqn not in self.exposed or not name:
+                self._refuse(req, fp.name, f"not a parameter of {', '.join(self.exposed)}")
+                continue
+            with self.lock:
+                ptype = self.cache.get(fqn, {}).get(name, (None, None))[0]
+            try:
+                by_node.setdefault(fqn, []).append(_ros_parameter(name, fp.get_value(), ptype))
+            except BadInput as exc:
+                self._refuse(req, fp.name, str(exc))
+        req.pending = len(by_node)
+        if not by_node:
+            req.done.set()
+        for fqn, params in by_node.items():
+            cli = self._client(fqn)
+            if not cli.services_are_ready():
+                for p in params:
+                    self._refuse(req, f"{fqn}.{p.name}", f"{fqn} is not running (no parameter service)")
+                self._answered(req)
+                continue
+            cli.set_parameters(params).add_done_callback(lambda f, fqn=fqn, params=params:
+                                                         self._on_set_reply(req, fqn, params, f))
+
+    def _on_set_reply(self, req: _SetRequest, fqn: str, params: list, fut) -> None:
+        results = fut.result().results if fut.result() is not None else []
+        for p, r in zip(params, results):
+            if r.successful:
+                msg = p.to_parameter_msg()
+                with self.lock:
+                    self.cache.setdefault(fqn, {})[p.name] = (msg.value.type, python_value(msg.value))
+                    req.reply.append(_fox_parameter(f"{fqn}.{p.name}", *self.cache[fqn][p.name]))
+            else:
+                self._refuse(req, f"{fqn}.{p.name}", r.reason or "refused")
+        self._answered(req)
+
+    def _answered(self, req: _SetRequest) -> None:
+        req.pending -= 1
+        if req.pending <= 0:
+            req.done.set()
+
+    def _refuse(self, req: _SetRequest, full: str, reason: str) -> None:
+        """The value stays as it was: the reply carries the current one, the reason goes to the client."""
+        fqn, _, name = full.partition(".")
+        with self.lock:
+            current = self.cache.get(fqn, {}).get(name)
+            if current is not None:
+                req.reply.append(_fox_parameter(full, *current))
+        self._status(f"refused {full}: {reason}", StatusLevel.Warning)
+        self.get_logger().warning(f"a client's set of {full} was refused: {reason}")
+
+    def _status(self, message: str, level) -> None:
+        self.server.publish_status(message, level)
+
+    # --- the end ----------------------------------------------------------------------------------------------------
+    def summary(self) -> str:
+        per = ", ".join(f"{s.name} {s.forwarded}" for s in self.streams.values() if s.forwarded)
+        total = sum(s.forwarded for s in self.streams.values())
+        return (f"live_view: forwarded {total} messages ({per or 'none'}) and {self.derived_count} "
+                f"derived in {self.ticks} ticks, {time.monotonic() - self.wall0:.1f} s, CPU {time.process_time() - self.cpu0:.2f} s")
+
+    def destroy_node(self):
+        server = getattr(self, "server", None)
+        if server is not None:
+            self.server = None
+            server.stop()
+            print(self.summary(), flush=True)
+        taps = getattr(self, "taps", None)
+        if taps is not None:
+            taps.destroy_node()
+        return super().destroy_node()
+
+
+def _never(_msg) -> None:
+    """The taps node is never spun: its subscriptions are read with take, at the view's rate."""
+
+
+def _take(sub, newest: bool):
+    """The next raw message of a tap (None if none): the newest of what is there, or the oldest."""
+    data = None
+    while True:
+        with sub.handle:
+            got = sub.handle.take_message(sub.msg_type, True)
+        if got is None:
+            return data
+        data = got[0]
+        if not newest:
+            return data
+
+
+def main(args=None) -> int:
+    return run_node(LiveView, args, prog=LIVE)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
