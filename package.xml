@@ -30,6 +30,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- The live view's Foxglove SDK (PyPI foxglove-sdk) has no rosdep key in ros/rosdistro (rosdep/python.yaml,
+       2026-08): `pip install foxglove-sdk` (README, "Live view"); the node says so in one line when it is absent. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
@@ -38,6 +40,7 @@
   <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
+  <test_depend>python3-websocket</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

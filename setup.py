@@ -52,16 +52,16 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
+        ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml")) + ["config/foxglove_layout.json"]),
         ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
     ],
     cmdclass={"install": install},
     # The ROS 2 Python packages (rclpy, messages, launch) come from apt on a ROS install (package.xml) and from
     # the ros-jazzy-* wheels in a plain venv (README), so they are not listed here.
     install_requires=["numpy>=1.26", "scipy>=1.11", "numba>=0.58", "pyyaml>=6.0", "mcap>=1.1", "mcap-ros2-support>=0.5",
-                      "matplotlib>=3.6", "setuptools"],
+                      "matplotlib>=3.6", "setuptools", "foxglove-sdk>=0.30"],
     extras_require={"test": ["pytest", "pytest-timeout", "rosbags>=0.10", "psutil", "colcon-common-extensions",
-                            "ruff"]},
+                            "ruff", "websocket-client>=1.7"]},
     zip_safe=True,
     maintainer="adaptive_pendulum developers",
     maintainer_email="dev@adaptive-pendulum.org",

@@ -185,7 +185,7 @@ class Bringup:
     # --- processes -----------------------------------------------------------------------------------------
     def echo(self, name: str, line: str) -> None:
         if not self.quiet and ("ERROR" in line or "WARN" in line or "error" in line or "Traceback" in line
-                               or line.startswith("mcap_recorder: wrote")):
+                               or line.startswith(("mcap_recorder: wrote", "live_view: "))):
             print(f"[{name}] {line}", file=sys.stderr, flush=True)
 
     def start(self, name: str, mod: str, extra: list[str], pre: list[str] | None = None) -> Proc:

@@ -1,7 +1,7 @@
 """One run of the graph of Fig. 1 / Fig. 2 on a ROS 2 install: the four nodes plus the MCAP recorder.
 
     ros2 launch adaptive_pendulum experiment.launch.py scenario:=paper_gas_compact [duration:=2.0]
-        [record:=true] [out:=runs/try1] [overwrite:=false] [namespace:=exp1]
+        [record:=true] [out:=runs/try1] [overwrite:=false] [namespace:=exp1] [live:=true] [live_port:=8765]
 
 `scenario` is a name in share/adaptive_pendulum/config (without .yaml) or a path to a parameter file, resolved
 and checked as `adaptive-pendulum run` does (core/scenario.py); every node gets it as --params-file, with
@@ -9,6 +9,7 @@ use_sim_time true. The bag goes to OUT/bag (default OUT: a new runs/<scenario>-<
 shuts down once the recorder has closed the bag (it waits for the plant's end and the last sample of every
 topic), or when the plant exits without recording, or at once when a node fails. Ctrl-C (SIGINT) or SIGTERM
 stops every node cleanly: the plant first reports where the run stopped, the recorder closes a complete bag.
+`live:=true` adds the live view (nodes/live_view.py: the topics in Foxglove / Lichtblick on ws://127.0.0.1:PORT).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from adaptive_pendulum.core.scenario import Scenario
-from adaptive_pendulum.graph import CONTROLLERS, GRAPH, MCAP_RECORDER, PENDULUM_PLANT
+from adaptive_pendulum.graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT
 
 PACKAGE = "adaptive_pendulum"
 
@@ -61,6 +62,14 @@ def _graph(context):
         os.makedirs(os.path.dirname(bag), exist_ok=True)
         recorder = node(MCAP_RECORDER, {"output": bag, "scenario": sc.name, "overwrite": arg("overwrite") == "true"})
         actions.append(recorder)
+    view = None
+    if arg("live") == "true":  # off the critical path: nobody waits for it, and its exit ends nothing
+        try:
+            port = int(arg("live_port"))
+        except ValueError:
+            raise RuntimeError(f"live_port:={arg('live_port')} is not a port number") from None
+        view = node(LIVE_VIEW, {"port": port})
+        actions.append(view)
     actions += [node(exe, waits if exe in CONTROLLERS + (PENDULUM_PLANT,) else None) for exe in GRAPH]
     plant = actions[-1]
     last = recorder if record else plant  # its exit ends the launch
@@ -68,7 +77,7 @@ def _graph(context):
         RegisterEventHandler(OnProcessExit(target_action=last, on_exit=lambda event, _: [EmitEvent(event=Shutdown(
             reason=f"{event.action.name} exited with code {event.returncode}"))])),
         *[RegisterEventHandler(OnProcessExit(target_action=a, on_exit=_shutdown_on_failure))
-          for a in actions if isinstance(a, Node) and a is not last],
+          for a in actions if isinstance(a, Node) and a is not last and a is not view],
     ]
     return actions
 
@@ -85,5 +94,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("overwrite", default_value="false", choices=["true", "false"],
                               description="replace a bag already in OUT/bag"),
         DeclareLaunchArgument("namespace", default_value="", description="ROS namespace of the whole graph"),
+        DeclareLaunchArgument("live", default_value="false", choices=["true", "false"],
+                              description="serve the topics to Foxglove / Lichtblick (live_view, Foxglove WebSocket)"),
+        DeclareLaunchArgument("live_port", default_value="8765", description="the live view's TCP port"),
         OpaqueFunction(function=_graph),
     ])

@@ -79,7 +79,8 @@ def extra_parameters(cmd: list[str]) -> dict:
 def test_declares_the_scenario_and_the_run_options():
     description = get_launch_description_from_python_launch_file(str(LAUNCH_FILE))
     args = {a.name: a for a in description.entities if isinstance(a, DeclareLaunchArgument)}
-    assert set(args) == {"scenario", "duration", "record", "out", "overwrite", "namespace"}
+    assert set(args) == {"scenario", "duration", "record", "out", "overwrite", "namespace", "live", "live_port"}
+    assert perform_substitutions(launch.LaunchContext(), args["live"].default_value) == "false"
     assert perform_substitutions(launch.LaunchContext(), args["scenario"].default_value) == "paper_gas_compact"
     assert perform_substitutions(launch.LaunchContext(), args["record"].default_value) == "true"
 
@@ -108,6 +109,20 @@ def test_records_into_out_bag_and_the_plant_waits_for_the_recorder(tmp_path):
     assert recorder["output"] == str(tmp_path / "run" / "bag") and recorder["scenario"] == "paper_gas_compact", recorder
     plant = extra_parameters(command_line(context, nodes["pendulum_plant"]))
     assert plant["wait_for_nodes"] == ["mcap_recorder"], plant
+
+
+def test_live_adds_the_live_view_on_its_port_and_nothing_waits_for_it(tmp_path):
+    context, actions = expand(scenario=str(SCENARIO), out=str(tmp_path / "run"), live="true", live_port="8799")
+    nodes = {a.node_executable: a for a in actions if isinstance(a, Node)}
+    assert set(nodes) == GRAPH | {"mcap_recorder", "live_view"}
+    view = extra_parameters(command_line(context, nodes["live_view"]))
+    assert view["port"] == 8799 and view["use_sim_time"] is True, view
+    plant = extra_parameters(command_line(context, nodes["pendulum_plant"]))
+    assert plant["wait_for_nodes"] == ["mcap_recorder"], plant
+    handlers = [a for a in actions if isinstance(a, RegisterEventHandler)]
+    assert len(handlers) == len(nodes) - 1  # the live view's exit (or failure) ends nothing
+    with pytest.raises(RuntimeError, match="live_port"):
+        expand(scenario=str(SCENARIO), out=str(tmp_path / "run2"), live="true", live_port="http")
 
 
 def test_bad_scenarios_fail_before_any_node_starts(tmp_path):

@@ -28,6 +28,7 @@ BAD_PARAMETER = {
     "feedforward_controller": ("learning_law:=bogus", "learning_law"),
     "mcap_recorder": ("chunk_size:=1", "chunk_size"),
     "bag_player": ("rate:=-1.0", "rate"),
+    "live_view": ("max_hz:=0.0", "max_hz"),
 }
 
 # Top-level modules imported by the package and the package.xml key that provides each (lz4 and zstandard have no
@@ -43,7 +44,11 @@ PROVIDED_BY = {
     "pytest": "python3-pytest", "psutil": "python3-psutil", "rosbags": "python3-rosbags-pip",
     "PIL": "python3-pil",
     "colcon_core": "python3-colcon-common-extensions", "catkin_pkg": "python3-colcon-common-extensions",
+    "websocket": "python3-websocket",
 }
+# Imports with no rosdep key in ros/rosdistro (rosdep/python.yaml, checked 2026-08), installed with pip as the README
+# says: the module, its PyPI name (setup.py must require it) and the README's install line.
+NO_ROSDEP_KEY = {"foxglove": "foxglove-sdk"}
 COPY_IGNORE = shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "runs", "out", "__pycache__",
                                      "*.egg-info", ".pytest_cache", "*.mcap", "*.nbi", "*.nbc")
 
@@ -95,10 +100,18 @@ def test_manifest_is_an_ament_python_package_with_every_import_declared():
     local = {p.stem for p in (ROOT / "test").glob("*.py")} | {"test"}
     test_imports = imported_modules((ROOT / "test").glob("*.py")) - local
     for modules, keys, what in ((run_imports, run_keys, "exec_depend"), (test_imports, test_keys, "test_depend")):
+        modules = modules - NO_ROSDEP_KEY.keys()
         unknown = sorted(modules - PROVIDED_BY.keys())
         assert not unknown, f"imports {unknown}: add their rosdep keys to package.xml and to PROVIDED_BY"
         missing = sorted({PROVIDED_BY[m] for m in modules} - keys)
         assert not missing, f"package.xml lacks <{what}> {missing}"
+
+
+def test_pip_only_dependencies_are_required_by_setup_py_and_documented():
+    setup_py, readme = (ROOT / "setup.py").read_text(), (ROOT / "README.md").read_text()
+    for module, dist in NO_ROSDEP_KEY.items():
+        assert f'"{dist}' in setup_py, f"setup.py install_requires lacks {dist} (imported as {module})"
+        assert f"pip install {dist}" in readme, f"the README does not say to `pip install {dist}`"
 
 
 def test_catkin_pkg_accepts_the_manifest():

@@ -52,9 +52,9 @@ from .params import ParametrizedNode, StartupError
 
 try:
     import foxglove
-    from foxglove.websocket import Capability, StatusLevel
+    from foxglove.websocket import Capability, ServerListener, StatusLevel
 except ImportError:  # the node says so at start; everything else of the package works without it
-    foxglove = None
+    foxglove, ServerListener = None, object
 
 EVENT_TYPES = (T.DIAGNOSTIC_TYPE, T.PARAMETER_EVENT_TYPE, "rcl_interfaces/msg/Log")
 SERVICE_PERIOD_S = 0.02  # requests from the server's threads, parameter replies: handled this often
@@ -86,8 +86,9 @@ class _Stream:
         self.last = None  # the newest raw message taken
 
 
-class _Listener:
-    """The server's callbacks, in the server's own threads: they only queue work for the node, or read its cache."""
+class _Listener(ServerListener):
+    """The server's callbacks, in the server's own threads: they only queue work for the node, or read its cache
+    (the others are the SDK's defaults)."""
 
     def __init__(self, view: "LiveView"):
         self.view = view
@@ -500,8 +501,9 @@ class LiveView(ParametrizedNode):
     def summary(self) -> str:
         per = ", ".join(f"{s.name} {s.forwarded}" for s in self.streams.values() if s.forwarded)
         total = sum(s.forwarded for s in self.streams.values())
-        return (f"live_view: forwarded {total} messages ({per or 'none'}) and {self.derived_count} "
-                f"derived in {self.ticks} ticks, {time.monotonic() - self.wall0:.1f} s, CPU {time.process_time() - self.cpu0:.2f} s")
+        wall, cpu = time.monotonic() - self.wall0, time.process_time() - self.cpu0
+        return (f"live_view: forwarded {total} messages ({per or 'none'}), {self.derived_count} derived; "
+                f"{self.ticks} ticks in {wall:.1f} s; CPU {cpu:.2f} s")
 
     def destroy_node(self):
         server = getattr(self, "server", None)
