@@ -241,8 +241,9 @@ def test_parameters_are_set_through_the_nodes_services_and_refusals_carry_the_no
     finally:
         watcher.close()
         outputs = stop(procs)
-    assert "a client's set of /feedforward_controller.learning_law was refused" in outputs["live_view"]
-    assert "Traceback" not in outputs["live_view"] and "has no attribute" not in outputs["live_view"], outputs["live_view"]
+    view = outputs["live_view"]
+    assert "a client's set of /feedforward_controller.learning_law was refused" in view
+    assert "Traceback" not in view and "has no attribute" not in view, view
 
 
 # -- a client that stalls or vanishes, a live view that stops: the graph does not slow down --------------------------
@@ -324,3 +325,44 @@ def test_clients_offering_only_the_old_subprotocol_are_refused_with_http_400(ros
     finally:
         view.send_signal(signal.SIGINT)
         assert view.wait(20) == 0
+
+
+# -- the shipped layout ------------------------------------------------------------------------------------------------
+
+def _leaves(node):
+    return [node] if isinstance(node, str) else _leaves(node["first"]) + _leaves(node["second"])
+
+
+def _walk(doc, fields: str):
+    for f in fields.split("."):
+        doc = doc[f]
+    return doc
+
+
+def test_the_foxglove_layout_plots_what_the_live_view_serves():
+    from adaptive_pendulum.core.monitor import Monitor
+    from adaptive_pendulum.core.pendulum import COMPACT_LABELS, WEIGHT_LABELS
+    from adaptive_pendulum.nodes.live_view import PARAMETERS_TOPIC, TRACKING_TOPIC
+
+    layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())
+    panels = layout["configById"]
+    assert sorted(_leaves(layout["layout"])) == sorted(panels)  # every panel placed, once
+    derived = {f"/live_view/{PARAMETERS_TOPIC}", f"/live_view/{TRACKING_TOPIC}"}
+    served = {"/" + t for t in T.TYPES} | derived
+    announced = {"/feedforward/excitation", "/feedforward/lyapunov"}  # plotted when present, empty otherwise
+    m = Monitor(Pendulum(), Schedule(), 1e-3)
+    params = m.parameters(("t",) + COMPACT_LABELS, [0.0, 1.0, 1.0, 0.8, 0.8])
+    params["estimate"].update(m.parameters(("t",) + WEIGHT_LABELS, [0.0] + [1.0] * 8)["estimate"])
+    docs = {f"/live_view/{PARAMETERS_TOPIC}": params, f"/live_view/{TRACKING_TOPIC}": m.tracking(0.0, [0.0, 0.0])}
+    paths = [p["value"] for c in panels.values() for p in c.get("paths", [])]
+    paths += [c[k] for c in panels.values() for k in ("topicPath", "topicToRender") if k in c]
+    plotted = set()
+    for path in paths:
+        topic, _, fields = path.partition(".")
+        assert topic in served | announced, path
+        plotted.add(topic)
+        if topic in derived:
+            assert isinstance(_walk(docs[topic], fields), float), path
+    assert {"/joint_states", "/pd/effort", "/feedforward/effort", "/diagnostics"} | derived | announced <= plotted
+    kinds = {p.split("!")[0] for p in panels}
+    assert {"Plot", "Parameters", "DiagnosticSummary"} <= kinds
