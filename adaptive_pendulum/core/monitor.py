@@ -16,7 +16,7 @@ import numpy as np
 
 from .metrics import as_compact
 from .pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum
-from .trajectory import Schedule
+from .trajectory import Schedule, desired_samples
 
 
 def _number(v: float) -> float | None:
@@ -34,6 +34,8 @@ class Monitor:
     def __init__(self, pendulum: Pendulum, schedule: Schedule, dt: float):
         self.pendulum, self.schedule, self.dt = pendulum, schedule, float(dt)
         self.true = {COMPACT_LABELS: pendulum.compact(), WEIGHT_LABELS: pendulum.weights()}
+        self._tables = schedule.tables(self.dt)
+        self._desired = np.empty((1, 6))
 
     def parameters(self, labels, row) -> dict | None:
         """One row of feedforward/estimates ([t, estimates...], labelled "t,I1,I2,b,k" or "t,w11,...,w42"):
@@ -44,7 +46,7 @@ class Monitor:
             return None
         est = np.asarray(row[1:], dtype=float)
         true = self.true[labels]
-        physical = as_compact(labels, est[None, :], self.pendulum)[0]
+        physical = est if labels == COMPACT_LABELS else as_compact(labels, est[None, :], self.pendulum)[0]
         compact = self.true[COMPACT_LABELS]
         return {
             "t": _number(row[0]),
@@ -64,7 +66,8 @@ class Monitor:
         k = int(round(t / self.dt))
         if k < 0 or abs(k * self.dt - t) > 1e-3 * self.dt or len(position) < 2:
             return None
-        d = self.schedule.samples(k, 1, self.dt)[0]
+        desired_samples(k, self.dt, *self._tables, self._desired)
+        d = self._desired[0]
         e = [float(d[i] - position[i]) for i in range(2)]
         return {"t": _number(t), "E1": _number(e[0]), "E2": _number(e[1]), "norm": _number(math.hypot(*e)),
                 "desired": [float(d[0]), float(d[1])], "actual": [float(position[0]), float(position[1])]}

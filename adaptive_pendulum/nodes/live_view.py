@@ -31,7 +31,6 @@ import sys
 import threading
 import time
 
-import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -74,7 +73,7 @@ TRACKING_SCHEMA = {"type": "object", "title": "adaptive_pendulum live tracking e
 class _Stream:
     """One topic: its channel, its tap (a subscription of the taps node, while anyone wants it), its counts."""
 
-    __slots__ = ("name", "type", "channel", "tap", "wants", "event", "time_of", "forwarded", "last")
+    __slots__ = ("name", "type", "channel", "tap", "wants", "event", "time_of", "forwarded", "last", "read")
 
     def __init__(self, name: str, typ: str, channel):
         self.name, self.type, self.channel = name, typ, channel
@@ -84,6 +83,7 @@ class _Stream:
         self.time_of = cdr.sample_time_reader(typ)
         self.forwarded = 0
         self.last = None  # the newest raw message taken
+        self.read = cdr.multi_array_reader() if typ == T.MULTI_ARRAY_TYPE else cdr.joint_state_reader()
 
 
 class _Listener(ServerListener):
@@ -174,6 +174,7 @@ class LiveView(ParametrizedNode):
             raise StartupError("live_view needs the Foxglove SDK for Python: pip install foxglove-sdk")
         self.ns = self.get_namespace().rstrip("/")
         self.clock_topic = self.resolve_topic_name("/clock")
+        self.sources = (self.resolve_topic_name(T.ESTIMATES), self.resolve_topic_name(T.JOINT_STATES))
         exposed = [n for n in self.param("parameter_nodes") if n] or [*CONTROLLERS, self.get_name()]
         self.exposed = [n if n.startswith("/") else f"{self.ns}/{n}" for n in exposed]
         self.plant = f"{self.ns}/{PENDULUM_PLANT}"
@@ -325,21 +326,23 @@ class LiveView(ParametrizedNode):
             s.forwarded += 1
         if s is self.events:
             self._on_parameter_event(data)
-        elif s.name == self.resolve_topic_name(T.ESTIMATES) or s.name == self.resolve_topic_name(T.JOINT_STATES):
+        elif s.name in self.sources:
             self._derive(s, data, t)
 
     def _derive(self, s: _Stream, data: bytes, t_ns: int) -> None:
         monitor = self._monitor()
         if monitor is None:
             return
-        if s.type == T.MULTI_ARRAY_TYPE:
-            topic = f"{self.get_fully_qualified_name()}/{PARAMETERS_TOPIC}"
-            labels = cdr.decode_multi_arrays(np.array([len(data)]), data, s.name).labels
-            doc = monitor.parameters(labels[-1].split(",") if labels else (), cdr.multi_array_data(data))
-        else:
-            topic = f"{self.get_fully_qualified_name()}/{TRACKING_TOPIC}"
-            _, position, _, _ = cdr.joint_state_fields(data)
-            doc = monitor.tracking(t_ns * 1e-9, position)
+        try:
+            if s.type == T.MULTI_ARRAY_TYPE:
+                topic = f"{self.get_fully_qualified_name()}/{PARAMETERS_TOPIC}"
+                doc = monitor.parameters(*s.read(data))
+            else:
+                topic = f"{self.get_fully_qualified_name()}/{TRACKING_TOPIC}"
+                doc = monitor.tracking(t_ns * 1e-9, s.read(data)[1])
+        except ValueError as exc:  # not the contract's layout: nothing to derive from it
+            self.get_logger().warning(f"{s.name}: {exc}", throttle_duration_sec=10.0)
+            return
         if doc is not None and self.derived_clients[topic]:
             self.derived[topic].log(doc, log_time=t_ns)
             self.derived_count += 1

@@ -304,6 +304,30 @@ def _row_time_reader():
     return time_of
 
 
+def multi_array_reader():
+    """For one stream of raw Float64MultiArrays: data -> (labels of the last dimension, data); the layout is parsed
+    again only when it changes (a law switch changes the estimates' labels)."""
+    head, labels, at, n = b"", (), 0, 0
+
+    def read(data) -> tuple[tuple[str, ...], tuple]:
+        nonlocal head, labels, at, n
+        try:
+            if not (head and data.startswith(head)):
+                c = _Cursor(data)
+                names = []
+                for _ in range(c.u32()):
+                    names.append(c.string())
+                    c.p += 8
+                c.u32()
+                at, n, _ = c.f64s()
+                head, labels = bytes(data[:at]), tuple(names[-1].split(",")) if names else ()
+            return labels, struct.unpack_from(f"<{n}d", data, at)
+        except (struct.error, UnicodeDecodeError, IndexError):
+            raise ValueError(f"malformed Float64MultiArray ({len(data)} bytes)") from None
+
+    return read
+
+
 def sample_time_reader(type_name: str):
     """A function giving the simulated time (ns) a raw CDR message belongs to: a stamp (JointState, Clock,
     DiagnosticArray) or element 0 (Float64MultiArray); None where it has no valid (non-negative) one. One per stream."""
