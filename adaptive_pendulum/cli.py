@@ -221,9 +221,9 @@ def cmd_replay(args) -> int:
     from .graph import LIVE_VIEW, module
 
     view = subprocess.Popen([sys.executable, "-m", module(LIVE_VIEW), "--ros-args", *live])
-    try:
+    try:  # the player waits (10 s at most) for the live view on /parameter_events: they carry the true values
         code = replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop,
-                      wait_for_subscribers=args.wait_for_subscribers)
+                      wait_for_subscribers=args.wait_for_subscribers, wait_for_topics=["/parameter_events"])
     finally:
         if view.poll() is None:
             view.send_signal(signal.SIGINT)

@@ -75,7 +75,9 @@ def one_run(config: str, scenario: str, duration: float, domain: int) -> dict:
     m = re.search(r"live_view: forwarded (\d+) messages .*?, (\d+) derived; (\d+) ticks in ([\d.]+) s; CPU ([\d.]+) s",
                   text)
     view = stats["processes"].get("live_view", {})
-    return {"samples_per_s": stats["samples_per_s"], "completed": stats["completed"], "wall_s": stats["wall_s"],
+    graph_cpu = sum(v["cpu_s"] for name, v in stats["processes"].items() if name != "live_view")
+    return {"graph_cpu_us_per_sample": graph_cpu / stats["samples"] * 1e6, "samples": stats["samples"],
+            "samples_per_s": stats["samples_per_s"], "completed": stats["completed"], "wall_s": stats["wall_s"],
             "cpu_s_per_sim_s": stats["cpu_s_per_sim_s"], "live_view_cpu_s": view.get("cpu_s"),
             "forwarded": int(m.group(1)) if m else None, "derived": int(m.group(2)) if m else None,
             "received": sum(len(v) for v in client.messages.values()) if client else None,
@@ -104,24 +106,29 @@ def main(argv=None) -> int:
     for config, rs in runs.items():
         rate = median([r["samples_per_s"] for r in rs])
         c = {"samples_per_s": rate, "runs": [round(r["samples_per_s"]) for r in rs], "ratio_to_off": rate / off,
+             "graph_cpu_us_per_sample": median([r["graph_cpu_us_per_sample"] for r in rs]),
              "live_view_cpu_s": median([r["live_view_cpu_s"] for r in rs]),
              "forwarded": median([r["forwarded"] for r in rs]), "derived": median([r["derived"] for r in rs])}
         if c["forwarded"]:
             n = c["forwarded"] + (c["derived"] or 0)
             c["cpu_us_per_forwarded"] = c["live_view_cpu_s"] / n * 1e6
             c["extra_cpu_us_per_forwarded"] = (c["live_view_cpu_s"] - idle_cpu) / n * 1e6
+            # what the taps receive: every sample of the 5 per-sample topics and /clock every 10th
+            received = rs[0]["samples"] * 5.1
+            c["extra_cpu_us_per_received"] = (c["live_view_cpu_s"] - idle_cpu) / received * 1e6
         out["configs"][config] = c
     (ROOT / "bench" / "live_results.json").write_text(json.dumps(out, indent=2))
-    print("| configuration | samples/s (median; runs) | vs off | live_view CPU s | forwarded + derived | "
-          "CPU per message (total / above idle) |")
-    print("|---|---|---|---|---|---|")
+    print("| configuration | samples/s (median; runs) | vs off | graph CPU per sample | live_view CPU s | "
+          "forwarded + derived | live_view CPU per forwarded message (total / above idle) | per sample received |")
+    print("|---|---|---|---|---|---|---|---|")
     for config, c in out["configs"].items():
         per = (f"{c['cpu_us_per_forwarded']:.0f} / {c['extra_cpu_us_per_forwarded']:.0f} us"
                if c.get("cpu_us_per_forwarded") else "")
         fwd = f"{c['forwarded']:.0f} + {c['derived']:.0f}" if c["forwarded"] is not None else ""
         cpu = f"{c['live_view_cpu_s']:.2f}" if c["live_view_cpu_s"] is not None else ""
+        rx = f"{c['extra_cpu_us_per_received']:.1f} us" if c.get("extra_cpu_us_per_received") else ""
         print(f"| {config} | {c['samples_per_s']:.0f} ({', '.join(map(str, c['runs']))}) | "
-              f"{c['ratio_to_off']:.3f} | {cpu} | {fwd} | {per} |")
+              f"{c['ratio_to_off']:.3f} | {c['graph_cpu_us_per_sample']:.0f} us | {cpu} | {fwd} | {per} | {rx} |")
     return 0
 
 

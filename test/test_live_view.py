@@ -170,7 +170,7 @@ def test_replay_live_decimates_to_max_hz_and_max_hz_is_live(ros_env, tmp_path):
     watcher = Watcher(ros_env, 1e-3, data="none")
     try:
         client = FoxgloveClient(_port(lambda: replay.text))
-        client.subscribe(["/joint_states", "/feedforward/estimates", "/pd/effort"])
+        client.subscribe(["/joint_states", "/feedforward/estimates", "/pd/effort", "/live_view/parameters"])
         assert client.set_parameters({"/live_view.max_hz": 5}, "hz5") == {"/live_view.max_hz": 5.0}
         assert watcher.get_params("/live_view", ["max_hz"]) == {"max_hz": 5.0}  # set through the node's service
         time.sleep(1.0)
@@ -182,6 +182,10 @@ def test_replay_live_decimates_to_max_hz_and_max_hz_is_live(ros_env, tmp_path):
         # refused by the node itself, with its reason; max_hz stays
         assert client.set_parameters({"/live_view.max_hz": 0}, "hz0") == {"/live_view.max_hz": 2.0}
         assert client.wait_for(lambda: any("max_hz must be > 0" in s["message"] for s in client.statuses), 5)
+        # the true values came with the bag's parameter events (the player waited for the live view to hear them)
+        derived = [json.loads(d) for _, _, d in client.messages["/live_view/parameters"]]
+        assert derived and all(p["true"] == pytest.approx({"I1": 1.33, "I2": 1.33, "b": 1.0, "k": 1.0})
+                               for p in derived)
         # the replay's /clock is the Foxglove time
         assert client.wait_for(lambda: len(client.times) > 3, 5) and client.times == sorted(client.times)
         client.close()

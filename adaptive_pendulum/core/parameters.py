@@ -198,6 +198,9 @@ SPECS += (
          read_only=True),
     Spec("wait_for_subscribers", 0, "Before the first message, wait until every topic has this many subscribers "
          "(10 s at most)", (PLAYER,), 0, 1000, read_only=True),
+    Spec("wait_for_topics", [""], "Before the first message, also wait (10 s at most) until each of these topics has "
+         "a subscriber (replay --live: the live view's /parameter_events, which carry the run's true values)",
+         (PLAYER,), read_only=True),
 )
 # The live view (nodes/live_view.py: the Foxglove WebSocket server; no effect on the numbers).
 SPECS += (

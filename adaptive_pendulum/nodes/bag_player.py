@@ -105,9 +105,14 @@ class BagPlayer(ParametrizedNode):
 
     def _wait_for_subscribers(self):
         want = self.param("wait_for_subscribers")
+        need = {n: want for n in self.pubs}
+        for name in (t for t in self.param("wait_for_topics") if t):
+            full = self.resolve_topic_name(name)
+            if full in need:
+                need[full] = max(need[full], 1)
         deadline = time.monotonic() + 10.0
-        while want and time.monotonic() < deadline:
-            if all(p.get_subscription_count() >= want for p in self.pubs.values()):
+        while any(need.values()) and time.monotonic() < deadline:
+            if all(self.pubs[n].get_subscription_count() >= k for n, k in need.items()):
                 time.sleep(0.3)  # let matching settle on the data plane
                 return
             yield
@@ -157,11 +162,13 @@ class BagPlayer(ParametrizedNode):
 
 
 def replay(bag: str, *, rate: float = 1.0, topics=None, start_offset: float = 0.0, loop: bool = False,
-           wait_for_subscribers: int = 0) -> int:
+           wait_for_subscribers: int = 0, wait_for_topics=()) -> int:
     """`adaptive-pendulum replay`: the player node in this process."""
     args = ["bag_player", "--ros-args", "-p", f"bag:={bag}", "-p", f"rate:={float(rate)}", "-p",
             f"start_offset:={float(start_offset)}", "-p", f"loop:={'true' if loop else 'false'}",
             "-p", f"wait_for_subscribers:={int(wait_for_subscribers)}"]
+    if wait_for_topics:
+        args += ["-p", "wait_for_topics:=[" + ",".join(f'"{t}"' for t in wait_for_topics) + "]"]
     if topics:
         args += ["-p", "topics:=[" + ",".join(f'"{t}"' for t in topics) + "]"]
     return run_node(BagPlayer, args, prog="adaptive-pendulum replay")
