@@ -109,10 +109,10 @@ def _live_args(args) -> list[str] | None:
 
     from .core.parameters import BY_NAME
 
-    spec = BY_NAME["port"]
-    reason = spec.check(args.live_port)
-    if reason:
-        raise BadInput(f"--live-port: {reason}")
+    for option, name, value in (("--live-port", "port", args.live_port), ("--live-max-hz", "max_hz", args.live_max_hz)):
+        reason = BY_NAME[name].check(BY_NAME[name].coerce(value))
+        if reason:
+            raise BadInput(f"{option}: {reason}")
     if args.live_port:
         with socket.socket() as s:
             try:
@@ -122,7 +122,7 @@ def _live_args(args) -> list[str] | None:
     print(f"live view: ws://{BY_NAME['address'].default}:{args.live_port or '<any free port>'} "
           "(Foxglove or Lichtblick: open a Foxglove WebSocket connection; layout config/foxglove_layout.json)",
           file=sys.stderr, flush=True)
-    return ["-p", f"port:={args.live_port}"]
+    return ["-p", f"port:={args.live_port}", "-p", f"max_hz:={float(args.live_max_hz)}"]
 
 
 def cmd_paper(args) -> int:
@@ -257,6 +257,9 @@ def _live_options(p) -> None:
                    help="serve the topics to Foxglove / Lichtblick (Foxglove WebSocket, nodes/live_view.py)")
     p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
                    help="the live view's TCP port (default 8765; 0: any free port)")
+    p.add_argument("--live-max-hz", type=float, default=50.0, metavar="HZ",
+                   help="at most this many messages per second per topic to the clients (default 50; live: "
+                        "`ros2 param set /live_view max_hz`)")
 
 
 def build_parser() -> argparse.ArgumentParser:

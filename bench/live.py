@@ -34,13 +34,13 @@ def median(xs):
     return xs[len(xs) // 2] if len(xs) % 2 else (xs[len(xs) // 2 - 1] + xs[len(xs) // 2]) / 2 if xs else None
 
 
-def one_run(config: str, scenario: str, duration: float, domain: int) -> dict:
+def one_run(config: str, scenario: str, duration: float, domain: int, max_hz: float = 50.0) -> dict:
     from foxglove_client import FoxgloveClient, port_of
 
     tmp = Path(tempfile.mkdtemp(prefix="live_"))
     cmd = CLI + ["run", "--scenario", scenario, "--duration", str(duration), "--out", str(tmp / "out")]
     if config != "off":
-        cmd += ["--live", "--live-port", "0"]
+        cmd += ["--live", "--live-port", "0", "--live-max-hz", str(max_hz)]
     proc = subprocess.Popen(cmd, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             cwd=ROOT)
     lines: list[str] = []

@@ -306,8 +306,11 @@ def test_a_port_in_use_and_a_max_hz_of_zero_are_one_line_and_exit_2(ros_env, tmp
     assert not (tmp_path / "r").exists()  # refused before anything started
     hz = subprocess.run([sys.executable, "-m", "adaptive_pendulum.nodes.live_view", "--ros-args", "-p", "max_hz:=0.0"],
                         env=ros_env, capture_output=True, text=True, timeout=60)
+    cli_hz = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "replay", str(tmp_path / "none"),
+                             "--live", "--live-max-hz", "0"], env=ros_env, capture_output=True, text=True, timeout=60)
     for proc, words in ((cli, f"--live-port {port}: address already in use"),
-                        (node, f"cannot serve the live view on 127.0.0.1:{port}"), (hz, "max_hz must be > 0")):
+                        (node, f"cannot serve the live view on 127.0.0.1:{port}"), (hz, "max_hz must be > 0"),
+                        (cli_hz, "--live-max-hz: max_hz must be > 0")):
         text = (proc.stdout + proc.stderr).strip()
         assert proc.returncode == 2, text
         assert len(text.splitlines()) == 1 and "error" in text and words in text, text
