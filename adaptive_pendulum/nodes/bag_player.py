@@ -110,9 +110,12 @@ class BagPlayer(ParametrizedNode):
             full = self.resolve_topic_name(name)
             if full in need:
                 need[full] = max(need[full], 1)
+        pubs = dict(self.pubs)
+        if self.clock_pub is not None:  # the synthesised /clock too: its first stamp must not go out unheard
+            pubs[CLOCK], need[CLOCK] = self.clock_pub, want
         deadline = time.monotonic() + 10.0
         while any(need.values()) and time.monotonic() < deadline:
-            if all(self.pubs[n].get_subscription_count() >= k for n, k in need.items()):
+            if all(pubs[n].get_subscription_count() >= k for n, k in need.items()):
                 time.sleep(0.3)  # let matching settle on the data plane
                 return
             yield

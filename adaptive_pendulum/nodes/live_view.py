@@ -41,7 +41,7 @@ from ..core import config
 from ..core.errors import BadInput
 from ..core.monitor import Monitor
 from ..core.parameters import LIVE
-from ..graph import CONTROLLERS, GRAPH, PENDULUM_PLANT
+from ..graph import CONTROLLERS, PENDULUM_PLANT
 from ..wire import cdr, qos
 from ..wire import topics as T
 from ..wire.definitions import definition
@@ -387,7 +387,7 @@ class LiveView(ParametrizedNode):
     def _fetch(self, now: float) -> None:
         """Ask every node of interest that is up for its parameters (again after 2 s without an answer)."""
         up = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
-        wanted = set(self.exposed) | {self.plant} | {f"{self.ns}/{n}" for n in GRAPH}
+        wanted = set(self.exposed) | {self.plant}  # the plant: the true values and the trajectory (the monitor)
         for fqn in sorted(wanted - self.fetched):
             if fqn not in up or now - self.fetching.get(fqn, -1e9) < 2.0:
                 continue
