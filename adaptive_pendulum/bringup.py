@@ -25,7 +25,7 @@ from .core import config
 from .core.parameters import BY_NAME, PLANT, RECORDER
 from .core.errors import BadInput
 from .core.scenario import Scenario
-from .graph import CONTROLLERS, GRAPH, PENDULUM_PLANT, module
+from .graph import CONTROLLERS, GRAPH, LIVE_VIEW, PENDULUM_PLANT, module
 from .nodes.timing import REALTIME_MIN_DT
 from .wire import status
 
@@ -175,9 +175,11 @@ class ReportWatcher:
 
 class Bringup:
     def __init__(self, sc: Scenario, out: Path, record: bool = True, composed: bool = False,
-                 namespace: str | None = None, quiet: bool = False, nodes: list[str] | None = None):
+                 namespace: str | None = None, quiet: bool = False, nodes: list[str] | None = None,
+                 live: list[str] | None = None):
         """nodes: the graph's nodes to start on this host (default: all, and the recorder unless record is off);
-        without the plant here, the run ends when the plant (on another host) reports its end."""
+        without the plant here, the run ends when the plant (on another host) reports its end.
+        live: the live view's ROS arguments (--live), or None."""
         self.sc = sc
         self.out = out
         self.nodes = list(nodes) if nodes else list(GRAPH) + ([RECORDER] if record else [])
@@ -195,6 +197,7 @@ class Bringup:
         self.composed = composed
         self.namespace = namespace
         self.quiet = quiet
+        self.live = live  # --live: the live view's own ROS arguments (it is off the critical path, run_stats counts it)
         self.procs: list[Proc] = []
         self.env = dict(os.environ)
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -207,7 +210,7 @@ class Bringup:
     # --- processes -----------------------------------------------------------------------------------------
     def echo(self, name: str, line: str) -> None:
         if not self.quiet and ("ERROR" in line or "WARN" in line or "error" in line or "Traceback" in line
-                               or line.startswith("mcap_recorder: wrote")):
+                               or line.startswith(("mcap_recorder: wrote", "live_view: "))):
             print(f"[{name}] {line}", file=sys.stderr, flush=True)
 
     def start(self, name: str, mod: str, extra: list[str], pre: list[str] | None = None) -> Proc:
@@ -235,6 +238,8 @@ class Bringup:
         watcher = None
         try:
             watcher = ReportWatcher(self.namespace)  # first: discovering the graph while it starts
+            if self.live is not None:  # its own process in either case, off the critical path; it stops with the nodes
+                self.start(LIVE_VIEW, module(LIVE_VIEW), self.live)
             if self.composed:
                 plant = self.start("composed", module("composed"), wait_args + (rec_args if self.record else []),
                                    ["--record", "--wait-for", WATCHER] if self.record else ["--wait-for", WATCHER])
@@ -283,7 +288,7 @@ class Bringup:
                 _reap(p, 0.0)
             if (plant is not None and not plant.alive) or (plant is None and watcher.final() is not None):
                 return
-            dead = next((p for p in self.procs if not p.alive and p is not plant
+            dead = next((p for p in self.procs if not p.alive and p is not plant and p.name != LIVE_VIEW
                          and not (p is recorder and watcher.final() is not None)), None)
             if dead is not None:
                 self.stop_reason = f"{dead.name} died ({dead.how()})"

@@ -99,10 +99,35 @@ def cmd_run(args, out: Path | None = None) -> int:
     from .core.scenario import Scenario
 
     sc = Scenario.load(args.scenario, _overrides(args))
+    live = _live_args(args)
     out = out or output_dir(args.out, sc.name, args.overwrite)
     nodes = [n for n in (args.nodes or "").split(",") if n] or None
     return Bringup(sc, out, record=not args.no_record, composed=args.composed, namespace=args.namespace,
-                   quiet=args.quiet, nodes=nodes).run()
+                   quiet=args.quiet, nodes=nodes, live=live).run()
+
+
+def _live_args(args) -> list[str] | None:
+    """--live: the live view's ROS arguments, once its port is known to be free (a port in use is bad input)."""
+    if not getattr(args, "live", False):
+        return None
+    import socket
+
+    from .core.parameters import BY_NAME
+
+    for option, name, value in (("--live-port", "port", args.live_port), ("--live-max-hz", "max_hz", args.live_max_hz)):
+        reason = BY_NAME[name].check(BY_NAME[name].coerce(value))
+        if reason:
+            raise BadInput(f"{option}: {reason}")
+    if args.live_port:
+        with socket.socket() as s:
+            try:
+                s.bind((BY_NAME["address"].default, args.live_port))
+            except OSError as exc:
+                raise BadInput(f"--live-port {args.live_port}: {exc.strerror.lower()}") from None
+    print(f"live view: ws://{BY_NAME['address'].default}:{args.live_port or '<any free port>'} "
+          "(Foxglove or Lichtblick: open a Foxglove WebSocket connection; layout config/foxglove_layout.json)",
+          file=sys.stderr, flush=True)
+    return ["-p", f"port:={args.live_port}", "-p", f"max_hz:={float(args.live_max_hz)}"]
 
 
 def cmd_paper(args) -> int:
@@ -191,8 +216,28 @@ def cmd_replay(args) -> int:
 
     if args.rate < 0 or args.start_offset < 0:
         raise BadInput("--rate and --start-offset must not be negative")
-    return replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop,
-                  wait_for_subscribers=args.wait_for_subscribers)
+    live = _live_args(args)
+    if live is None:
+        return replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop,
+                      wait_for_subscribers=args.wait_for_subscribers)
+    import signal
+    import subprocess
+
+    from .graph import LIVE_VIEW, module
+
+    view = subprocess.Popen([sys.executable, "-m", module(LIVE_VIEW), "--ros-args", *live])
+    try:  # the player waits (10 s at most) for the live view on /parameter_events: they carry the true values
+        code = replay(args.bag, rate=args.rate, topics=args.topics, start_offset=args.start_offset, loop=args.loop,
+                      wait_for_subscribers=args.wait_for_subscribers, wait_for_topics=["/parameter_events"])
+    finally:
+        if view.poll() is None:
+            view.send_signal(signal.SIGINT)
+        try:
+            view.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            view.kill()
+            view.wait()
+    return code or (view.returncode if view.returncode not in (0, -signal.SIGINT) else 0)
 
 
 def cmd_parameters(args) -> int:
@@ -210,6 +255,16 @@ def _scenario_options(p, overwrite: bool = True) -> None:
                    help="a parameter on top of the scenario, ROS syntax and YAML typing (repeatable)")
     p.add_argument("--out", help="output directory (default: a new runs/<scenario>-<date>-<time>/)")
     p.add_argument("--overwrite", action="store_true", help="replace the outputs of a run already in --out")
+
+
+def _live_options(p) -> None:
+    p.add_argument("--live", action="store_true",
+                   help="serve the topics to Foxglove / Lichtblick (Foxglove WebSocket, nodes/live_view.py)")
+    p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
+                   help="the live view's TCP port (default 8765; 0: any free port)")
+    p.add_argument("--live-max-hz", type=float, default=50.0, metavar="HZ",
+                   help="at most this many messages per second per topic to the clients (default 50; live: "
+                        "`ros2 param set /live_view max_hz`)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -230,6 +285,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--nodes", metavar="A,B,...",
                    help="only these nodes on this host (graph nodes and mcap_recorder; default: all); the others run "
                         "on another host (README: Across machines)")
+    _live_options(r)
     r.set_defaults(func=cmd_run)
     pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, claims table, figures")
     pp.add_argument("--out", help="output directory (default: a new runs/paper-<date>-<time>/)")
@@ -264,6 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--loop", action="store_true", help="start over at the end (until Ctrl-C)")
     rp.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
                     help="wait (10 s at most) until every topic has N subscribers before the first message")
+    _live_options(rp)
     rp.set_defaults(func=cmd_replay)
     t = sub.add_parser("parameters", help="print the nodes' parameters (or topics) as a markdown table")
     t.add_argument("--node", help="only this node's parameters")
