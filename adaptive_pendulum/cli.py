@@ -74,6 +74,8 @@ def cmd_simulate(args, out: Path | None = None) -> int:
     sc = Scenario.load(args.scenario, _overrides(args))
     ex = Experiment.from_scenario(sc)
     out = out or output_dir(args.out, sc.name, args.overwrite)
+    for line in ex.schedule.discontinuities():
+        print(f"warning: {line}", file=sys.stderr)
     t0 = time.perf_counter()
     run = ex.run()
     wall = time.perf_counter() - t0

@@ -55,7 +55,7 @@ def test_bag_has_the_graph_topics_layouts_and_counts(sims):
     counts = {k: t.count for k, t in bag.topics.items()}
     assert counts == {"/desired": 3, "/joint_states": n, "/joint_accelerations": n, "/pd/effort": n,
                       "/feedforward/effort": n, "/feedforward/estimates": n, "/clock": 251, "/parameter_events": 4,
-                      "/diagnostics": 3}  # the pd and feedforward configurations, the plant's end-of-run report
+                      "/diagnostics": 4}  # the trajectory, the pd and feedforward configurations, the end of the run
     params = bag.parameters()
     assert params["/feedforward_controller"]["learning_law"] == "gas_neural"
     assert (params["/pendulum_plant"]["dt"] == 1e-4

@@ -8,7 +8,10 @@ from adaptive_pendulum.core.parameters import BY_NAME, FF, PD, PLANT, SPECS, TRA
 
 def test_every_default_passes_its_own_check():
     for spec in SPECS:
-        assert spec.check(spec.default) is None, spec.name
+        if spec.required:  # no default: unset is refused, naming the parameter
+            assert spec.segment_types and spec.name in spec.check(None) and "not set" in spec.check(None)
+        else:
+            assert spec.check(spec.default) is None, spec.name
         assert spec.description and spec.nodes, spec.name
     assert len(BY_NAME) == len(SPECS)  # each name once
 

@@ -101,3 +101,86 @@ def test_section_precedence(tmp_path):
     assert "learning_law" not in sc.node_values(PD)  # only what the node declares
     over = Scenario.load(write(tmp_path, text, "t.yaml"), {"kp": [50.0, 50.0]})
     assert over.node_values(PD)["kp"] == [50.0, 50.0] and over.ros_overrides() == {"kp": [50.0, 50.0]}
+
+
+# --- trajectory segments: every bad input is one line naming the parameter (doc/scenarios.md) ----------------------
+
+SINES = """      segment1:
+        offsets: [0.0, 0.0]
+        joint1: {amplitudes: [1.0, 0.5], frequencies: [3.0, 7.0], phases: [0.0, 0.0]}
+        joint2: {amplitudes: [1.0], frequencies: [2.0], phases: [0.0]}
+"""
+
+
+def trajectory_file(tmp_path, types: str, body: str) -> str:
+    return write(tmp_path, "/**:\n  ros__parameters:\n    duration: 2.0\n    trajectory:\n"
+                 f"      types: {types}\n      starts: [0.0]\n" + body)
+
+
+def csv(tmp_path, text: str) -> str:
+    p = tmp_path / "traj.csv"
+    p.write_text(text)
+    return str(p)
+
+
+GOOD_ROWS = "".join(f"{0.5 * k},{0.1 * k},0.0\n" for k in range(5))  # t = 0 .. 2 s
+
+
+@pytest.mark.parametrize("types,body,words", [
+    ("[circle]", "", ["trajectory.types", "circle"]),
+    ("[sines]", SINES.replace("phases: [0.0, 0.0]", "phases: [0.0]"),
+     ["trajectory.segment1.joint1.phases has 1", "trajectory.segment1.joint1.amplitudes has 2", "unequal"]),
+    ("[sines]", SINES.replace("frequencies: [2.0]", "frequencies: [-2.0]"),
+     ["trajectory.segment1.joint2.frequencies", ">= 0", "-2"]),
+    ("[sines]", SINES.replace("        joint2: {amplitudes: [1.0], frequencies: [2.0], phases: [0.0]}\n", ""),
+     ["trajectory.segment1.joint2.amplitudes is not set", "sines"]),
+    ("[sines]", SINES.replace("joint2:", "joint3:"), ["unknown parameter", "trajectory.segment1.joint3.amplitudes"]),
+    ("[sines]", SINES + "      segment2:\n        angles: [0.0, 0.0]\n",
+     ["trajectory.segment2.angles", "there is no segment 2"]),
+    ("[sines]", SINES + "        file: x.csv\n", ["trajectory.segment1.file", "segment 1 is sines, not samples"]),
+    ("[hold]", "      segment1:\n        angles: [0.0]\n", ["trajectory.segment1.angles", "2 values"]),
+    ("[hold]", "      segment1:\n        angles: [0.0, .nan]\n", ["trajectory.segment1.angles", "finite"]),
+    ("[samples]", "", ["trajectory.segment1.file is not set"]),
+    ("[samples]", "      segment1:\n        file: /no/such/file.csv\n",
+     ["trajectory.segment1.file", "no such file", "/no/such/file.csv"]),
+    ("[samples]", "      segment1:\n        file: missing.csv\n", ["trajectory.segment1.file", "relative to"]),
+])
+def test_bad_trajectory_parameters_are_one_line(tmp_path, types, body, words):
+    msg = error_of(trajectory_file(tmp_path, types, body))
+    for w in words:
+        assert w in msg, msg
+
+
+@pytest.mark.parametrize("text,words", [
+    ("t,th1,th2\n0,0,0\n0.5,0.1,0\n0.5,0.2,0\n1.0,0.3,0\n2.0,0.4,0\n", ["line 4", "t = 0.5 s after 0.5 s", "increase"]),
+    ("0,0,0\n0.5,0.1,0\n1.0,,0\n1.5,0.3,0\n2.0,0.4,0\n", ["line 3", "a gap"]),
+    ("0,0,0\n0.5,0.1,0\n1.0,0.2\n1.5,0.3,0\n2.0,0.4,0\n", ["line 3", "a gap"]),
+    ("0,0,0\n0.1,0.1,0\n0.2,0.1,0\n0.3,0.1,0\n2.0,0.2,0\n", ["line 5", "jumps from 0.3 to 2", "a gap"]),
+    ("0,0,0\n0.5,nan,0\n1.0,0.2,0\n1.5,0.3,0\n2.0,0.4,0\n", ["line 2", "th1", "nan", "finite"]),
+    ("0,0,0\n0.5,0.1,x\n1.0,0.2,0\n1.5,0.3,0\n2.0,0.4,0\n", ["line 2", "th2", "'x'", "not a number"]),
+    ("0,0\n0.5,0.1\n1.0,0.2\n1.5,0.3\n", ["line 1", "2 columns", "expected 3, 5 or 7"]),
+    ("0,0,0\n1.0,0.1,0\n2.0,0.2,0\n", ["3 rows", "at least 4"]),
+    ("0,0,0\n0.5,0.1,0\n1.0,0.2,0\n1.5,0.3,0\n", ["covers t = 0 .. 1.5 s", "runs 0 .. 2 s"]),
+    ("# comments and blank lines are fine\n\nt, th1, th2\n" + GOOD_ROWS, []),
+])
+def test_bad_samples_files_are_one_line(tmp_path, text, words):
+    path = trajectory_file(tmp_path, "[samples]", f"      segment1:\n        file: {csv(tmp_path, text)}\n")
+    if not words:
+        Scenario.load(path)  # loads
+        return
+    msg = error_of(path)
+    for w in words + ["trajectory.segment1.file", "traj.csv"]:
+        assert w in msg, msg
+
+
+def test_segment_parameters_resolve_per_node_and_override(tmp_path):
+    path = trajectory_file(tmp_path, "[sines]", SINES)
+    sc = Scenario.load(path, {"trajectory.segment1.joint2.amplitudes": [0.5]})
+    for node in (TRAJ, PLANT):
+        v = sc.node_values(node)
+        assert v["trajectory.segment1.joint1.frequencies"] == [3.0, 7.0]
+        assert v["trajectory.segment1.joint2.amplitudes"] == [0.5]
+        assert v["trajectory.segment1.offsets"] == [0.0, 0.0]
+    assert "trajectory.segment1.offsets" not in sc.node_values(FF)
+    with pytest.raises(ScenarioError, match="trajectory.segment1.joint2.frequencies"):
+        Scenario.load(path, {"trajectory.segment1.joint2.frequencies": [-1.0]})

@@ -19,6 +19,7 @@ from ..core import config, metrics
 from ..core.feedforward import learning_mask
 from ..core.parameters import FF, PLANT, TRAJ
 from ..core.pendulum import COMPACT_LABELS
+from ..core.trajectory import EQUATIONS
 from ..wire import codecs, status
 from ..wire import topics as T
 from . import BagError
@@ -55,6 +56,8 @@ class RunData:
     events: dict = field(default_factory=dict)
     changes: list = field(default_factory=list)  # (log time ns, node, {name: value}) of sets during the run
     notes: list[str] = field(default_factory=list)
+    trajectory: list[dict] | None = None  # config.trajectory_of the generator's recorded parameters
+    discontinuities: list[str] = field(default_factory=list)  # the generator's warnings about its joins
 
     @property
     def switches(self) -> list[tuple[float, str]]:
@@ -196,6 +199,7 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     laws = [s["law"] for s in segments]
     law = " -> ".join(x for i, x in enumerate(laws) if i == 0 or laws[i - 1] != x)
     events = _events(final, reports, bag)
+    joins = next((r.values.get("discontinuities") or [] for r in reports if r.kind == status.TRAJECTORY), [])
     sl = slice(0, last + 1)
     return RunData(path=str(bag.path), scenario=bag.scenario or "unknown", law=law, dt=dt, duration=duration,
                    t=t[sl], desired=desired[sl], state=state[sl], estimates=estimates[sl], labels=tuple(labels),
@@ -203,7 +207,9 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
                    learning_stop_time=float(ff.get("learning_stop_time", -1.0)),
                    starts=tuple(float(s) for s in traj.get("trajectory.starts", [0.0])), diverged_at=diverged,
                    samples_recorded=last + 1, segments=segments, stopped_early=stopped, events=events,
-                   changes=bag.parameter_changes(), notes=notes)
+                   changes=bag.parameter_changes(), notes=notes,
+                   trajectory=config.trajectory_of(traj) if "trajectory.types" in traj else None,
+                   discontinuities=list(joins))
 
 
 def _segments(reports, ff: dict, groups, last: int, dt: float) -> list[dict]:
@@ -248,7 +254,6 @@ def setup_lines(r: RunData) -> list[str]:
     p = r.parameters
     ff = p.get(node_key(p, FF) or "", {})
     plant = p.get(node_key(p, PLANT) or "", {})
-    traj = p.get(node_key(p, TRAJ) or "", plant)
     lines = []
     for s in r.segments:
         gains = ", ".join(f"{k} = {v}" for k, v in s["gains"].items())
@@ -260,7 +265,7 @@ def setup_lines(r: RunData) -> list[str]:
               f"dt {plant.get('dt')} s, duration {plant.get('duration')} s, integrator {plant.get('integrator')}",
               "pendulum: " + ", ".join(f"{k.split('.', 1)[1]} = {v}"
                                        for k, v in plant.items() if k.startswith("pendulum.")),
-              f"trajectory {traj.get('trajectory.types')} from {traj.get('trajectory.starts')} s"]
+              *trajectory_lines(r.trajectory), *r.discontinuities]
     for log, node, changed in r.changes:
         lines.append(f"at t = {log * 1e-9:.4f} s {node} set " + ", ".join(f"{k} = {v}" for k, v in changed.items()))
     for key, value in r.events.items():
@@ -268,11 +273,24 @@ def setup_lines(r: RunData) -> list[str]:
     return lines
 
 
+def trajectory_lines(trajectory: list[dict] | None) -> list[str]:
+    """One line per segment: from when, which type, its own parameters (a named type: its equations)."""
+    if not trajectory:
+        return ["trajectory: not recorded"]
+    lines = []
+    for n, seg in enumerate(trajectory, 1):
+        own = "; ".join(f"{k} {v}" for k, v in seg["parameters"].items())
+        what = EQUATIONS.get(seg["type"], f"({own})" if own else "")
+        lines.append(f"trajectory segment {n} from {seg['start_s']:g} s: {seg['type']} {what}".rstrip())
+    return lines
+
+
 def metrics_of(r: RunData) -> dict:
     return metrics.compute(scenario=r.scenario, law=r.law, dt=r.dt, duration=r.duration, labels=r.labels, t=r.t,
                            desired=r.desired, state=r.state, estimates=r.estimates, pendulum=r.pendulum,
                            learning_stop_time=r.learning_stop_time, starts=r.starts, diverged_at=r.diverged_at,
-                           segments=r.segments, stopped_early=r.stopped_early, events=r.events or None)
+                           segments=r.segments, stopped_early=r.stopped_early, events=r.events or None,
+                           trajectory=r.trajectory)
 
 
 def metrics_from_bag(path, *, salvage: bool = False, quiet: bool = True) -> dict:

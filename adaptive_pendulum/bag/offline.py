@@ -3,8 +3,8 @@
 Per sample k: joint_states (position, velocity; effort = u_{k-1}, 0 at k = 0), pd/effort (u_PD), feedforward/
 effort (u - u_PD), feedforward/estimates, joint_accelerations, /clock every `clock_every` samples, desired blocks
 of `block_size` rows; per node one ParameterEvent with the parameters the scenario gives it (log time 0), as the
-nodes announce them; and on diagnostics what the nodes report: each configuration segment and the plant's
-end-of-run report. Every value comes from the run's own logs, encoded by the topics' codecs.
+nodes announce them; and on diagnostics what the nodes report: the generator's trajectory, each configuration
+segment and the plant's end-of-run report. Every value comes from the run's own logs, encoded by the topics' codecs.
 """
 
 from __future__ import annotations
@@ -29,7 +29,10 @@ def _offered(name: str, lookahead_blocks: int) -> list[dict]:
 def _reports(run, n: int, period: int, clock_every: int) -> list[tuple[int, list[status.Report]]]:
     """(stamp, reports) as the nodes would have published them."""
     ex = run.experiment
-    out = [(0, [status.Report(PD, status.CONFIGURATION,
+    jumps = ex.schedule.discontinuities()
+    out = [(0, [status.Report(TRAJ, status.TRAJECTORY, status.WARN if jumps else status.OK,
+                              "; ".join(jumps) or "continuous joins", status.trajectory_values(ex.schedule))]),
+           (0, [status.Report(PD, status.CONFIGURATION,
                               values={"sample": 0, "kp": ex.kp.tolist(), "kd": ex.kd.tolist()})])]
     for seg in ex.segments():
         if seg.start_k < n:

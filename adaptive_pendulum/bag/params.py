@@ -15,7 +15,9 @@ _FIELD = {BOOL: "bool_value", INTEGER: "integer_value", DOUBLE: "double_value", 
 
 
 def parameter_value(v) -> dict:
-    """A Python value as a ParameterValue dict."""
+    """A Python value as a ParameterValue dict (None: not set)."""
+    if v is None:
+        return {"type": NOT_SET}
     if isinstance(v, bool):
         return {"type": BOOL, "bool_value": v}
     if isinstance(v, int):

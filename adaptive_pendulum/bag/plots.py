@@ -1,5 +1,6 @@
 """The paper's figures from bags (matplotlib, Agg): relative inertia error against time (Figs. 5-7), every
-parameter's error, Fig. 8's three panels for the non-persistently-exciting run, and overlays of several runs.
+parameter's error, desired and actual angles, Fig. 8's three panels for the non-persistently-exciting run, and
+overlays of several runs.
 
 Relative error = (estimate - true) / true, as the paper plots it ("as a fraction of the true value").
 """
@@ -121,6 +122,19 @@ def plot_run(run, out: Path) -> list[Path]:
     fig.suptitle(f"{title_of(run)}: relative estimate errors", fontsize=10)
     fig.tight_layout()
     files.append(_save(fig, out / "parameter_errors.png"))
+
+    fig, axes = plt.subplots(2, 1, figsize=(6.5, 5.0), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(run.t, run.desired[:, i], color="black", lw=1.0, ls="--", label=rf"desired $\theta_{{{i + 1}d}}$")
+        ax.plot(run.t, run.state[:, i], color="tab:blue", lw=0.9, label=rf"actual $\theta_{i + 1}$")
+        _marks(ax, run)
+        ax.set(ylabel=rf"$\theta_{i + 1}$ (rad)", xlim=(0, run.duration))
+        ax.legend(fontsize=8, frameon=False, ncol=2, loc="lower right", bbox_to_anchor=(1.0, 1.0),
+                  borderaxespad=0.0)
+    axes[-1].set_xlabel("Time (s)")
+    fig.suptitle(f"{title_of(run)}: desired and actual angles", fontsize=10)
+    fig.tight_layout()
+    files.append(_save(fig, out / "angles.png"))
 
     if is_fig8(run):
         fig, axes = plt.subplots(3, 1, figsize=(6.0, 7.5), sharex=True)

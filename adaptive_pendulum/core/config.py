@@ -3,10 +3,15 @@ offline loop share, so a parameter file means the same in both."""
 
 from __future__ import annotations
 
+from ..graph import TRAJECTORY_GENERATOR
+from .errors import BadInput
 from .laws import LearningLaw, law_class
+from .parameters import dependent_specs, segment_name
 from .pendulum import Pendulum
 from .plant import Plant
-from .trajectory import Schedule
+from .trajectory import NAMED, Samples, Schedule, Segment, Sines
+
+SINE_ARRAYS = ("amplitudes", "frequencies", "phases")
 
 
 def sample_count(duration: float, dt: float) -> int:
@@ -22,7 +27,40 @@ def pendulum_from(values: dict) -> Pendulum:
 
 
 def schedule_from(values: dict) -> Schedule:
-    return Schedule(tuple(values["trajectory.types"]), tuple(values["trajectory.starts"]))
+    """The trajectory of a node's values: trajectory.types, .starts, each segment's parameters, duration."""
+    types, starts = tuple(values["trajectory.types"]), tuple(values["trajectory.starts"])
+    Schedule.check(types, starts)
+    segments = tuple(segment_from(kind, n, values) for n, kind in enumerate(types, 1))
+    return Schedule(types, starts, segments, end=values.get("duration"))
+
+
+def segment_from(kind: str, n: int, values: dict) -> Segment:
+    """Segment n (from 1) of type `kind` from its parameters trajectory.segment<n>.* in `values`."""
+    def get(key):
+        name = segment_name(n, key)
+        if values.get(name) is None:
+            raise BadInput(f"{name} is not set (a {kind} segment needs it)")
+        return values[name]
+
+    if kind in NAMED:
+        return NAMED[kind]
+    if kind == "hold":
+        return Sines.hold(get("angles"))
+    if kind == "sines":
+        joints = [[get(f"joint{i}.{a}") for a in SINE_ARRAYS] for i in (1, 2)]
+        names = [[segment_name(n, f"joint{i}.{a}") for a in SINE_ARRAYS] for i in (1, 2)]
+        return Sines.of(get("offsets"), joints, names)
+    return Samples.read(get("file"), segment_name(n, "file"))
+
+
+def trajectory_of(values: dict) -> list[dict]:
+    """What a node's values say the trajectory is, without reading any file: per segment its type, start and
+    own parameters (as metrics.json and `analyze` report it)."""
+    prefix = {n: segment_name(n, "") for n in range(1, len(values.get("trajectory.types") or []) + 1)}
+    own = {s.name: values.get(s.name) for s in dependent_specs(TRAJECTORY_GENERATOR, values)}
+    return [{"type": kind, "start_s": float(start),
+             "parameters": {k[len(prefix[n]):]: v for k, v in own.items() if k.startswith(prefix[n])}}
+            for n, (kind, start) in enumerate(zip(values["trajectory.types"], values["trajectory.starts"]), 1)]
 
 
 def plant_from(values: dict) -> Plant:

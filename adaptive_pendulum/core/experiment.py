@@ -41,6 +41,7 @@ class Experiment:
     learn: np.ndarray
     state_bound: float
     learning_stop_time: float = -1.0
+    trajectory: list = field(default_factory=list)  # config.trajectory_of: each segment's type, start, parameters
 
     @classmethod
     def from_scenario(cls, sc: Scenario) -> "Experiment":
@@ -52,7 +53,8 @@ class Experiment:
                    schedule=config.schedule_from(tv), plant=config.plant_from(pv), kp=np.asarray(dv["kp"], float),
                    kd=np.asarray(dv["kd"], float), law=law,
                    learn=learning_mask(n, dt, fv["learning_enabled"], fv["learning_stop_time"]),
-                   state_bound=pv["state_bound"], learning_stop_time=fv["learning_stop_time"])
+                   state_bound=pv["state_bound"], learning_stop_time=fv["learning_stop_time"],
+                   trajectory=config.trajectory_of(tv))
 
     @property
     def n_samples(self) -> int:

@@ -119,7 +119,8 @@ def _segment_entry(seg: dict, t, labels, est, pendulum: Pendulum) -> dict:
 
 def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, desired, state, estimates,
             pendulum: Pendulum, learning_stop_time: float = -1.0, starts=(0.0,), diverged_at=None,
-            segments: list[dict] | None = None, stopped_early: dict | None = None, events: dict | None = None) -> dict:
+            segments: list[dict] | None = None, stopped_early: dict | None = None, events: dict | None = None,
+            trajectory: list[dict] | None = None) -> dict:
     """metrics.json: the same dict for an offline run, a graph run and a bag.
 
     The arrays hold the samples that were computed (t[-1] may be short of `duration`); `segments` are dicts with
@@ -129,7 +130,10 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
     times = report_times(duration, learning_stop_time)
     windows = [(a, b, b >= duration - 1e-9) for a, b in rms_windows(duration, learning_stop_time, starts)]
     out = {"scenario": scenario, "law": law, "dt": dt, "duration": duration, "samples": int(t.size),
-           "diverged_at_s": diverged_at, "stopped_early": stopped_early, "parameters": {}}
+           "diverged_at_s": diverged_at, "stopped_early": stopped_early}
+    if trajectory is not None:
+        out["trajectory"] = trajectory
+    out["parameters"] = {}
     for name, (true, series) in parameter_series(tuple(labels), estimates, pendulum).items():
         out["parameters"][name] = _entry(t, series, true, times, windows, t_end)
     if tuple(labels) == WEIGHT_LABELS:
@@ -160,4 +164,4 @@ def of_run(run) -> dict:
     return compute(scenario=ex.scenario, law=ex.law.name, dt=ex.dt, duration=ex.duration, labels=ex.law.labels,
                    t=run.t[:n], desired=run.desired[:n], state=run.state[:n], estimates=run.estimates[:n],
                    pendulum=ex.pendulum, learning_stop_time=ex.learning_stop_time, starts=ex.schedule.starts,
-                   diverged_at=run.diverged_at, segments=segs)
+                   diverged_at=run.diverged_at, segments=segs, trajectory=ex.trajectory)

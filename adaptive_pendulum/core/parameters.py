@@ -3,13 +3,19 @@
 The nodes declare their parameters from this table (with ParameterDescriptor) and validate sets with
 `check`; the offline loop reads scenario files through the same table, so both see the same names, defaults
 and errors.
+
+A trajectory segment's own parameters are templates: `trajectory.segment<n>.offsets` is declared as
+`trajectory.segment2.offsets` when the second entry of trajectory.types is `sines` (segments count from 1;
+`<i>` is the joint, 1 or 2). `dependent_specs` resolves them for a node's values, `spec_of` finds the Spec of
+any name.
 """
 
 from __future__ import annotations
 
 import array
 import math
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, replace
 
 from ..graph import BAG_PLAYER as PLAYER
 from ..graph import FEEDFORWARD_CONTROLLER as FF
@@ -19,15 +25,18 @@ from ..graph import PENDULUM_PLANT as PLANT
 from ..graph import TRAJECTORY_GENERATOR as TRAJ
 from .laws import LAWS
 from .plant import INTEGRATORS
-from .trajectory import TRAJECTORY_TYPES
+from .trajectory import TYPES
 
-__all__ = ["BY_NAME", "FF", "PD", "PLANT", "PLAYER", "RECORDER", "SPECS", "TRAJ", "Spec", "defaults", "specs_for"]
+__all__ = ["BY_NAME", "FF", "PD", "PLANT", "PLAYER", "RECORDER", "SPECS", "TRAJ", "Spec", "defaults", "specs_for",
+           "spec_of", "dependent_specs", "segment_name"]
+
+SEGMENT_PREFIX = "trajectory.segment"
 
 
 @dataclass(frozen=True)
 class Spec:
     name: str
-    default: object
+    default: object  # None: no default, the parameter must be set wherever it applies (`required`)
     description: str
     nodes: tuple[str, ...]
     low: float | None = None  # inclusive lower bound for numbers and every array element
@@ -36,15 +45,38 @@ class Spec:
     choices: tuple[str, ...] | None = None
     length: int | None = None  # fixed array length
     read_only: bool = False
+    element: type | None = None  # the value's (element) type where there is no default
+    array: bool = False  # an array, where there is no default
+    segment_types: tuple[str, ...] = ()  # a template: a parameter of each trajectory segment of these types
+
+    @property
+    def required(self) -> bool:
+        return self.default is None
+
+    @property
+    def is_array(self) -> bool:
+        return self.array if self.required else isinstance(self.default, list)
 
     @property
     def kind(self) -> type:
+        if self.required:
+            return self.element
         v = self.default[0] if isinstance(self.default, list) else self.default
         return type(v)
 
+    @property
+    def template(self) -> bool:
+        return "<n>" in self.name
+
+    def resolve(self, n: int, i: int | None = None) -> "Spec":
+        """This template for segment n (from 1) and joint i."""
+        return replace(self, name=self.name.replace("<n>", str(n)).replace("<i>", str(i)))
+
     def check(self, value) -> str | None:
         """None if `value` (coerced) is acceptable, else a one-line reason naming the parameter and the bound."""
-        is_list = isinstance(self.default, list)
+        if value is None and self.required:
+            return f"{self.name} is not set (a {' or '.join(self.segment_types)} segment needs it)"
+        is_list = self.is_array
         if is_list != isinstance(value, (list, tuple)):
             return f"{self.name} must be {'an array' if is_list else 'a single value'}, got {value!r}"
         items = list(value) if is_list else [value]
@@ -88,6 +120,8 @@ class Spec:
         array.array, YAML and the command line give ints for doubles."""
         if isinstance(value, array.array):
             value = value.tolist()
+        if value is None:
+            return None
         if self.kind is float:
             if isinstance(value, (list, tuple)):
                 return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
@@ -104,10 +138,30 @@ SPECS: tuple[Spec, ...] = (
          read_only=True),
     Spec("duration", 12.0, "Length of the run in simulated s", (TRAJ, PLANT), 0.0, 1e6, low_open=True, read_only=True),
     Spec("trajectory.types", ["paper_pe"],
-         "Trajectory type of each segment: paper_pe = (47)/(48), non_pe = Fig. 8's training pair",
-         (TRAJ, PLANT), choices=tuple(TRAJECTORY_TYPES), read_only=True),
+         "Trajectory type of each segment: paper_pe = (47)/(48), non_pe = Fig. 8's training pair, sines, samples, "
+         "hold (their parameters: trajectory.segment<n>.*; doc/scenarios.md)", (TRAJ, PLANT), choices=TYPES,
+         read_only=True),
     Spec("trajectory.starts", [0.0], "Start time in s of each segment (first 0.0, increasing)", (TRAJ, PLANT), 0.0,
          read_only=True),
+    Spec(f"{SEGMENT_PREFIX}<n>.offsets", [0.0, 0.0],
+         "sines segment: the constant part c_i of th_id of each joint, rad", (TRAJ, PLANT), length=2, read_only=True,
+         segment_types=("sines",)),
+    Spec(f"{SEGMENT_PREFIX}<n>.joint<i>.amplitudes", None,
+         "sines segment: amplitude a in rad of each sinusoid a sin(w t + phi) of the joint", (TRAJ, PLANT),
+         read_only=True, element=float, array=True, segment_types=("sines",)),
+    Spec(f"{SEGMENT_PREFIX}<n>.joint<i>.frequencies", None,
+         "sines segment: angular frequency w in rad/s of each sinusoid of the joint", (TRAJ, PLANT), 0.0,
+         read_only=True, element=float, array=True, segment_types=("sines",)),
+    Spec(f"{SEGMENT_PREFIX}<n>.joint<i>.phases", None,
+         "sines segment: phase phi in rad of each sinusoid of the joint", (TRAJ, PLANT), read_only=True,
+         element=float, array=True, segment_types=("sines",)),
+    Spec(f"{SEGMENT_PREFIX}<n>.angles", None,
+         "hold segment: the constant th_1d, th_2d in rad (zero velocity and acceleration)", (TRAJ, PLANT), length=2,
+         read_only=True, element=float, array=True, segment_types=("hold",)),
+    Spec(f"{SEGMENT_PREFIX}<n>.file", None,
+         "samples segment: CSV file of t, th1, th2 [, dth1, dth2 [, ddth1, ddth2]] (s on the run's clock, rad, rad/s, "
+         "rad/s^2; a relative path is from the working directory), cubic-spline interpolated", (TRAJ, PLANT),
+         read_only=True, element=str, segment_types=("samples",)),
     Spec("pendulum.length", 1.0, "L in m (Table I), known to the controllers", (PLANT, FF), 0.0, 100.0, low_open=True,
          read_only=True),
     Spec("pendulum.mass", 1.0, "m in kg (Table I), known to the controllers", (PLANT, FF), 0.0, 1e4, low_open=True,
@@ -198,11 +252,43 @@ SPECS += (
          "(10 s at most)", (PLAYER,), 0, 1000, read_only=True),
 )
 BY_NAME: dict[str, Spec] = {s.name: s for s in SPECS}
+TEMPLATES: tuple[Spec, ...] = tuple(s for s in SPECS if s.template)
+_TEMPLATE_NAMES = [(s, re.compile(s.name.replace(".", r"\.").replace("<n>", "(?P<n>[1-9][0-9]*)")
+                                  .replace("<i>", "(?P<i>[12])"))) for s in TEMPLATES]
 
 
 def specs_for(node: str) -> list[Spec]:
-    return [s for s in SPECS if node in s.nodes]
+    """The parameters `node` always declares (the templates are resolved by dependent_specs)."""
+    return [s for s in SPECS if node in s.nodes and not s.template]
+
+
+def segment_name(n: int, key: str) -> str:
+    """The name of parameter `key` (e.g. joint1.amplitudes) of trajectory segment n (from 1)."""
+    return f"{SEGMENT_PREFIX}{n}.{key}"
+
+
+def dependent_specs(node: str, values: dict) -> list[Spec]:
+    """The parameters `node` declares on top of specs_for(node), given those values: the parameters of each
+    trajectory segment of values["trajectory.types"], resolved."""
+    out = []
+    for n, kind in enumerate(values.get("trajectory.types") or [], 1):
+        for t in TEMPLATES:
+            if kind in t.segment_types and node in t.nodes:
+                out += [t.resolve(n, i) for i in ((1, 2) if "<i>" in t.name else (None,))]
+    return out
+
+
+def spec_of(name: str) -> Spec | None:
+    """The Spec of a parameter name, a template resolved (trajectory.segment2.file); None if there is none."""
+    spec = BY_NAME.get(name)
+    if spec is not None and not spec.template:
+        return spec
+    for t, pattern in _TEMPLATE_NAMES:
+        m = pattern.fullmatch(name)
+        if m:
+            return t.resolve(int(m["n"]), int(m["i"]) if "i" in m.groupdict() else None)
+    return None
 
 
 def defaults() -> dict[str, object]:
-    return {s.name: s.default for s in SPECS}
+    return {s.name: s.default for s in SPECS if not s.template}

@@ -11,11 +11,17 @@ import yaml
 
 from ..graph import GRAPH
 from .errors import BadInput
-from .parameters import BY_NAME, SPECS
+from .parameters import SEGMENT_PREFIX, SPECS, dependent_specs, spec_of, specs_for
 
 PACKAGE = "adaptive_pendulum"
-#: What a scenario may set: the parameters of the graph's nodes.
+#: What a scenario may set: the parameters of the graph's nodes (templates: trajectory.segment<n>.*).
 SCENARIO_PARAMETERS = {s.name: s for s in SPECS if set(s.nodes) & set(GRAPH)}
+
+
+def scenario_spec(name: str):
+    """The Spec of a parameter a scenario may set (a segment template resolved), or None."""
+    spec = spec_of(name)
+    return spec if spec is not None and set(spec.nodes) & set(GRAPH) else None
 
 
 class ScenarioError(BadInput):
@@ -28,7 +34,8 @@ def parse_override(text: str) -> tuple[str, object]:
     name = name.strip()
     if not sep or not name:
         raise ScenarioError(f"-p {text!r}: expected NAME:=VALUE (e.g. -p dt:=0.001)")
-    if name not in SCENARIO_PARAMETERS:
+    spec = scenario_spec(name)
+    if spec is None:
         raise ScenarioError(f"-p {name}: unknown parameter (see `adaptive-pendulum parameters`)")
     try:
         value = yaml.safe_load(raw) if raw.strip() else ""
@@ -36,7 +43,6 @@ def parse_override(text: str) -> tuple[str, object]:
         raise ScenarioError(f"-p {name}:={raw}: the value is not valid YAML") from None
     if value is None:
         raise ScenarioError(f"-p {name}:={raw}: no value")
-    spec = BY_NAME[name]
     reason = spec.check(spec.coerce(value))
     if reason:
         raise ScenarioError(f"-p {name}:={raw}: {reason}")
@@ -120,7 +126,7 @@ class Scenario:
                 raise ScenarioError(f"{path}: section {section!r} has no ros__parameters mapping")
             values = _flatten(body["ros__parameters"])
             for key in values:
-                if key not in SCENARIO_PARAMETERS:
+                if scenario_spec(key) is None:
                     raise ScenarioError(f"{path}: unknown parameter {key!r} in section {section!r}")
             sc.sections.append((str(section), values))
         sc.validate()
@@ -128,26 +134,66 @@ class Scenario:
 
     def node_values(self, node: str) -> dict[str, object]:
         """Every parameter `node` declares, resolved: default, then `/**`, then the node's own section, then
-        overrides."""
-        values = {s.name: s.default for s in SPECS if node in s.nodes}
+        overrides; then the same for the parameters that depend on those (each trajectory segment's)."""
+        values = self._given(node, {s.name: s.default for s in specs_for(node)})
+        values.update(self._given(node, {s.name: s.default for s in dependent_specs(node, values)}))
+        return {k: spec_of(k).coerce(v) for k, v in values.items()}
+
+    def _given(self, node: str, values: dict[str, object]) -> dict[str, object]:
+        """`values` (defaults) updated with what the sections that apply to `node` and the overrides give."""
         for wildcard in (True, False):
             for section, body in self.sections:
                 if (section in ("/**", "**")) == wildcard and _matches(section, node):
                     values.update({k: v for k, v in body.items() if k in values})
         values.update({k: v for k, v in self.overrides.items() if k in values})
-        return {k: BY_NAME[k].coerce(v) for k, v in values.items()}
+        return values
 
     def validate(self) -> None:
         where = str(self.path) if self.path else self.name
         for _, body in self.sections + [("override", self.overrides)]:
             for key, value in body.items():
-                spec = SCENARIO_PARAMETERS.get(key)
+                spec = scenario_spec(key)
                 if spec is None:
                     raise ScenarioError(f"{where}: unknown parameter {key!r}")
                 reason = spec.check(spec.coerce(value))
                 if reason:
                     raise ScenarioError(f"{where}: {reason}")
+        self._validate_trajectory(where)
+
+    def _validate_trajectory(self, where: str) -> None:
+        """Each segment parameter given belongs to a segment of that type, each one needed is set, and the
+        trajectory builds (equal array lengths, a readable samples file that covers its segment)."""
+        from . import config
+
+        for node in GRAPH:
+            if "trajectory.types" not in {s.name for s in specs_for(node)}:
+                continue
+            values = self.node_values(node)
+            types = values["trajectory.types"]
+            own = {s.name for s in dependent_specs(node, values)}
+            for section, body in self.sections + [("override", self.overrides)]:
+                if section != "override" and not _matches(section, node):
+                    continue
+                for key in body:
+                    if key.startswith(SEGMENT_PREFIX) and key not in own:
+                        raise ScenarioError(f"{where}: {key} does not apply to trajectory.types {types}: "
+                                            + _segment_mismatch(key, types))
+            try:
+                for spec in dependent_specs(node, values):
+                    reason = spec.check(values[spec.name])
+                    if reason:
+                        raise BadInput(reason)
+                config.schedule_from(values)
+            except BadInput as exc:
+                raise ScenarioError(f"{where}: {exc}") from None
 
     def ros_overrides(self) -> dict[str, object]:
         """Overrides to hand each node on its command line (-p name:=value)."""
-        return {k: BY_NAME[k].coerce(v) for k, v in self.overrides.items()}
+        return {k: spec_of(k).coerce(v) for k, v in self.overrides.items()}
+
+
+def _segment_mismatch(key: str, types: list[str]) -> str:
+    n = int(key[len(SEGMENT_PREFIX):].split(".", 1)[0])
+    if n > len(types):
+        return f"there is no segment {n}"
+    return f"segment {n} is {types[n - 1]}, not {' or '.join(spec_of(key).segment_types)}"

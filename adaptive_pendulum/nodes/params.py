@@ -15,7 +15,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from ..core.errors import BadInput
-from ..core.parameters import Spec, specs_for
+from ..core.parameters import Spec, dependent_specs, specs_for
 from ..wire import qos, status
 from ..wire.topics import DIAGNOSTICS
 
@@ -31,15 +31,18 @@ class StartupError(BadInput):
 def descriptor(spec: Spec) -> ParameterDescriptor:
     d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
     notes = []
+    if spec.kind is float or spec.required:
+        # accept `-p duration:=2` and integer arrays (check() and coerce() make them doubles), and a parameter
+        # without default that stays unset (check() says it is needed)
+        d.dynamic_typing = True
     if spec.kind is float:
-        d.dynamic_typing = True  # accept `-p duration:=2` and integer arrays; check() and coerce() make them doubles
-        if not isinstance(spec.default, list) and (spec.low is not None or spec.high is not None):
+        if not spec.is_array and (spec.low is not None or spec.high is not None):
             d.floating_point_range = [FloatingPointRange(from_value=float(spec.low if spec.low is not None else -1e300),
                                                          to_value=float(spec.high if spec.high is not None else 1e300))]
-    if spec.kind is int and not isinstance(spec.default, list) and spec.low is not None:
+    if spec.kind is int and not spec.is_array and spec.low is not None:
         d.integer_range = [IntegerRange(from_value=int(spec.low),
                                         to_value=int(spec.high if spec.high is not None else 2**62))]
-    if isinstance(spec.default, list) and spec.low is not None:
+    if spec.is_array and spec.low is not None:
         notes.append(f"every element >= {spec.low:g}" + (f" and <= {spec.high:g}" if spec.high is not None else ""))
     if spec.low_open:
         notes.append(f"> {spec.low:g}")
@@ -47,6 +50,8 @@ def descriptor(spec: Spec) -> ParameterDescriptor:
         notes.append(f"{spec.length} elements")
     if spec.choices:
         notes.append("one of: " + ", ".join(spec.choices))
+    if spec.required:
+        notes.append("required (no default)")
     d.additional_constraints = "; ".join(notes)
     return d
 
@@ -59,13 +64,9 @@ class ParametrizedNode(Node):
 
     def __init__(self, name: str | None = None, **kwargs):
         super().__init__(name or self.node_key, **kwargs)
-        self._specs = {s.name: s for s in specs_for(self.node_key)}
-        for spec in self._specs.values():
-            self.declare_parameter(spec.name, spec.default, descriptor(spec))
-        for spec in self._specs.values():
-            reason = spec.check(spec.coerce(self.get_parameter(spec.name).value))
-            if reason:
-                raise StartupError(f"bad parameter: {reason}")
+        self._specs: dict[str, Spec] = {}
+        self._declare(specs_for(self.node_key))
+        self._declare(dependent_specs(self.node_key, self.values()))  # e.g. each trajectory segment's parameters
         self.add_pre_set_parameters_callback(self._before_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.changed: set[str] = set()
@@ -77,6 +78,16 @@ class ParametrizedNode(Node):
         self.flush_until: float | None = None
 
     # --- parameters ------------------------------------------------------------------------------------------
+    def _declare(self, specs) -> None:
+        """Declare `specs` with their descriptors, then check every value (a bad one ends the start, exit 2)."""
+        for spec in specs:
+            self._specs[spec.name] = spec
+            self.declare_parameter(spec.name, spec.default, descriptor(spec))
+        for spec in specs:
+            reason = spec.check(spec.coerce(self.get_parameter(spec.name).value))
+            if reason:
+                raise StartupError(f"bad parameter: {reason}")
+
     def param(self, name: str):
         return self._specs[name].coerce(self.get_parameter(name).value)
 

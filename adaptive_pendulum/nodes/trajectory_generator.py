@@ -1,7 +1,9 @@
 """trajectory_generator: publishes the desired th_d, dth_d, ddth_d of both joints ahead of the plant, in blocks.
 
 The trajectory is a known function of time, so its samples go out ahead (block_size samples per message,
-lookahead_blocks ahead of the plant's clock) instead of adding a hop to every sample's critical path.
+lookahead_blocks ahead of the plant's clock) instead of adding a hop to every sample's critical path. Its segments
+(trajectory.types, .starts and each segment's trajectory.segment<n>.* parameters) are data; a join that is
+discontinuous in angle or velocity is warned about at start, in the log and on diagnostics.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ..core import config
 from ..core.parameters import TRAJ
-from ..wire import codecs, qos
+from ..wire import codecs, qos, status
 from ..wire.topics import CLOCK, DESIRED
 from .lifecycle import run_node
 from .params import ParametrizedNode, StartupError
@@ -29,6 +31,11 @@ class TrajectoryGenerator(ParametrizedNode):
             self.trajectory = config.schedule_from(self.values())
         except ValueError as exc:
             raise StartupError(f"bad parameter: {exc}") from None
+        jumps = self.trajectory.discontinuities()
+        for line in jumps:
+            self.get_logger().warning(line)
+        self.report(status.TRAJECTORY, status.WARN if jumps else status.OK, "; ".join(jumps) or "continuous joins",
+                    status.trajectory_values(self.trajectory), 0)
         self.codec = codecs.Desired(self.dt)
         self.clock = codecs.Clock(self.dt)
         self.n = config.sample_count(self.param("duration"), self.dt)

@@ -8,6 +8,8 @@ Reports (DiagnosticStatus name "<node>: <kind>"):
                  last sample it published or received on each topic (what a recorder must hold at the end)
   configuration  feedforward_controller (each new segment: law, learning on/off, gains) and pd_controller (kp, kd)
   parameters     any node: a parameter set it refused, with the reason
+  trajectory     trajectory_generator at start: its segments' types and starts, and a warning for each join
+                 that is discontinuous in angle or velocity
 Values are strings (DiagnosticStatus KeyValue); lists and dicts are JSON.
 """
 
@@ -20,7 +22,7 @@ from . import cdr
 from .topics import DIAGNOSTIC_TYPE
 
 OK, WARN, ERROR = 0, 1, 2
-RUN, CONFIGURATION, PARAMETERS, TIMING = "run", "configuration", "parameters", "timing"
+RUN, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY = "run", "configuration", "parameters", "timing", "trajectory"
 #: The plant's run states; the last four end a run.
 RUNNING, COMPLETE, STOPPED, DIVERGED, FAILED = "running", "complete", "stopped", "diverged", "failed"
 FINAL = (COMPLETE, STOPPED, DIVERGED, FAILED)
@@ -43,6 +45,12 @@ class Report:
 
     def key_values(self) -> list[dict]:
         return [{"key": k, "value": v if isinstance(v, str) else json.dumps(v)} for k, v in self.values.items()]
+
+
+def trajectory_values(schedule) -> dict:
+    """The values of trajectory_generator's trajectory report on a core Schedule (the offline bag writes the same)."""
+    return {"sample": 0, "types": list(schedule.types), "starts": list(schedule.starts),
+            "discontinuities": schedule.discontinuities()}
 
 
 def _value(text: str):
