@@ -92,6 +92,31 @@ def cmd_simulate(args, out: Path | None = None) -> int:
     return 1 if run.diverged_at is not None else 0
 
 
+def cmd_excitation(args) -> int:
+    """(50) of the scenario's trajectory for its law, before running it."""
+    from .core.excitation import excitation
+    from .core.experiment import Experiment
+    from .core.scenario import Scenario
+
+    sc = Scenario.load(args.scenario, _overrides(args))
+    ex = Experiment.from_scenario(sc)
+    t0, t1 = args.start, ex.duration if args.end is None else args.end
+    if not 0.0 <= t0 < t1 <= ex.duration:
+        raise BadInput(f"--from {t0:g} --to {t1:g}: need 0 <= from < to <= the duration {ex.duration:g} s")
+    found = excitation(ex, t0, t1)
+    if args.json:
+        print(json.dumps({"scenario": sc.name, "law": ex.law.name, "window": [t0, t1], "groups": found}, indent=2))
+        return 0
+    print(f"(50) int W_d^T W_d dt over {t0:g} .. {t1:g} s: {sc.name}, law {ex.law.name}")
+    for g in found:
+        eig = ", ".join(f"{v:.3g}" for v in g["eigenvalues"])
+        missing = g["of"] - g["rank"]
+        print(f"  {g['parameters']} [{', '.join(g['labels'])}]: rank {g['rank']} of {g['of']}, eigenvalues [{eig}]: "
+              + ("persistently exciting" if not missing else
+                 f"not persistently exciting ({missing} direction{'s' if missing > 1 else ''} never excited)"))
+    return 0
+
+
 def cmd_run(args, out: Path | None = None) -> int:
     from .bringup import Bringup
     from .core.scenario import Scenario
@@ -216,6 +241,16 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(s)
     s.add_argument("--no-bag", action="store_true", help="do not write the run as a bag in DIR/bag")
     s.set_defaults(func=cmd_simulate)
+    x = sub.add_parser("excitation", help="persistent excitation (50) of a scenario's trajectory for its law")
+    x.add_argument("--scenario", default=DEFAULT_SCENARIO,
+                   help=f"scenario name in config/ or a parameter file (default {DEFAULT_SCENARIO})")
+    x.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    x.add_argument("-p", "--param", action="append", metavar="NAME:=VALUE",
+                   help="a parameter on top of the scenario, ROS syntax and YAML typing (repeatable)")
+    x.add_argument("--from", dest="start", type=float, default=0.0, help="window start t0 in s (default 0)")
+    x.add_argument("--to", dest="end", type=float, help="window end t0 + rho in s (default: the duration)")
+    x.add_argument("--json", action="store_true", help="print the eigenvalues as JSON")
+    x.set_defaults(func=cmd_excitation)
     r = sub.add_parser("run", help="run a scenario through the distributed ROS 2 nodes and write DIR/metrics.json")
     _scenario_options(r)
     r.add_argument("--no-record", action="store_true", help="do not start the MCAP recorder (no bag, no metrics)")

@@ -1,4 +1,6 @@
-"""Reference tables generated from the code (core/parameters.py, wire/topics.py): `adaptive-pendulum parameters`."""
+"""Reference tables generated from the code (core/parameters.py, wire/topics.py): `adaptive-pendulum parameters`.
+
+A trajectory segment's parameters appear once each, as their templates (`trajectory.segment<n>.file`)."""
 
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ def _range(s: Spec) -> str:
 
 def _type(s: Spec) -> str:
     base = {float: "double", int: "integer", bool: "bool", str: "string"}[s.kind]
-    return f"{base}[{s.length or ''}]" if isinstance(s.default, list) else base
+    return f"{base}[{s.length or ''}]" if s.is_array else base
 
 
 def parameter_table(node: str | None = None) -> str:
@@ -27,7 +29,8 @@ def parameter_table(node: str | None = None) -> str:
         if node and node not in s.nodes:
             continue
         default = s.default if not isinstance(s.default, list) else "[" + ", ".join(map(str, s.default)) + "]"
-        rows.append(f"| `{s.name}` | {_type(s)} | `{default}` | {_range(s)} | {'no' if s.read_only else 'yes'} | "
+        default = "required" if s.required else f"`{default}`"
+        rows.append(f"| `{s.name}` | {_type(s)} | {default} | {_range(s)} | {'no' if s.read_only else 'yes'} | "
                     f"{', '.join(s.nodes)} | {s.description} |")
     return "\n".join(rows)
 

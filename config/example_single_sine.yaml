@@ -1,6 +1,7 @@
-# doc/scenarios.md, example 1: one sinusoid on both joints, th1d = 1.2 cos 3t, th2d = 0.6 cos 3t, with the GAS
-# law (45) on the 8 weights. Not persistently exciting: each neuron's four inputs [ddth_id, dth1d - dth2d, th1d,
-# th2d] are combinations of cos 3t and sin 3t only, so (50) has rank 2 of 4 and the weights settle on wrong values.
+# config/example_single_sine.yaml (doc/scenarios.md, example 1): one sinusoid on both joints,
+# th1d = 1.2 cos 3t, th2d = 0.6 cos 3t, with the GAS law (45) on the 8 weights. Not persistently exciting: each
+# neuron's four inputs [ddth_id, dth1d - dth2d, th1d, th2d] are combinations of cos 3t and sin 3t only, so (50)
+# has rank 2 of 4 and the weights settle on wrong values.
 /**:
   ros__parameters:
     dt: 0.0001

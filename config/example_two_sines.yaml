@@ -1,6 +1,7 @@
-# doc/scenarios.md, example 2: two frequencies per joint, th1d = 1.4 sin 3t - 0.6 sin 7t,
-# th2d = cos 2t - 0.5 cos 5t, with the GAS law (45) on the 8 weights. Persistently exciting: each neuron's four
-# inputs are independent functions of time, so (50) has full rank and the weights converge to their true values.
+# config/example_two_sines.yaml (doc/scenarios.md, example 2): two frequencies per joint,
+# th1d = 1.4 sin 3t - 0.6 sin 7t, th2d = cos 2t - 0.5 cos 5t, with the GAS law (45) on the 8 weights. Persistently
+# exciting: each neuron's four inputs are independent functions of time, so (50) has full rank and the weights
+# converge to their true values.
 /**:
   ros__parameters:
     dt: 0.0001

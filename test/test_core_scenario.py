@@ -63,6 +63,7 @@ def error_of(arg, overrides=None) -> str:
     ("/**:\n  ros__parameters:\n    kp: [-1.0, 25.0]\n", ["kp", ">= 0"]),
     ("/**:\n  ros__parameters:\n    learning_law: hebb\n", ["learning_law", "hebb"]),
     ("/**:\n  ros__parameters:\n    gas_neural:\n      gamma: [1.0, 2.0]\n", ["gas_neural.gamma", "8"]),
+    ("/**:\n  ros__parameters:\n    kp: [25.0, 25]\n", ["kp", "mixes integers and doubles", "1.0"]),
 ])
 def test_bad_files_give_one_line_errors(tmp_path, text, words):
     path = write(tmp_path, text)

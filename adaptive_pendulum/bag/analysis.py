@@ -19,7 +19,8 @@ from ..core import config, metrics
 from ..core.feedforward import learning_mask
 from ..core.parameters import FF, PLANT, TRAJ
 from ..core.pendulum import COMPACT_LABELS
-from ..core.trajectory import EQUATIONS
+from ..core.errors import BadInput
+from ..core.trajectory import EQUATIONS, Sines
 from ..wire import codecs, status
 from ..wire import topics as T
 from . import BagError
@@ -274,15 +275,24 @@ def setup_lines(r: RunData) -> list[str]:
 
 
 def trajectory_lines(trajectory: list[dict] | None) -> list[str]:
-    """One line per segment: from when, which type, its own parameters (a named type: its equations)."""
+    """One line per segment: from when, its type and what it is (formulas; a samples segment: its file)."""
     if not trajectory:
         return ["trajectory: not recorded"]
-    lines = []
-    for n, seg in enumerate(trajectory, 1):
-        own = "; ".join(f"{k} {v}" for k, v in seg["parameters"].items())
-        what = EQUATIONS.get(seg["type"], f"({own})" if own else "")
-        lines.append(f"trajectory segment {n} from {seg['start_s']:g} s: {seg['type']} {what}".rstrip())
-    return lines
+    return [f"trajectory segment {n} from {seg['start_s']:g} s: {seg['type']}: {_segment_text(seg)}"
+            for n, seg in enumerate(trajectory, 1)]
+
+
+def _segment_text(seg: dict) -> str:
+    kind, p = seg["type"], seg["parameters"]
+    try:
+        if kind == "sines":
+            joints = [[p[f"joint{i}.{a}"] for a in config.SINE_ARRAYS] for i in (1, 2)]
+            return Sines.of(p["offsets"], joints, [[f"joint{i}"] * 3 for i in (1, 2)]).text()
+        if kind == "hold":
+            return Sines.hold(p["angles"]).text()
+    except (KeyError, TypeError, IndexError, BadInput):  # not recorded whole: shown as it is
+        pass
+    return EQUATIONS.get(kind) or "; ".join(f"{k} {v}" for k, v in p.items())
 
 
 def metrics_of(r: RunData) -> dict:

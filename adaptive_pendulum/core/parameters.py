@@ -139,7 +139,7 @@ SPECS: tuple[Spec, ...] = (
     Spec("duration", 12.0, "Length of the run in simulated s", (TRAJ, PLANT), 0.0, 1e6, low_open=True, read_only=True),
     Spec("trajectory.types", ["paper_pe"],
          "Trajectory type of each segment: paper_pe = (47)/(48), non_pe = Fig. 8's training pair, sines, samples, "
-         "hold (their parameters: trajectory.segment<n>.*; doc/scenarios.md)", (TRAJ, PLANT), choices=TYPES,
+         "hold (their parameters: `trajectory.segment<n>.*`; doc/scenarios.md)", (TRAJ, PLANT), choices=TYPES,
          read_only=True),
     Spec("trajectory.starts", [0.0], "Start time in s of each segment (first 0.0, increasing)", (TRAJ, PLANT), 0.0,
          read_only=True),
@@ -272,9 +272,9 @@ def dependent_specs(node: str, values: dict) -> list[Spec]:
     trajectory segment of values["trajectory.types"], resolved."""
     out = []
     for n, kind in enumerate(values.get("trajectory.types") or [], 1):
-        for t in TEMPLATES:
-            if kind in t.segment_types and node in t.nodes:
-                out += [t.resolve(n, i) for i in ((1, 2) if "<i>" in t.name else (None,))]
+        own = [t for t in TEMPLATES if kind in t.segment_types and node in t.nodes]
+        out += [t.resolve(n) for t in own if "<i>" not in t.name]
+        out += [t.resolve(n, i) for i in (1, 2) for t in own if "<i>" in t.name]  # joint by joint
     return out
 
 

@@ -125,9 +125,12 @@ class Scenario:
             if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
                 raise ScenarioError(f"{path}: section {section!r} has no ros__parameters mapping")
             values = _flatten(body["ros__parameters"])
-            for key in values:
+            for key, value in values.items():
                 if scenario_spec(key) is None:
                     raise ScenarioError(f"{path}: unknown parameter {key!r} in section {section!r}")
+                if isinstance(value, list) and {type(v) for v in value} == {int, float}:  # as rcl's parser refuses it
+                    raise ScenarioError(f"{path}: {key} mixes integers and doubles ({value}); a ROS parameter file "
+                                        "needs one type per array: write 1.0, not 1")
             sc.sections.append((str(section), values))
         sc.validate()
         return sc

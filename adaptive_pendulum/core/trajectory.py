@@ -54,6 +54,18 @@ class Sines:
     def hold(cls, angles) -> "Sines":
         return cls((float(angles[0]), float(angles[1])), ((), ()))
 
+    def text(self) -> str:
+        """The segment as formulas: 'th1d = 2 sin(4 t) - sin(8 t); th2d = ...'."""
+        out = []
+        for i, (c, terms) in enumerate(zip(self.offsets, self.terms), 1):
+            parts = [f"{c:g}"] if c or not terms else []
+            for a, w, p in terms:
+                arg = f"{w:g} t" + (f" {'+' if p > 0 else '-'} {abs(p):.4g}" if p else "")
+                mag = "" if abs(a) == 1 else f"{abs(a):g} "
+                parts.append(f"{'-' if a < 0 else '+' if parts else ''} {mag}sin({arg})".strip())
+            out.append(f"th{i}d = " + " ".join(parts))
+        return "; ".join(out)
+
     def at(self, t: float) -> np.ndarray:
         """[th1d, th2d, dth1d, dth2d, ddth1d, ddth2d] at time t."""
         out = np.empty(6)
@@ -69,8 +81,8 @@ NAMED: dict[str, Sines] = {
     # Fig. 8 training pair, not persistently exciting: th1d = 1 - cos 2t ; th2d = sin 2t
     "non_pe": Sines((1.0, 0.0), (((-1.0, 2.0, HALF_PI),), ((1.0, 2.0, 0.0),))),
 }
-EQUATIONS = {"paper_pe": "(47)/(48): th1d = 2 sin 4t - sin 8t, th2d = 1 + cos 4t - cos 8t",
-             "non_pe": "(Fig. 8's training pair): th1d = 1 - cos 2t, th2d = sin 2t"}
+EQUATIONS = {"paper_pe": "(47)/(48) th1d = 2 sin 4t - sin 8t, th2d = 1 + cos 4t - cos 8t",
+             "non_pe": "Fig. 8's training pair th1d = 1 - cos 2t, th2d = sin 2t"}
 #: Every segment type: the named ones, then the three kinds given by parameters.
 TYPES = (*NAMED, "sines", "samples", "hold")
 #: A join whose angle or velocity jumps by more than this (rad, rad/s) is reported as discontinuous.
