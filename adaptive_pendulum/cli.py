@@ -224,12 +224,14 @@ def cmd_parameters(args) -> int:
     return 0
 
 
-def _scenario_options(p, overwrite: bool = True) -> None:
+def _scenario_options(p, outputs: bool = True) -> None:
     p.add_argument("--scenario", default=DEFAULT_SCENARIO,
                    help=f"scenario name in config/ or a parameter file (default {DEFAULT_SCENARIO})")
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     p.add_argument("-p", "--param", action="append", metavar="NAME:=VALUE",
                    help="a parameter on top of the scenario, ROS syntax and YAML typing (repeatable)")
+    if not outputs:
+        return
     p.add_argument("--out", help="output directory (default: a new runs/<scenario>-<date>-<time>/)")
     p.add_argument("--overwrite", action="store_true", help="replace the outputs of a run already in --out")
 
@@ -242,11 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-bag", action="store_true", help="do not write the run as a bag in DIR/bag")
     s.set_defaults(func=cmd_simulate)
     x = sub.add_parser("excitation", help="persistent excitation (50) of a scenario's trajectory for its law")
-    x.add_argument("--scenario", default=DEFAULT_SCENARIO,
-                   help=f"scenario name in config/ or a parameter file (default {DEFAULT_SCENARIO})")
-    x.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
-    x.add_argument("-p", "--param", action="append", metavar="NAME:=VALUE",
-                   help="a parameter on top of the scenario, ROS syntax and YAML typing (repeatable)")
+    _scenario_options(x, outputs=False)
     x.add_argument("--from", dest="start", type=float, default=0.0, help="window start t0 in s (default 0)")
     x.add_argument("--to", dest="end", type=float, help="window end t0 + rho in s (default: the duration)")
     x.add_argument("--json", action="store_true", help="print the eigenvalues as JSON")
