@@ -50,7 +50,9 @@ def segment_from(kind: str, n: int, values: dict) -> Segment:
         joints = [[get(f"joint{i}.{a}") for a in SINE_ARRAYS] for i in (1, 2)]
         names = [[segment_name(n, f"joint{i}.{a}") for a in SINE_ARRAYS] for i in (1, 2)]
         return Sines.of(get("offsets"), joints, names)
-    return Samples.read(get("file"), segment_name(n, "file"))
+    if kind == "samples":
+        return Samples.read(get("file"), segment_name(n, "file"))
+    raise BadInput(f"unknown trajectory type {kind!r}")
 
 
 def trajectory_of(values: dict) -> list[dict]:
