@@ -291,10 +291,31 @@ class Bringup:
                 _reap(p, 2.0)
 
     # --- results -------------------------------------------------------------------------------------------
+    def _final_in_bag(self) -> status.Report | None:
+        """The plant's end-of-run report as the recorder stored it: a short run (a composed one especially) can
+        end before this process's watcher has matched the plant's diagnostics, and the report is gone with the
+        plant; the recorder waits for it before it closes the bag."""
+        from .bag import BagError
+        from .bag.reader import Bag
+
+        try:
+            reports = Bag(self.out / "bag", ["diagnostics"], quiet=True).reports()
+        except (BagError, OSError):
+            return None
+        return next((r for r in reversed(reports) if r.kind == status.RUN and r.node == PENDULUM_PLANT
+                     and r.values.get("state") in status.FINAL), None)
+
     def finish(self, plant: Proc, watcher: ReportWatcher, wall: float) -> int:
         pv = self.sc.node_values(PLANT)
         n = config.sample_count(pv["duration"], pv["dt"])
-        final = watcher.final() or {}
+        final = watcher.final()
+        if final is None and self.record:
+            stored = self._final_in_bag()
+            if stored is not None:
+                final = stored.values
+                if not self.quiet:
+                    print(f"[{PENDULUM_PLANT}] {stored.message} (from the bag)", file=sys.stderr, flush=True)
+        final = final or {}
         completed = final.get("state") == status.COMPLETE and self.stop_reason is None
         failed = [p for p in self.procs if p.returncode not in (0, None)]
         for p in failed:

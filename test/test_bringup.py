@@ -56,3 +56,31 @@ def test_diverging_run_stops_with_a_clear_message(ros_env, tmp_path):
 def test_bad_scenario_is_one_line_error(ros_env, tmp_path):
     r = cli(["run", "--scenario", "no_such_scenario", "--out", str(tmp_path)], ros_env)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no_such_scenario" in r.stderr
+
+
+def test_a_final_report_the_watcher_missed_is_read_from_the_bag(ros_env, tmp_path):
+    """A short composed run can end before the bring-up's watcher has matched the plant's diagnostics: the run's end
+    then comes from the plant's report in the bag (the recorder waits for it), not 'stopped early'."""
+    from adaptive_pendulum.bringup import Bringup, Proc
+    from adaptive_pendulum.core.scenario import Scenario
+
+    sc = Scenario.load("paper_gas_compact", {"duration": 0.05, "dt": 0.001})
+    assert cli(["simulate", "--scenario", "paper_gas_compact", "--duration", "0.05", "-p", "dt:=0.001",
+                "--out", str(tmp_path)], ros_env).returncode == 0  # a bag with the plant's final report
+
+    class Missed:  # a watcher that heard nothing
+        def final(self):
+            return None
+
+        def refused(self):
+            return []
+
+    b = Bringup(sc, tmp_path, record=True, composed=True, quiet=True)
+    plant = Proc("composed", None, returncode=0)
+    b.procs = [plant]
+    assert b.finish(plant, Missed(), 1.0) == 0
+    stats = json.loads((tmp_path / "run_stats.json").read_text())
+    assert stats["completed"] and stats["state"] == "complete" and stats["stopped_early"] is None, stats
+    assert json.loads((tmp_path / "metrics.json").read_text())["stopped_early"] is None
+    b.record = False  # without a bag nothing can stand in: the run is not known to have completed
+    assert b.finish(plant, Missed(), 1.0) == 1
