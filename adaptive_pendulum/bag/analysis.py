@@ -19,6 +19,8 @@ from ..core import config, metrics
 from ..core.feedforward import learning_mask
 from ..core.parameters import FF, PLANT, TRAJ
 from ..core.pendulum import COMPACT_LABELS
+from ..core.errors import BadInput
+from ..core.trajectory import EQUATIONS, Sines
 from ..wire import codecs, status
 from ..wire import topics as T
 from . import BagError
@@ -56,6 +58,8 @@ class RunData:
     timing: dict | None = None  # the plant's timing summary (nodes/timing.py); None for an offline run
     changes: list = field(default_factory=list)  # (log time ns, node, {name: value}) of sets during the run
     notes: list[str] = field(default_factory=list)
+    trajectory: list[dict] | None = None  # config.trajectory_of the generator's recorded parameters
+    discontinuities: list[str] = field(default_factory=list)  # the generator's warnings about its joins
 
     @property
     def switches(self) -> list[tuple[float, str]]:
@@ -198,6 +202,7 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     law = " -> ".join(x for i, x in enumerate(laws) if i == 0 or laws[i - 1] != x)
     events = _events(final, reports, bag)
     timing = final.values.get("timing") if final is not None and final.values.get("source") != "offline" else None
+    joins = next((r.values.get("discontinuities") or [] for r in reports if r.kind == status.TRAJECTORY), [])
     sl = slice(0, last + 1)
     return RunData(path=str(bag.path), scenario=bag.scenario or "unknown", law=law, dt=dt, duration=duration,
                    t=t[sl], desired=desired[sl], state=state[sl], estimates=estimates[sl], labels=tuple(labels),
@@ -205,7 +210,9 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
                    learning_stop_time=float(ff.get("learning_stop_time", -1.0)),
                    starts=tuple(float(s) for s in traj.get("trajectory.starts", [0.0])), diverged_at=diverged,
                    samples_recorded=last + 1, segments=segments, stopped_early=stopped, events=events, timing=timing,
-                   changes=bag.parameter_changes(), notes=notes)
+                   changes=bag.parameter_changes(), notes=notes,
+                   trajectory=config.trajectory_of(traj) if "trajectory.types" in traj else None,
+                   discontinuities=list(joins))
 
 
 def _segments(reports, ff: dict, groups, last: int, dt: float) -> list[dict]:
@@ -250,7 +257,6 @@ def setup_lines(r: RunData) -> list[str]:
     p = r.parameters
     ff = p.get(node_key(p, FF) or "", {})
     plant = p.get(node_key(p, PLANT) or "", {})
-    traj = p.get(node_key(p, TRAJ) or "", plant)
     lines = []
     for s in r.segments:
         gains = ", ".join(f"{k} = {v}" for k, v in s["gains"].items())
@@ -262,7 +268,7 @@ def setup_lines(r: RunData) -> list[str]:
               f"dt {plant.get('dt')} s, duration {plant.get('duration')} s, integrator {plant.get('integrator')}",
               "pendulum: " + ", ".join(f"{k.split('.', 1)[1]} = {v}"
                                        for k, v in plant.items() if k.startswith("pendulum.")),
-              f"trajectory {traj.get('trajectory.types')} from {traj.get('trajectory.starts')} s"]
+              *trajectory_lines(r.trajectory), *r.discontinuities]
     for log, node, changed in r.changes:
         lines.append(f"at t = {log * 1e-9:.4f} s {node} set " + ", ".join(f"{k} = {v}" for k, v in changed.items()))
     for key, value in r.events.items():
@@ -270,12 +276,33 @@ def setup_lines(r: RunData) -> list[str]:
     return lines
 
 
+def trajectory_lines(trajectory: list[dict] | None) -> list[str]:
+    """One line per segment: from when, its type and what it is (formulas; a samples segment: its file)."""
+    if not trajectory:
+        return ["trajectory: not recorded"]
+    return [f"trajectory segment {n} from {seg['start_s']:g} s: {seg['type']}: {_segment_text(seg)}"
+            for n, seg in enumerate(trajectory, 1)]
+
+
+def _segment_text(seg: dict) -> str:
+    kind, p = seg["type"], seg["parameters"]
+    try:
+        if kind == "sines":
+            joints = [[p[f"joint{i}.{a}"] for a in config.SINE_ARRAYS] for i in (1, 2)]
+            return Sines.of(p["offsets"], joints, [[f"joint{i}"] * 3 for i in (1, 2)]).text()
+        if kind == "hold":
+            return Sines.hold(p["angles"]).text()
+    except (KeyError, TypeError, IndexError, BadInput):  # not recorded whole: shown as it is
+        pass
+    return EQUATIONS.get(kind) or "; ".join(f"{k} {v}" for k, v in p.items())
+
+
 def metrics_of(r: RunData) -> dict:
     return metrics.compute(scenario=r.scenario, law=r.law, dt=r.dt, duration=r.duration, labels=r.labels, t=r.t,
                            desired=r.desired, state=r.state, estimates=r.estimates, pendulum=r.pendulum,
                            learning_stop_time=r.learning_stop_time, starts=r.starts, diverged_at=r.diverged_at,
                            segments=r.segments, stopped_early=r.stopped_early, events=r.events or None,
-                           timing=r.timing)
+                           timing=r.timing, trajectory=r.trajectory)
 
 
 def metrics_from_bag(path, *, salvage: bool = False, quiet: bool = True) -> dict:

@@ -42,6 +42,7 @@ class Experiment:
     state_bound: float
     learning_stop_time: float = -1.0
     ff_lead: float = 0.0  # feedforward output from the desired signals this many periods ahead (#17)
+    trajectory: list = field(default_factory=list)  # config.trajectory_of: each segment's type, start, parameters
 
     @classmethod
     def from_scenario(cls, sc: Scenario) -> "Experiment":
@@ -54,7 +55,7 @@ class Experiment:
                    kd=np.asarray(dv["kd"], float), law=law,
                    learn=learning_mask(n, dt, fv["learning_enabled"], fv["learning_stop_time"]),
                    state_bound=pv["state_bound"], learning_stop_time=fv["learning_stop_time"],
-                   ff_lead=fv["ff_lead"])
+                   ff_lead=fv["ff_lead"], trajectory=config.trajectory_of(tv))
 
     @property
     def n_samples(self) -> int:

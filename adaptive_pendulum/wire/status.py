@@ -10,6 +10,8 @@ Reports (DiagnosticStatus name "<node>: <kind>"):
                  desired) and its writers every reader the graph shows; the plant starts only when all are ready
   configuration  feedforward_controller (each new segment: law, learning on/off, gains) and pd_controller (kp, kd)
   parameters     any node: a parameter set it refused, with the reason
+  trajectory     trajectory_generator at start: its segments' types and starts, and a warning for each join
+                 that is discontinuous in angle or velocity
 Values are strings (DiagnosticStatus KeyValue); lists and dicts are JSON.
 """
 
@@ -22,7 +24,8 @@ from . import cdr
 from .topics import DIAGNOSTIC_TYPE
 
 OK, WARN, ERROR = 0, 1, 2
-RUN, READY, CONFIGURATION, PARAMETERS, TIMING = "run", "ready", "configuration", "parameters", "timing"
+RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY = (
+    "run", "ready", "configuration", "parameters", "timing", "trajectory")
 #: The plant's run states; the last four end a run.
 RUNNING, COMPLETE, STOPPED, DIVERGED, FAILED = "running", "complete", "stopped", "diverged", "failed"
 FINAL = (COMPLETE, STOPPED, DIVERGED, FAILED)
@@ -45,6 +48,12 @@ class Report:
 
     def key_values(self) -> list[dict]:
         return [{"key": k, "value": v if isinstance(v, str) else json.dumps(v)} for k, v in self.values.items()]
+
+
+def trajectory_values(schedule) -> dict:
+    """The values of trajectory_generator's trajectory report on a core Schedule (the offline bag writes the same)."""
+    return {"sample": 0, "types": list(schedule.types), "starts": list(schedule.starts),
+            "discontinuities": schedule.discontinuities()}
 
 
 def _value(text: str):
