@@ -55,7 +55,9 @@ def test_bag_has_the_graph_topics_layouts_and_counts(sims):
     counts = {k: t.count for k, t in bag.topics.items()}
     assert counts == {"/desired": 3, "/joint_states": n, "/joint_accelerations": n, "/pd/effort": n,
                       "/feedforward/effort": n, "/feedforward/estimates": n, "/clock": 251, "/parameter_events": 4,
-                      "/diagnostics": 3}  # the pd and feedforward configurations, the plant's end-of-run report
+                      "/diagnostics": 3,  # the pd and feedforward configurations, the plant's end-of-run report
+                      # the monitors: one row per full 0.1 s block (10 Hz), V every 100 samples (100 Hz) from k = 0
+                      "/feedforward/excitation": 2, "/feedforward/lyapunov": 26}
     params = bag.parameters()
     assert params["/feedforward_controller"]["learning_law"] == "gas_neural"
     assert (params["/pendulum_plant"]["dt"] == 1e-4
@@ -81,7 +83,9 @@ def test_rosbags_reads_every_message_strictly(sims):
                 assert list(msg.name) == list(T.JOINT_NAMES)
             if conn.topic == "/feedforward/estimates":
                 assert msg.layout.dim[0].label == "t,I1,I2,b,k" and round(msg.data[0] * 1e9) == t
-    assert dict(counts) == expected
+    # Craig has no V of (20): its feedforward/lyapunov topic is there (the node publishes it) but empty
+    assert expected["/feedforward/lyapunov"] == 0
+    assert dict(counts) == {k: v for k, v in expected.items() if v}
 
 
 def test_mcap_reader_and_rosbag2_records(sims):

@@ -79,4 +79,26 @@ def test_owning_nodes():
     assert {"kp", "kd"} <= names[PD] and "learning_law" not in names[PD]
     assert "learning_law" in names[FF] and "psi" in names[FF]
     assert "dt" in names[TRAJ] and "dt" in names[PLANT] and "dt" in names[FF]
-    assert "pendulum.damping" in names[PLANT] and "pendulum.damping" not in names[FF]  # b, k are the unknowns
+    assert "pendulum.damping" in names[PLANT]
+
+
+def test_the_feedforward_reads_true_b_and_k_only_for_the_lyapunov_diagnostic():
+    """b and k are the unknowns: the feedforward controller declares them for V of (20) only; its torques and
+    estimates do not depend on them (only V does)."""
+    import numpy as np
+
+    from adaptive_pendulum.core.feedforward import Feedforward
+    from adaptive_pendulum.core.parameters import defaults
+
+    d, x = np.array([0.1, 1.0, 0.5, -0.2, 3.0, -1.0]), np.array([0.09, 1.01, 0.4, -0.1])
+    outs = []
+    for b in (1.0, 3.0):
+        values = {**{s.name: s.default for s in specs_for(FF)}, "pendulum.damping": b, "pendulum.stiffness": 2 * b,
+                  "learning_law": "gas_neural", "lyapunov.rate": 1e4}
+        ff = Feedforward(values)
+        u = [ff.step(k, d, x).copy() for k in range(3)]
+        outs.append((u, ff.law.estimates.copy(), ff.lyapunov[1][0]))
+    assert all(np.array_equal(a, b) for a, b in zip(outs[0][0], outs[1][0]))
+    assert np.array_equal(outs[0][1], outs[1][1])
+    assert outs[0][2] != outs[1][2]
+    assert set(defaults()) >= {"excitation.rho", "excitation.rate", "lyapunov.rate"}

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core import config, metrics
+from ..core import config, metrics, monitors
 from ..core.feedforward import learning_mask
 from ..core.parameters import FF, PLANT, TRAJ
 from ..core.pendulum import COMPACT_LABELS
@@ -27,7 +27,7 @@ from .reader import Bag, Topic
 
 NEEDED = (T.JOINT_STATES, T.DESIRED, T.ESTIMATES)
 PER_SAMPLE = (T.JOINT_STATES, T.PD_EFFORT, T.FF_EFFORT, T.ESTIMATES, T.ACCELERATION)
-READ = PER_SAMPLE + (T.DESIRED, T.DIAGNOSTICS)
+READ = PER_SAMPLE + (T.DESIRED, T.DIAGNOSTICS, T.EXCITATION, T.LYAPUNOV)
 
 
 @dataclass
@@ -55,6 +55,10 @@ class RunData:
     events: dict = field(default_factory=dict)
     changes: list = field(default_factory=list)  # (log time ns, node, {name: value}) of sets during the run
     notes: list[str] = field(default_factory=list)
+    acceleration: np.ndarray | None = None  # joint_accelerations (Craig's W (42), the excitation monitor)
+    model: object = None  # the law that ran (a LearningLaw; None after a law switch): the monitors'
+    excitation_window: object = None
+    monitored: dict = field(default_factory=dict)  # recorded monitor rows: topic -> (k, values, labels) or None
 
     @property
     def switches(self) -> list[tuple[float, str]]:
@@ -143,11 +147,15 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     groups = codecs.decode_rows(js_codec, est_topic.sizes, est_topic.blob, est_topic.name)
     k_est = np.concatenate([g.k for g in groups])
     ends[est_topic.name] = _contiguous(k_est, est_topic.name, t)
+    acceleration = np.full((n, 2), np.nan)
     for s in (T.PD_EFFORT, T.FF_EFFORT, T.ACCELERATION):
         if names[s] is not None and bag.topics[names[s]].count:
             top = bag.topics[names[s]]
             k = js_codec.k_of_stamps(top.log_ns, top.name)  # log time = the sample time (stamp or row time)
             ends[top.name] = _contiguous(k, top.name, t)
+            if s == T.ACCELERATION:
+                for g in codecs.decode_rows(js_codec, top.sizes, top.blob, top.name):
+                    acceleration[g.k] = g.values
     covered = np.flatnonzero(np.isnan(desired[:, 0]))
     ends[names[T.DESIRED]] = int(covered[0]) - 1 if covered.size else n - 1
     last = min(ends.values())
@@ -197,13 +205,31 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     law = " -> ".join(x for i, x in enumerate(laws) if i == 0 or laws[i - 1] != x)
     events = _events(final, reports, bag)
     sl = slice(0, last + 1)
+    model = None
+    if len({seg["law"] for seg in segments}) == 1 and "dt" in ff:  # the monitors' law (a switch: none)
+        model = config.law_from({**ff, "learning_law": segments[0]["law"]},
+                                config.pendulum_from({**plant, **{k: v for k, v in ff.items()
+                                                                  if k.startswith("pendulum.")}}))
+    monitored = {name: _rows(bag, names.get(name), js_codec) for name in (T.EXCITATION, T.LYAPUNOV)}
     return RunData(path=str(bag.path), scenario=bag.scenario or "unknown", law=law, dt=dt, duration=duration,
                    t=t[sl], desired=desired[sl], state=state[sl], estimates=estimates[sl], labels=tuple(labels),
                    parameters=params, pendulum=config.pendulum_from(plant),
                    learning_stop_time=float(ff.get("learning_stop_time", -1.0)),
                    starts=tuple(float(s) for s in traj.get("trajectory.starts", [0.0])), diverged_at=diverged,
                    samples_recorded=last + 1, segments=segments, stopped_early=stopped, events=events,
-                   changes=bag.parameter_changes(), notes=notes)
+                   changes=bag.parameter_changes(), notes=notes, acceleration=acceleration[sl], model=model,
+                   excitation_window=monitors.window_of(ff, dt), monitored=monitored)
+
+
+def _rows(bag, name, codec):
+    """A monitor topic's recorded rows (k, values, labels), or None when the bag does not have it."""
+    if name is None or not bag.topics[name].count:
+        return None
+    top = bag.topic(name, T.MULTI_ARRAY_TYPE)
+    groups = codecs.decode_rows(codec, top.sizes, top.blob, top.name)
+    g = groups[-1] if len(groups) == 1 else max(groups, key=lambda g: g.k.size)
+    order = np.argsort(g.k)
+    return g.k[order], g.values[order], g.labels
 
 
 def _segments(reports, ff: dict, groups, last: int, dt: float) -> list[dict]:
@@ -272,7 +298,8 @@ def metrics_of(r: RunData) -> dict:
     return metrics.compute(scenario=r.scenario, law=r.law, dt=r.dt, duration=r.duration, labels=r.labels, t=r.t,
                            desired=r.desired, state=r.state, estimates=r.estimates, pendulum=r.pendulum,
                            learning_stop_time=r.learning_stop_time, starts=r.starts, diverged_at=r.diverged_at,
-                           segments=r.segments, stopped_early=r.stopped_early, events=r.events or None)
+                           segments=r.segments, stopped_early=r.stopped_early, events=r.events or None,
+                           model=r.model, acceleration=r.acceleration, excitation_window=r.excitation_window)
 
 
 def metrics_from_bag(path, *, salvage: bool = False, quiet: bool = True) -> dict:

@@ -1,7 +1,8 @@
 """An offline `Run` (core/experiment.py) as the bag the graph would record (wire/topics.py contract), without ROS.
 
 Per sample k: joint_states (position, velocity; effort = u_{k-1}, 0 at k = 0), pd/effort (u_PD), feedforward/
-effort (u - u_PD), feedforward/estimates, joint_accelerations, /clock every `clock_every` samples, desired blocks
+effort (u - u_PD), feedforward/estimates, joint_accelerations, /clock every `clock_every` samples, the monitors'
+rows (feedforward/excitation, feedforward/lyapunov, core/monitors.py) at their rates, desired blocks
 of `block_size` rows; per node one ParameterEvent with the parameters the scenario gives it (log time 0), as the
 nodes announce them; and on diagnostics what the nodes report: each configuration segment and the plant's
 end-of-run report. Every value comes from the run's own logs, encoded by the topics' codecs.
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import monitors
 from ..core.parameters import FF, PD, PLANT, TRAJ
 from ..graph import GRAPH
 from ..wire import cdr, codecs, qos, status
@@ -83,6 +85,12 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
         (T.ACCELERATION, lambda: codecs.accelerations(ex.dt).encode_many(k, acc)),
         (T.CLOCK, lambda: clock.encode_many(k[::clock_every])),
     ]
+    exc, lyap = monitors.published(ex.law, scenario.node_values(FF), ex.dt, d, x, est, acc)
+    if exc is not None:
+        parts.append((T.EXCITATION, lambda: codecs.excitation(ex.dt, ex.law.labels).encode_many(*exc)))
+    if lyap is not None:
+        parts.append((T.LYAPUNOV, lambda: codecs.lyapunov(ex.dt).encode_many(*lyap)))
+    rows_k = {T.EXCITATION: exc[0] if exc else None, T.LYAPUNOV: lyap[0] if lyap else None}
     period = effort.period_ns
     for blocks_k, data in codecs.Desired(ex.dt).encode_many(k, d, block):
         w.write(topic[T.DESIRED], blocks_k * period, data)
@@ -90,7 +98,8 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
         if progress:
             progress(i, len(parts), name)
         if n:
-            w.write_many(topic[name], (k[::clock_every] if name == T.CLOCK else k) * period, make())
+            stamps = k[::clock_every] if name == T.CLOCK else rows_k.get(name, k)
+            w.write_many(topic[name], stamps * period, make())
     for stamp, reports in _reports(run, n, period, clock_every):
         w.write(topic[T.DIAGNOSTICS], stamp, status.encode(reports, stamp))
     return w.close()

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from . import config
+from . import config, excitation, monitors
 from .feedforward import Segment, after, learning_mask, output, segments_of
 from .laws import LearningLaw
 from .parameters import FF, PD, PLANT, TRAJ
@@ -41,6 +41,7 @@ class Experiment:
     learn: np.ndarray
     state_bound: float
     learning_stop_time: float = -1.0
+    excitation_window: excitation.Window | None = None  # the monitors' window (50), from excitation.rho / rate
 
     @classmethod
     def from_scenario(cls, sc: Scenario) -> "Experiment":
@@ -52,7 +53,8 @@ class Experiment:
                    schedule=config.schedule_from(tv), plant=config.plant_from(pv), kp=np.asarray(dv["kp"], float),
                    kd=np.asarray(dv["kd"], float), law=law,
                    learn=learning_mask(n, dt, fv["learning_enabled"], fv["learning_stop_time"]),
-                   state_bound=pv["state_bound"], learning_stop_time=fv["learning_stop_time"])
+                   state_bound=pv["state_bound"], learning_stop_time=fv["learning_stop_time"],
+                   excitation_window=monitors.window_of(fv, dt))
 
     @property
     def n_samples(self) -> int:

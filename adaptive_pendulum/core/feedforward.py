@@ -19,6 +19,7 @@ from numba import njit
 
 from . import config
 from .laws import LearningLaw, law_class
+from .monitors import Live
 from .laws.kernels import adapt, control
 from .trajectory import first_sample_at
 
@@ -87,7 +88,8 @@ class Feedforward:
 
     step(k, d, x, acc) returns sample k's contribution; `acc` is the measured acceleration of sample k-1, which
     Craig's law needs (waiting_for() says which sample, or None). request(values) queues a parameter change for
-    the next sample. After each step, `law.estimates` are those that formed the output, and `segments` the run's.
+    the next sample. After each step, `law.estimates` are those that formed the output, `segments` the run's, and
+    `excitation` / `lyapunov` the monitors' rows (k, values) due at this step, or None (core/monitors.py).
     """
 
     def __init__(self, values: dict):
@@ -103,6 +105,9 @@ class Feedforward:
         self._reconfigured = True
         self._zero = np.zeros(2)
         self._out = np.empty(2)
+        self.monitors = Live(self.law, self.law.pendulum, self.values, self.dt)
+        self.excitation: tuple[int, np.ndarray] | None = None
+        self.lyapunov: tuple[int, np.ndarray] | None = None
 
     def _flags(self, values: dict) -> None:
         self.enabled = bool(values["learning_enabled"])
@@ -116,8 +121,11 @@ class Feedforward:
         self.requested = dict(values)
 
     def waiting_for(self) -> int | None:
-        """The sample whose measured acceleration the next step needs (Craig learning), or None."""
-        return self.pending[0] if self.pending is not None and self.pending[3] else None
+        """The sample whose measured acceleration the next step needs (Craig learning, or Craig's W (42) for the
+        excitation monitor), or None."""
+        if self.pending is None:
+            return None
+        return self.pending[0] if self.pending[3] or self.monitors.excitation is not None else None
 
     def _apply(self, k: int) -> None:
         values, self.requested = self.requested, None
@@ -131,15 +139,19 @@ class Feedforward:
         self.values = values
         self._flags(values)
         self._reconfigured = True
+        self.monitors.configure(self.law, self.law.pendulum, values)
 
     def step(self, k: int, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> np.ndarray:
         law = self.law
+        self.excitation = self.lyapunov = None
         if self.pending is not None:
             kp, dp, xp, learn = self.pending
             if learn:
                 if acc is None:
                     raise ValueError(f"sample {k} needs the measured acceleration of sample {kp} (Craig's W (42))")
                 after(law.law_id, law.adapt_first, learn, law.estimates, law.context(), dp, xp, acc, self.dt)
+            if acc is not None:  # Craig's W (42) of sample k-1 needs its measured acceleration
+                self._observe_regressor(kp, dp, xp, acc)
             self.pending = None
         if self.requested is not None:
             self._apply(k)
@@ -149,7 +161,17 @@ class Feedforward:
         output(law.law_id, law.adapt_first, learn, law.estimates, law.context(), d, x, self._zero, self.dt, self._out)
         if not law.adapt_first:
             self.pending = (k, d, x, learn)
+        else:
+            self._observe_regressor(k, d, x, None)
+        row = self.monitors.lyapunov(k, d, x, law.estimates)
+        if row is not None:
+            self.lyapunov = (k, row)
         return self._out
+
+    def _observe_regressor(self, k: int, d, x, acc) -> None:
+        row = self.monitors.regressor(k, d, x, acc)
+        if row is not None:
+            self.excitation = (k, row)
 
     def _track(self, k: int, learn: bool) -> None:
         """A new segment where the law, its gains or learning change (the gains are compared only after a change)."""

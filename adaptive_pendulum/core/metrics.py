@@ -119,12 +119,16 @@ def _segment_entry(seg: dict, t, labels, est, pendulum: Pendulum) -> dict:
 
 def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, desired, state, estimates,
             pendulum: Pendulum, learning_stop_time: float = -1.0, starts=(0.0,), diverged_at=None,
-            segments: list[dict] | None = None, stopped_early: dict | None = None, events: dict | None = None) -> dict:
+            segments: list[dict] | None = None, stopped_early: dict | None = None, events: dict | None = None,
+            model=None, acceleration=None, excitation_window=None) -> dict:
     """metrics.json: the same dict for an offline run, a graph run and a bag.
 
     The arrays hold the samples that were computed (t[-1] may be short of `duration`); `segments` are dicts with
     law, start_k, end_k (inclusive sample indices), learning_enabled, gains and, where the layout differs from
-    `labels`, their own `labels` and `estimates` (start_k .. end_k rows)."""
+    `labels`, their own `labels` and `estimates` (start_k .. end_k rows). `model` is the law that ran (a
+    LearningLaw, None for a run that switched laws), for the monitors: "excitation" (50) over the windows of
+    tracking_rms (and the training window 0 .. learning_stop_time) and "lyapunov" (20); `acceleration` the
+    measured accelerations (Craig's W (42))."""
     t_end = float(t[-1]) if t.size else 0.0
     times = report_times(duration, learning_stop_time)
     windows = [(a, b, b >= duration - 1e-9) for a, b in rms_windows(duration, learning_stop_time, starts)]
@@ -139,6 +143,12 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
     out["tracking_rms"] = {f"{time_key(a)}-{time_key(b)}": (tracking_rms(t, desired, state, a, b, last)
                                                             if b <= t_end + 1e-9 else None)
                            for a, b, last in windows}
+    if excitation_window is not None:
+        from .monitors import excitation_windows, summaries
+
+        mon_windows = excitation_windows([(a, b) for a, b, _ in windows], learning_stop_time, duration)
+        out.update(summaries(model, segments, t, desired, state, estimates, acceleration, mon_windows,
+                             excitation_window))
     if segments is not None:
         out["segments"] = []
         for seg in segments:
@@ -152,12 +162,18 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
     return out
 
 
-def of_run(run) -> dict:
+def of_run(run, gains=None) -> dict:
+    """metrics.json of an offline run; `gains`: the law's gains this run had, when not the experiment's own (a
+    sweep's run)."""
     ex = run.experiment
     n = run.samples
     segs = [{"law": s.law, "start_k": s.start_k, "end_k": min(s.end_k, n - 1), "learning_enabled": s.learning,
              "gains": s.gains} for s in ex.segments() if s.start_k < n]
+    if gains is not None:
+        for seg in segs:
+            seg["gains"] = {**seg["gains"], ex.law.gain_parameter: [float(v) for v in gains]}
     return compute(scenario=ex.scenario, law=ex.law.name, dt=ex.dt, duration=ex.duration, labels=ex.law.labels,
                    t=run.t[:n], desired=run.desired[:n], state=run.state[:n], estimates=run.estimates[:n],
                    pendulum=ex.pendulum, learning_stop_time=ex.learning_stop_time, starts=ex.schedule.starts,
-                   diverged_at=run.diverged_at, segments=segs)
+                   diverged_at=run.diverged_at, segments=segs, model=ex.law, acceleration=run.acceleration[:n],
+                   excitation_window=ex.excitation_window)

@@ -114,8 +114,10 @@ SPECS: tuple[Spec, ...] = (
          read_only=True),
     Spec("pendulum.inertia", [1.33, 1.33], "True I1, I2 in kg m^2 (Table I); the GAS laws' M^-1 (doc/paper-notes.md#9)",
          (PLANT, FF), 0.0, 1e4, low_open=True, length=2, read_only=True),
-    Spec("pendulum.damping", 1.0, "True coupling damping b (Table I)", (PLANT,), 0.0, 1e4, read_only=True),
-    Spec("pendulum.stiffness", 1.0, "True coupling stiffness k (Table I)", (PLANT,), 0.0, 1e4, read_only=True),
+    Spec("pendulum.damping", 1.0, "True coupling damping b (Table I); the feedforward controller reads it only for "
+         "the Lyapunov diagnostic", (PLANT, FF), 0.0, 1e4, read_only=True),
+    Spec("pendulum.stiffness", 1.0, "True coupling stiffness k (Table I); the feedforward controller reads it only "
+         "for the Lyapunov diagnostic", (PLANT, FF), 0.0, 1e4, read_only=True),
     Spec("pendulum.gravity", 9.81, "g in m/s^2 (doc/paper-notes.md#7), known to the controllers", (PLANT, FF), 0.0,
          100.0, read_only=True),
     Spec("integrator", "exact", "Per-sample integration of the held input: exact (matrix exponential) or rk4 substeps",
@@ -155,6 +157,15 @@ SPECS: tuple[Spec, ...] = (
     Spec("delta.eta", [0.1] * 8,
          "Per-sample learning rates eta of (46) for [w11..w41, w12..w42] (Table II; Fig. 8 per input)",
          (FF,), 0.0, 1e9, length=8),
+)
+# The monitors (observe only: no effect on the numbers of a run).
+SPECS += (
+    Spec("excitation.rho", 2.0, "Window rho in s of the persistent-excitation matrix (50) of the law's regressor "
+         "(rounded to whole publish periods)", (FF,), 0.0, 1e4, low_open=True),
+    Spec("excitation.rate", 10.0, "Rate in Hz (simulated time) of feedforward/excitation: smallest eigenvalue and "
+         "least-excited direction of (50) (0: not published; the metrics then use 10 Hz)", (FF,), 0.0, 1e6),
+    Spec("lyapunov.rate", 100.0, "Rate in Hz (simulated time) of feedforward/lyapunov: V of (20) for the GAS laws, "
+         "a simulation diagnostic with the true parameters (0: not published)", (FF,), 0.0, 1e6),
 )
 # Node-only settings (no effect on the numbers): transport, flow control, start-up.
 SPECS += (

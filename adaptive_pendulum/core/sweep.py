@@ -63,10 +63,7 @@ def sweep(experiment: Experiment, gains: Sequence | None = None, initial_estimat
     out = []
     for a in range(0, est.shape[0], chunk):
         for i, run in enumerate(experiment.run_batch(est[a:a + chunk], ctx[a:a + chunk]), start=a):
-            m = metrics.of_run(run)
-            if gains is not None:  # the segments name the gains this run had, not the experiment's own
-                for seg in m["segments"]:
-                    seg["gains"][experiment.law.gain_parameter] = [float(v) for v in gains[i]]
+            m = metrics.of_run(run, None if gains is None else gains[i])  # the gains this run had
             m["sweep"] = {"gains": None if gains is None else [float(v) for v in gains[i]],
                           "initial_estimates": (None if initial_estimates is None
                                                 else [float(v) for v in initial_estimates[i]])}

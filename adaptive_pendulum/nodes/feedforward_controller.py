@@ -5,6 +5,8 @@ and changes live. The node only does I/O: core/feedforward.py decides the order 
 law learns and how a switch carries the estimates over (37). It publishes its torque contribution (u = u_PD + u_FF
 at the plant) and the estimates in force for each sample's output, and reports each new segment (law, learning,
 gains) on diagnostics. The training signal is formed from the same joint_states sample, so it adds no hop.
+The monitors (core/monitors.py, computed by the stepper) go out on feedforward/excitation and
+feedforward/lyapunov at their own rates.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from std_msgs.msg import Float64MultiArray
 from ..core import feedforward
 from ..core.parameters import FF
 from ..wire import codecs, qos, status
-from ..wire.topics import ACCELERATION, ESTIMATES, FF_EFFORT
+from ..wire.topics import ACCELERATION, ESTIMATES, EXCITATION, FF_EFFORT, LYAPUNOV
 from .controller import SampleController
 from .lifecycle import run_node
 
@@ -32,6 +34,9 @@ class FeedforwardController(SampleController):
         self.ff = feedforward.Feedforward(self.values())
         self.effort_pub = self.create_publisher(JointState, FF_EFFORT, qos.profile(qos.DATA))
         self.estimates_pub = self.create_publisher(Float64MultiArray, ESTIMATES, qos.profile(qos.DATA))
+        self.excitation_pub = self.create_publisher(Float64MultiArray, EXCITATION, qos.profile(qos.DATA))
+        self.lyapunov_pub = self.create_publisher(Float64MultiArray, LYAPUNOV, qos.profile(qos.DATA))
+        self.lyapunov_out = codecs.lyapunov(self.dt)
         self.accelerations_in = codecs.accelerations(self.dt)
         self.create_subscription(Float64MultiArray, ACCELERATION, self.on_acceleration, qos.profile(qos.DATA), raw=True)
         self.accelerations: deque[tuple[int, np.ndarray]] = deque()
@@ -43,6 +48,7 @@ class FeedforwardController(SampleController):
 
     def _codec_for(self, law) -> None:
         self.estimates_out = codecs.estimates(self.dt, law.labels)
+        self.excitation_out = codecs.excitation(self.dt, law.labels)
         self.estimates_labels = law.labels
 
     def on_acceleration(self, data: bytes) -> None:
@@ -73,6 +79,11 @@ class FeedforwardController(SampleController):
         if law.labels != self.estimates_labels:
             self._codec_for(law)
         self.send(self.effort_pub, self.efforts.encode(k, u))  # the plant waits for this one: first (measured +12 %)
+        # the monitors every 1/rate s (core/monitors.py), before the estimates the recorder's end waits for
+        if self.ff.excitation is not None:
+            self.send(self.excitation_pub, self.excitation_out.encode(*self.ff.excitation))
+        if self.ff.lyapunov is not None:
+            self.send(self.lyapunov_pub, self.lyapunov_out.encode(*self.ff.lyapunov))
         self.send(self.estimates_pub, self.estimates_out.encode(k, law.estimates))  # off the critical path
         for seg in self.ff.unannounced():
             self._announce(seg)

@@ -123,6 +123,20 @@ def estimates(dt: float, labels) -> Rows:
     return Rows(dt, labels)
 
 
+def excitation(dt: float, labels) -> Rows:
+    """feedforward/excitation: [t_k, min eigenvalue(s), least-excited direction in the law's `labels`]."""
+    from ..core.excitation import value_labels
+
+    return Rows(dt, value_labels(labels))
+
+
+def lyapunov(dt: float) -> Rows:
+    """feedforward/lyapunov: [t_k, V, X^T P X, Phi^T Gamma^-1 Phi] of (20)."""
+    from ..core.lyapunov import LABELS
+
+    return Rows(dt, LABELS)
+
+
 def accelerations(dt: float) -> Rows:
     """joint_accelerations: [t_k, ddth1, ddth2], (27) at the start of sample k under u_k."""
     return Rows(dt, ACCELERATION_LABELS[1:])

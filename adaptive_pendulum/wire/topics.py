@@ -20,6 +20,12 @@ ACCELERATION_LABELS = ("t", "ddth1", "ddth2")
 PD_EFFORT = "pd/effort"  # JointState at t_k, effort = u_PD (8)
 FF_EFFORT = "feedforward/effort"  # JointState at t_k, effort = the law's contribution u_FF (u = u_PD + u_FF)
 ESTIMATES = "feedforward/estimates"  # Float64MultiArray [t_k, estimates in force for sample k's output...]
+#: Float64MultiArray every 1/excitation.rate s: [t_k, smallest eigenvalue(s) of (50) over rho (one per neuron for
+#: the 8-weight laws), least-excited direction in the law's parameter names] (core/excitation.py)
+EXCITATION = "feedforward/excitation"
+#: Float64MultiArray every 1/lyapunov.rate s, GAS laws only: [t_k, V, X^T P X, Phi^T Gamma^-1 Phi] of (20), a
+#: simulation diagnostic (true parameters; core/lyapunov.py)
+LYAPUNOV = "feedforward/lyapunov"
 CLOCK = "clock"  # rosgraph_msgs/Clock every `clock_every` samples ("/clock" in the root namespace)
 DIAGNOSTICS = "diagnostics"  # diagnostic_msgs/DiagnosticArray, header stamp t_k: run status and events (status.py)
 PARAMETER_EVENTS = "/parameter_events"  # rcl_interfaces/ParameterEvent, every node's parameter changes
@@ -40,6 +46,8 @@ TYPES = {
     PD_EFFORT: JOINT_STATE_TYPE,
     FF_EFFORT: JOINT_STATE_TYPE,
     ESTIMATES: MULTI_ARRAY_TYPE,
+    EXCITATION: MULTI_ARRAY_TYPE,
+    LYAPUNOV: MULTI_ARRAY_TYPE,
     CLOCK: CLOCK_TYPE,
     DIAGNOSTICS: DIAGNOSTIC_TYPE,
 }
@@ -49,7 +57,7 @@ NODE_TOPICS = {
     TRAJECTORY_GENERATOR: ((DESIRED,), (CLOCK,)),
     PENDULUM_PLANT: ((JOINT_STATES, ACCELERATION, CLOCK), (PD_EFFORT, FF_EFFORT)),
     PD_CONTROLLER: ((PD_EFFORT,), (DESIRED, JOINT_STATES)),
-    FEEDFORWARD_CONTROLLER: ((FF_EFFORT, ESTIMATES), (DESIRED, JOINT_STATES, ACCELERATION)),
+    FEEDFORWARD_CONTROLLER: ((FF_EFFORT, ESTIMATES, EXCITATION, LYAPUNOV), (DESIRED, JOINT_STATES, ACCELERATION)),
 }
 
 
