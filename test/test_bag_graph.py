@@ -35,9 +35,17 @@ def test_graph_run_bag_has_every_message_and_analyses_like_simulate(ros_env, tmp
     # the reports: progress about once a wall second, so their number varies; the end-of-run report is the last
     ends = [r for r in bag.reports() if r.kind == "run" and r.values["state"] != "running"]
     assert [(r.node, r.values["state"], r.values["completed"]) for r in ends] == [("pendulum_plant", "complete", n)]
-    assert {k: v for k, v in counts.items() if k not in ("/parameter_events", "/diagnostics")} == {
+    assert {k: v for k, v in counts.items() if k not in ("/parameter_events", "/diagnostics")
+            and (v or k != "/feedforward/lyapunov")} == {
         "/joint_states": n, "/pd/effort": n, "/feedforward/effort": n, "/feedforward/estimates": n,
-        "/joint_accelerations": n, "/desired": math.ceil(n / block), "/clock": math.ceil(n / every)}
+        "/joint_accelerations": n, "/desired": math.ceil(n / block), "/clock": math.ceil(n / every),
+        "/feedforward/excitation": n // 1000}  # (50) at 10 Hz, Craig's W (42); Craig has no V of (20)
+    from adaptive_pendulum.bag.analysis import load
+
+    live, sim = load(tmp_path / "run" / "bag", quiet=True), load(tmp_path / "sim" / "bag", quiet=True)
+    k, rows, labels = live.monitored["feedforward/excitation"]
+    assert labels == ("min_eigenvalue", "I1", "I2", "b", "k") and k.tolist() == [999, 1999, 2999]
+    assert (rows == sim.monitored["feedforward/excitation"][1]).all()  # the node's rows are the offline ones
     graph = metrics_from_bag(tmp_path / "run" / "bag")
     offline = json.loads((tmp_path / "sim" / "metrics.json").read_text())
     assert {**graph, "scenario": offline["scenario"]} == offline

@@ -9,6 +9,7 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
+from adaptive_pendulum.core import monitors
 from adaptive_pendulum.core.experiment import Experiment
 from adaptive_pendulum.core.scenario import Scenario
 from adaptive_pendulum.nodes.params import ParametrizedNode, StartupError
@@ -86,6 +87,18 @@ def test_feedforward_controller_publishes_the_offline_runs_estimates_for_every_l
             assert np.array_equal(est, run.estimates), scenario
             uff = np.array([codecs.Effort(DT).decode(d)[1] for d in of(sent, T.FF_EFFORT)])
             assert np.allclose(uff, run.torque - run.pd_torque, rtol=0, atol=1e-12), scenario
+            # the monitors: the rows the offline run's bag holds (core/monitors.published), bit for bit
+            law = run.experiment.law
+            exc, lyap = monitors.published(law, {}, DT, run.desired, run.state, run.estimates, run.acceleration)
+            got = [codecs.excitation(DT, law.labels).decode(d) for d in of(sent, T.EXCITATION)]
+            assert len(got) == 2 and [k for k, _ in got] == exc[0].tolist(), scenario  # 10 Hz: blocks of 100
+            assert np.array_equal(np.array([v for _, v in got]), exc[1]), scenario
+            got = [codecs.lyapunov(DT).decode(d) for d in of(sent, T.LYAPUNOV)]
+            if lyap is None:
+                assert scenario == "paper_craig" and not got
+            else:  # 100 Hz: every 10 samples from k = 0
+                assert [k for k, _ in got] == list(range(0, run.t.size, 10)) == lyap[0].tolist()
+                assert np.array_equal(np.array([v for _, v in got]), lyap[1]), scenario
         finally:
             node.destroy_node()
 

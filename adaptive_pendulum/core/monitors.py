@@ -113,7 +113,8 @@ def published(law: LearningLaw, values: dict, dt: float, desired, state, estimat
     if rate > 0 and n:
         window = excitation.Window(dt, rate, float(values.get("excitation.rho", excitation.DEFAULT_RHO)))
         s = excitation.series(law, np.arange(n) * dt, desired, state, acceleration, window)
-        exc = (np.arange(s.rows.shape[0], dtype=np.int64) * window.block + window.block - 1, s.rows)
+        if s.rows.shape[0]:  # a run shorter than one block has no row
+            exc = (np.arange(s.rows.shape[0], dtype=np.int64) * window.block + window.block - 1, s.rows)
     lrate = float(values.get("lyapunov.rate", lyapunov.DEFAULT_RATE))
     if lrate > 0 and n and law.name in lyapunov.GAS_LAWS:
         f = lyapunov.Function(law, law.pendulum)
