@@ -1,4 +1,5 @@
-"""`adaptive-pendulum`: simulate offline, run the distributed graph, reproduce the paper, and analyse bags.
+"""`adaptive-pendulum`: simulate offline, run the distributed graph, reproduce the paper, tune gains, sweep them,
+and analyse bags.
 
 Errors: bad input (a scenario, a parameter, a bag, an option) is one line on stderr and exit code 2; anything
 else is a bug and ends with its traceback (exit 1). A signal stops a run cleanly (exit 128 + the signal); a
@@ -20,7 +21,8 @@ from .core.errors import BadInput
 
 EXIT_BAD_INPUT = 2
 DEFAULT_SCENARIO = "paper_gas_compact"
-OUTPUTS = ("bag", "metrics.json", "run_stats.json", "figures", "claims.md", "claims.json")
+OUTPUTS = ("bag", "metrics.json", "run_stats.json", "figures", "claims.md", "claims.json", "tuned.yaml", "tuning.md",
+           "tuning.json", "results.csv", "sweep.png")
 
 
 def write_json(path: Path, doc) -> None:
@@ -133,6 +135,99 @@ def cmd_paper(args) -> int:
     return 0 if all(c.holds is not False for c in found) else 1
 
 
+def cmd_tune(args) -> int:
+    """Per-parameter gains for one fast rate (core/tuner.py): DIR/tuned.yaml, DIR/tuning.md, DIR/tuning.json."""
+    from .core.experiment import Experiment
+    from .core.scenario import Scenario
+    from .core.tuner import tune
+
+    sc = Scenario.load(args.scenario, _overrides(args))
+    ex = Experiment.from_scenario(sc)
+    if args.generations < 0:
+        raise BadInput("--generations must not be negative")
+    out = output_dir(args.out, f"tune-{sc.name}", args.overwrite)
+    t0 = time.perf_counter()
+
+    def progress(i, n, best):
+        print(f"\r[tune] generation {i}/{n}: slowest {best.slowest:.3f} s, spread {best.spread:.2f} "
+              f"({time.perf_counter() - t0:.0f} s)", end="", file=sys.stderr, flush=True)
+
+    result = tune(ex, generations=args.generations, progress=progress)
+    print(file=sys.stderr)
+    table = result.table()
+    header = (f"tuned by `adaptive-pendulum tune --scenario {args.scenario}` ({result.law}, "
+              f"{result.gain_parameter}); before/after:")
+    (out / "tuned.yaml").write_text(sc.to_yaml({result.gain_parameter: result.after_gains},
+                                               header + "\n" + table.split("\n\n")[1]))
+    (out / "tuning.md").write_text(f"# {sc.name}: {header}\n\n{table}\n")
+    write_json(out / "tuning.json", result.as_dict())
+    print(table)
+    print(f"wrote {out / 'tuned.yaml'} (run it: adaptive-pendulum simulate --scenario {out / 'tuned.yaml'}), "
+          f"{out / 'tuning.md'}, {out / 'tuning.json'}")
+    return 0
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr: [#####-----] done/total points, elapsed and remaining wall time."""
+
+    def __init__(self, what: str, width: int = 30):
+        self.what, self.width, self.t0 = what, width, time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        frac = done / total if total else 1.0
+        elapsed = time.perf_counter() - self.t0
+        left = f", {elapsed / frac - elapsed:.0f} s left" if 0 < frac < 1 else ""
+        bar = "#" * int(round(frac * self.width))
+        print(f"\r[{bar:<{self.width}}] {done}/{total} {self.what}, {elapsed:.1f} s{left}   ", end="",
+              file=sys.stderr, flush=True)
+        if done >= total:
+            print(file=sys.stderr)
+
+
+def cmd_sweep(args) -> int:
+    """The cartesian product of --grid axes: DIR/results.csv (grid values, every metric), DIR/sweep.png."""
+    import csv
+
+    from .bag.plots import plot_sweep
+    from .core import sweep
+    from .core.scenario import Scenario
+
+    if args.workers is not None and args.workers < 1:
+        raise BadInput("--workers must be at least 1")
+    if args.workers is not None and args.scheduler:
+        raise BadInput("give --workers (a local Dask cluster) or --scheduler (a running one), not both")
+    sc = Scenario.load(args.scenario, _overrides(args))
+    axes = [sweep.parse_axis(g) for g in args.grid]
+    points = sweep.grid_points(sc, axes)
+    out = output_dir(args.out, f"sweep-{sc.name}", args.overwrite)
+    engine = (f"Dask scheduler {args.scheduler}" if args.scheduler else
+              f"Dask LocalCluster of {args.workers} processes" if args.workers else "in-process, batched")
+    print(f"sweep of {sc.name}: {len(points)} points ({' x '.join(f'{a.label} {len(a.values)}' for a in axes)}), "
+          f"{engine}", file=sys.stderr)
+    bar = ProgressBar("points")
+    t0 = time.perf_counter()
+    if args.workers or args.scheduler:
+        from .cluster import evaluate
+
+        flat, _ = evaluate(sc, points, workers=args.workers, scheduler=args.scheduler, progress=bar)
+    else:
+        flat = [sweep.flatten(m) for m in sweep.evaluate(sc, points, progress=bar)]
+    wall = time.perf_counter() - t0
+    rows = [{**p["grid"], **row} for p, row in zip(points, flat)]
+    names = list(dict.fromkeys(k for r in rows for k in r if k != "diverged_at_s")) + ["diverged_at_s"]
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=names)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: "" if r.get(k) is None else (json.dumps(r[k]) if isinstance(r[k], list) else r[k])
+                        for k in names})
+    fig = plot_sweep(rows, axes, out / "sweep.png")
+    diverged = sum(r.get("diverged_at_s") is not None for r in rows)
+    print(f"{len(points)} points in {wall:.2f} s wall ({len(points) / wall:.1f} points/s), {diverged} diverged; "
+          f"wrote {out / 'results.csv'}" + (f", {fig}" if fig else " (no figure for more than 2 grid axes)"))
+    return 0
+
+
 def cmd_analyze(args) -> int:
     from .bag.analysis import load, metrics_of, setup_lines
     from .report import table
@@ -231,6 +326,19 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("-p", "--param", action="append", metavar="NAME:=VALUE", help="a parameter for every scenario")
     pp.add_argument("--scenarios", nargs="+", help="a subset of the paper scenarios")
     pp.set_defaults(func=cmd_paper)
+    tu = sub.add_parser("tune", help="per-parameter gains so that every parameter converges at one fast rate: "
+                        "DIR/tuned.yaml (a scenario file), DIR/tuning.md (before/after)")
+    _scenario_options(tu)
+    tu.add_argument("--generations", type=int, default=40, help="refinement generations at most (default 40)")
+    tu.set_defaults(func=cmd_tune)
+    sw = sub.add_parser("sweep", help="the cartesian product of --grid axes: DIR/results.csv (every metric of every "
+                        "point), DIR/sweep.png; in-process, on a local Dask cluster or on a running one")
+    _scenario_options(sw)
+    sw.add_argument("--grid", action="append", required=True, metavar="NAME=V1,V2,...",
+                    help="a grid axis: a parameter (NAME[i]: one element of an array) and its values (repeatable)")
+    sw.add_argument("--workers", type=int, help="run on a Dask LocalCluster of this many worker processes")
+    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on the Dask cluster of this scheduler")
+    sw.set_defaults(func=cmd_sweep)
     a = sub.add_parser("analyze", help="convergence table (metrics.json) of a bag's run")
     a.add_argument("bag", help="bag directory (metadata.yaml + .mcap) or .mcap file")
     a.add_argument("--json", action="store_true", help="print the metrics as JSON (simulate's metrics.json schema)")

@@ -96,6 +96,14 @@ def publish(n: int, rate: float) -> None:
         pubs[T.ACCELERATION].publish(rows_message(T.ACCELERATION_LABELS, np.array([k * 1e-4, 0.1, 0.2])))
         counts[T.ESTIMATES] += 1
         counts[T.ACCELERATION] += 1
+        if k % 1000 == 999:  # the monitors at their default rates (10 Hz, 100 Hz at 0.1 ms)
+            pubs[T.EXCITATION].publish(rows_message(("t", "min_eigenvalue", "I1", "I2", "b", "k"),
+                                                    np.array([k * 1e-4, 2.0, 0.0, 0.0, 0.0, 1.0])))
+            counts[T.EXCITATION] += 1
+        if k % 100 == 0:
+            pubs[T.LYAPUNOV].publish(rows_message(("t", "V", "V_error", "V_parameters"),
+                                                  np.array([k * 1e-4, 0.1, 0.0, 0.1])))
+            counts[T.LYAPUNOV] += 1
         if rate > 0:
             ahead = (k + 1) / rate - (time.monotonic() - t0)
             if ahead > 0:

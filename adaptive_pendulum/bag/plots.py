@@ -173,3 +173,87 @@ def plot_compare(runs: list, out: Path) -> list[Path]:
     fig.tight_layout()
     files.append(_save(fig, out / "compare_parameter_errors.png"))
     return files
+
+
+def _settle_columns(rows: list[dict]) -> list[str]:
+    """The 2 % settling-time columns of the law's own estimates in flattened sweep rows: the weights of an
+    8-weight law (each against its own true value), else the compact parameters."""
+    from ..core.pendulum import WEIGHT_LABELS
+
+    cols = [k for k in rows[0] if k.endswith(".settle_2pct_s")]
+    weights = [k for k in cols if k.split(".")[0] in WEIGHT_LABELS]
+    return weights or cols
+
+
+def slowest_settle(row: dict, columns: list[str]) -> float:
+    """The slowest parameter's 2 % settling time of a sweep row (NaN: diverged or some parameter never settles)."""
+    vals = [row.get(c) for c in columns]
+    if row.get("diverged_at_s") is not None or any(v is None or v == "" for v in vals):
+        return float("nan")
+    return max(float(v) for v in vals)
+
+
+def _positions(values) -> tuple[list[float], list[str] | None]:
+    """Numeric grid values as they are, anything else (a law name, a list) at 0, 1, 2 ... with its text."""
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return [float(v) for v in values], None
+    return list(range(len(values))), [str(v) for v in values]
+
+
+def plot_sweep(rows: list[dict], axes: list, out: Path) -> Path | None:
+    """sweep.png: one axis, each parameter's 2 % settling time and the tracking RMS against the grid values
+    (diverged points marked); two axes, a heatmap of the slowest parameter's 2 % settling time. Other numbers
+    of axes: no figure (None)."""
+    if len(axes) not in (1, 2) or not rows:
+        return None
+    plt = _plt()
+    cols = _settle_columns(rows)
+    if len(axes) == 1:
+        a = axes[0]
+        x, ticks = _positions(list(a.values))
+        rms = next((k for k in rows[0] if k.startswith("tracking_rms.") and k.endswith(".norm")), None)
+        fig, (ax, ax2) = plt.subplots(2, 1, figsize=(6.5, 6.0), sharex=True)
+        for i, c in enumerate(cols):
+            y = [float("nan") if r.get(c) in (None, "") else float(r[c]) for r in rows]
+            ax.plot(x, y, color=f"C{i % 10}", ls=("-", "--", "-.", ":")[i % 4], marker="os^vD<>p"[i % 8], ms=3,
+                    lw=1.0, label=c.split(".")[0])
+        div = [xi for xi, r in zip(x, rows) if r.get("diverged_at_s") not in (None, "")]
+        for ax_ in (ax, ax2):
+            for xi in div:
+                ax_.axvline(xi, color="tab:red", lw=0.8, ls=":")
+        ax.set(ylabel="2 % settling time (s)", title=f"sweep over {a.label}" + (" (red: diverged)" if div else ""))
+        ax.legend(fontsize=7, frameon=False, ncol=2)
+        if rms:
+            ax2.plot(x, [float("nan") if r.get(rms) in (None, "") else float(r[rms]) for r in rows], color="black",
+                     marker="o", ms=3, lw=1.0)
+            ax2.set_yscale("log")
+            ax2.set(ylabel=f"RMS |E| [{rms.split('.', 1)[1].rsplit('.', 1)[0]}] s (rad)")
+        ax2.set_xlabel(a.label)
+        if ticks:
+            ax2.set_xticks(x, ticks)
+        elif all(v > 0 for v in x) and max(x) / min(x) > 20:
+            ax2.set_xscale("log")
+        fig.tight_layout()
+        return _save(fig, Path(out))
+    a, b = axes
+    grid = np.full((len(b.values), len(a.values)), np.nan)
+    for n, r in enumerate(rows):  # the cartesian product, first axis outermost
+        i, j = divmod(n, len(b.values))
+        grid[j, i] = slowest_settle(r, cols)
+    fig, ax = plt.subplots(figsize=(1.0 + 0.9 * len(a.values), 1.2 + 0.6 * len(b.values)))
+    ax.grid(False)
+    im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis_r")
+    for j in range(grid.shape[0]):
+        for i in range(grid.shape[1]):
+            r = rows[i * len(b.values) + j]
+            text = ("div" if r.get("diverged_at_s") not in (None, "") else "never") if np.isnan(grid[j, i]) \
+                else f"{grid[j, i]:.2f}"
+            ax.text(i, j, text, ha="center", va="center", fontsize=7,
+                    color="white" if np.isnan(grid[j, i]) or grid[j, i] > np.nanmean(grid) else "black")
+    ax.set_facecolor("0.6")
+    ax.set_xticks(range(len(a.values)), [str(v) for v in a.values])
+    ax.set_yticks(range(len(b.values)), [str(v) for v in b.values])
+    ax.set(xlabel=a.label, ylabel=b.label, title="slowest parameter's 2 % settling time (s)")
+    fig.colorbar(im, ax=ax, label="s")
+    fig.tight_layout()
+    return _save(fig, Path(out))

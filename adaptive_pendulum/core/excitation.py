@@ -14,7 +14,6 @@ node's rows equal the offline ones.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -244,14 +243,13 @@ def summary(law, t, desired, state, acceleration, windows, window: Window) -> di
             "windows": {f"{time_key(a)}-{time_key(b)}": _entry(s, law, a, b) for a, b in windows}}
 
 
-def relative_min(r: np.ndarray, labels) -> tuple[float, np.ndarray]:
-    """The smallest eigenvalue relative to the largest over the blocks of R, and its direction (r-vector)."""
-    worst = (math.inf, np.zeros(len(labels)))
+def relative_eigen(r: np.ndarray, labels) -> list[tuple[float, np.ndarray]]:
+    """Per block of R: its smallest eigenvalue relative to its largest, and that direction (an r-vector, largest
+    component positive)."""
+    out = []
     for b in blocks_of(labels):
         w, v = np.linalg.eigh(r[b, b])
-        rel = float(w[0] / w[-1]) if w[-1] > 0 else 0.0
-        if rel < worst[0]:
-            u = np.zeros(len(labels))
-            u[b] = v[:, 0] if v[np.argmax(np.abs(v[:, 0])), 0] >= 0 else -v[:, 0]
-            worst = (rel, u)
-    return worst
+        u = np.zeros(len(labels))
+        u[b] = v[:, 0] if v[np.argmax(np.abs(v[:, 0])), 0] >= 0 else -v[:, 0]
+        out.append((float(w[0] / w[-1]) if w[-1] > 0 else 0.0, u))
+    return out

@@ -85,6 +85,18 @@ def _flatten(tree: dict, prefix: str = "") -> dict[str, object]:
     return out
 
 
+def _nest(flat: dict[str, object]) -> dict:
+    """{'a.b': 1} -> {'a': {'b': 1}}, the nested form of a parameter file."""
+    out: dict = {}
+    for key, value in flat.items():
+        node = out
+        *parents, leaf = key.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return out
+
+
 def _matches(section: str, node: str) -> bool:
     """Does a parameter-file section name apply to `node` (in any namespace)?"""
     if section in ("/**", "**"):
@@ -147,6 +159,23 @@ class Scenario:
                 reason = spec.check(spec.coerce(value))
                 if reason:
                     raise ScenarioError(f"{where}: {reason}")
+
+    def to_yaml(self, values: dict[str, object] | None = None, comment: str = "") -> str:
+        """This scenario as a ROS 2 parameter file (its sections, its overrides and `values` in `/**`), which
+        Scenario.load and the nodes' --params-file read back."""
+        sections = [(name, dict(body)) for name, body in self.sections]
+        if not any(name in ("/**", "**") for name, _ in sections):
+            sections.insert(0, ("/**", {}))
+        extra = {**self.overrides, **(values or {})}
+        for name, body in sections:
+            if name in ("/**", "**"):
+                body.update(extra)
+            else:  # a node's own section must not hide the new values
+                for key in extra:
+                    body.pop(key, None)
+        doc = {name: {"ros__parameters": _nest(body)} for name, body in sections}
+        head = "".join(f"# {line}\n" for line in comment.splitlines())
+        return head + yaml.safe_dump(doc, default_flow_style=None, sort_keys=False)
 
     def ros_overrides(self) -> dict[str, object]:
         """Overrides to hand each node on its command line (-p name:=value)."""

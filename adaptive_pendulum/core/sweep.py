@@ -1,4 +1,5 @@
-"""Parameter sweeps: many gain sets and/or initial estimates of one experiment, batched through run_batch.
+"""Parameter sweeps: many gain sets and/or initial estimates of one experiment, batched through run_batch; and
+grids of any scenario parameters (`adaptive-pendulum sweep`), whose points that share an experiment are batched.
 
 Runs go through `Experiment.run_batch` in chunks (numba spreads a chunk's runs over the cores); each chunk's
 full-rate logs (N x (r + 6) doubles per run, about 13 MB for 12 s at 0.1 ms with 8 weights) are reduced to
@@ -8,9 +9,13 @@ metrics and dropped before the next chunk, so memory stays bounded by `memory_mb
 from __future__ import annotations
 
 import copy
+import itertools
+import re
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+import yaml
 
 from . import metrics
 from .errors import BadInput
@@ -69,3 +74,175 @@ def sweep(experiment: Experiment, gains: Sequence | None = None, initial_estimat
                                                 else [float(v) for v in initial_estimates[i]])}
             out.append(m)
     return out
+
+
+# --- grids of scenario parameters (`adaptive-pendulum sweep`) ------------------------------------------------
+
+@dataclass(frozen=True)
+class Axis:
+    """One grid axis: a scenario parameter (or one element of an array parameter, `name[i]`) and its values."""
+
+    name: str
+    index: int | None
+    values: tuple
+
+    @property
+    def label(self) -> str:
+        return self.name if self.index is None else f"{self.name}[{self.index}]"
+
+
+def _split(text: str) -> list[str]:
+    """V1,V2,... split on the commas outside brackets ([1, 2],[3, 4] is two values)."""
+    out, depth, cur = [], 0, ""
+    for ch in text:
+        depth += ch in "[{"
+        depth -= ch in "]}"
+        if ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    out.append(cur)
+    return [v.strip() for v in out]
+
+
+def parse_axis(text: str) -> Axis:
+    """`NAME=V1,V2,...` or `NAME[i]=V1,...` (values typed by YAML), checked against the parameter table."""
+    from .scenario import SCENARIO_PARAMETERS
+
+    name, sep, raw = text.partition("=")
+    name = name.strip()
+    m = re.fullmatch(r"([A-Za-z_][\w.]*)(?:\[(\d+)\])?", name)
+    if not sep or not m or not raw.strip():
+        raise BadInput(f"--grid {text!r}: expected NAME=V1,V2,... (e.g. --grid 'gas_neural.gamma[7]=25,50,100')")
+    base, index = m.group(1), None if m.group(2) is None else int(m.group(2))
+    spec = SCENARIO_PARAMETERS.get(base)
+    if spec is None:
+        raise BadInput(f"--grid {base}: unknown parameter (see `adaptive-pendulum parameters`)")
+    is_list = isinstance(spec.default, list)
+    if index is not None and not is_list:
+        raise BadInput(f"--grid {name}: {base} is not an array, it has no element [{index}]")
+    if index is not None and spec.length is not None and index >= spec.length:
+        raise BadInput(f"--grid {name}: {base} has {spec.length} elements (indices 0-{spec.length - 1})")
+    values = []
+    for v in _split(raw):
+        try:
+            value = yaml.safe_load(v) if v else None
+        except yaml.YAMLError:
+            raise BadInput(f"--grid {name}: value {v!r} is not valid YAML") from None
+        if value is None:
+            raise BadInput(f"--grid {name}: an empty value in {raw!r}")
+        if isinstance(value, str):  # YAML 1.1 reads 1e5 as a string
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        values.append(value)
+    if len(set(map(repr, values))) != len(values):
+        raise BadInput(f"--grid {name}: a value appears twice in {raw!r}")
+    return Axis(base, index, tuple(values))
+
+
+def grid_points(scenario, axes: Sequence[Axis]) -> list[dict]:
+    """The cartesian product: per point the overrides on top of the scenario's (an element sets its array from
+    the scenario's value), each checked like a -p."""
+    from .parameters import BY_NAME
+
+    labels = [a.label for a in axes]
+    if len(set(labels)) != len(labels):
+        raise BadInput(f"--grid: an axis appears twice ({', '.join(labels)})")
+    if len({a.name for a in axes if a.index is None} & {a.name for a in axes if a.index is not None}):
+        raise BadInput("--grid: a whole array and one of its elements cannot both be axes")
+    out = []
+    for combo in itertools.product(*(a.values for a in axes)):
+        over = dict(scenario.overrides)
+        for a, v in zip(axes, combo):
+            spec = BY_NAME[a.name]
+            if a.index is None:
+                over[a.name] = spec.coerce(v)
+            else:
+                arr = list(over.get(a.name, _value_of(scenario, a.name)))
+                if a.index >= len(arr):
+                    raise BadInput(f"--grid {a.label}: {a.name} has {len(arr)} elements here")
+                arr[a.index] = spec.coerce([v])[0]
+                over[a.name] = arr
+        for key, value in over.items():
+            reason = BY_NAME[key].check(BY_NAME[key].coerce(value))
+            if reason:
+                point = ", ".join(f"{a.label}={v}" for a, v in zip(axes, combo))
+                raise BadInput(f"sweep point {point}: {reason}")
+        out.append({"grid": dict(zip(labels, combo)), "overrides": over})
+    return out
+
+
+def _value_of(scenario, name: str):
+    from .parameters import BY_NAME
+
+    return scenario.node_values(BY_NAME[name].nodes[0])[name]
+
+
+def _with(scenario, overrides: dict):
+    """The scenario with these overrides (in place of its own)."""
+    return type(scenario)(scenario.name, scenario.path, scenario.sections, dict(overrides))
+
+
+def _batch_key(scenario, over: dict) -> tuple:
+    """Points that differ only in the law's gains and initial estimates share one experiment (one batch)."""
+    from .laws import law_class
+    from .parameters import FF
+
+    cls = law_class(_with(scenario, over).node_values(FF)["learning_law"])
+    gain = f"{cls.name}.{cls.gain_name}"
+    return tuple(sorted((k, repr(v)) for k, v in over.items() if k not in (gain, "initial_estimates")))
+
+
+def evaluate(scenario, points: Sequence[dict], memory_mb: float = DEFAULT_MEMORY_MB, progress=None) -> list[dict]:
+    """metrics.of_run of every point, in order; points sharing an experiment run batched (sweep())."""
+    groups: dict[tuple, list[int]] = {}
+    for i, p in enumerate(points):
+        groups.setdefault(_batch_key(scenario, p["overrides"]), []).append(i)
+    out: list[dict | None] = [None] * len(points)
+    done = 0
+    for idx in groups.values():
+        from .parameters import FF
+
+        ex = Experiment.from_scenario(_with(scenario, points[idx[0]]["overrides"]))
+        values = [_with(scenario, points[i]["overrides"]).node_values(FF) for i in idx]
+        res = sweep(ex, gains=[v[ex.law.gain_parameter] for v in values],
+                    initial_estimates=[v["initial_estimates"] for v in values], memory_mb=memory_mb)
+        for i, m in zip(idx, res):
+            m.pop("sweep", None)
+            out[i] = m
+        done += len(idx)
+        if progress:
+            progress(done, len(points))
+    return out
+
+
+SKIP = ("scenario", "law", "dt", "duration", "stopped_early", "segments", "sweep", "events", "diverged_at_s")
+
+
+def flatten(m: dict) -> dict:
+    """Every metric of a metrics.json dict as one flat row: `I1.settle_2pct_s`, `w11.rel_error.4.0`,
+    `tracking_rms.10.0-12.0.norm`, `excitation.windows.0.0-5.0.min_eigenvalue`, `lyapunov.increases`, ...,
+    and diverged_at_s last."""
+    row: dict = {}
+
+    def put(prefix: str, v) -> None:
+        if isinstance(v, dict):
+            for k, x in v.items():
+                put(f"{prefix}.{k}" if prefix else str(k), x)
+        else:
+            row[prefix] = v
+
+    for key, value in m.items():
+        if key in SKIP:
+            continue
+        if key in ("parameters", "weights"):
+            put("", value)
+        elif value is None and key in ("excitation", "lyapunov"):
+            row[key] = None
+        else:
+            put(key, value)
+    row["diverged_at_s"] = m.get("diverged_at_s")
+    return row

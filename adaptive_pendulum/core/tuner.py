@@ -119,13 +119,15 @@ def check_excited(ex: Experiment, r: np.ndarray) -> None:
     span = learning_span(ex)
     if span.stop <= span.start:
         raise BadInput(f"{ex.scenario}: learning is off for the whole run: there is nothing to tune")
-    rel, vec = excitation.relative_min(r, ex.law.labels)
-    if rel < excitation.NOT_EXCITED:
-        direction = ", ".join(f"{n} {v:+.3f}" for n, v in zip(ex.law.labels, vec) if abs(v) >= 0.005)
+    bad = [(rel, vec) for rel, vec in excitation.relative_eigen(r, ex.law.labels) if rel < excitation.NOT_EXCITED]
+    if bad:
+        dirs = "; ".join("[" + ", ".join(f"{n} {v:+.3f}" for n, v in zip(ex.law.labels, vec) if abs(v) >= 0.005)
+                         + f"] ({rel:.1e} of the largest)" for rel, vec in bad)
+        them = "them" if len(bad) > 1 else "it"
         raise NotExcited(
-            f"{ex.scenario}: the learning span {span.start * ex.dt:g}-{(span.stop - 1) * ex.dt:g} s is not persistently "
-            f"exciting (50) for {ex.law.name}: the direction [{direction}] has excitation {rel:.1e} of the largest; "
-            "no gain can make it converge (train on a persistently exciting trajectory, e.g. (47)/(48))")
+            f"{ex.scenario}: the learning span {span.start * ex.dt:g}-{(span.stop - 1) * ex.dt:g} s is not "
+            f"persistently exciting (50) for {ex.law.name}: not excited: {dirs}; no gain can make {them} converge "
+            "(train on a persistently exciting trajectory, e.g. (47)/(48))")
 
 
 def first_guess(gains: np.ndarray, r: np.ndarray, labels) -> np.ndarray:

@@ -33,6 +33,7 @@ from .lifecycle import run_node
 from .messages import message_class
 from .params import ParametrizedNode, StartupError
 
+QUIET_S = 0.1  # after the end report, wall s without a message before closing (the monitors' last rows)
 SNAPSHOT_TIMEOUT_S = 2.0  # a parameter service call not answered within this is asked again
 
 
@@ -276,7 +277,8 @@ class McapRecorder(ParametrizedNode):
             self.last_rx = (self.message_count(), time.monotonic())
 
     def finishing(self) -> bool:
-        """Draining: until every last sample is in (the run ended) or nothing arrived for drain_idle, then close."""
+        """Draining: until every last sample is in (the run ended) and nothing arrived for QUIET_S, or nothing
+        arrived for drain_idle; then close."""
         if self.writer.closed or self.stopping_since is None:
             return False
         now = time.monotonic()
@@ -285,7 +287,10 @@ class McapRecorder(ParametrizedNode):
             self.last_rx = (count, now)
         lacks = self.lacks()
         idle = now - self.last_rx[1] >= self.param("drain_idle")
-        if (not lacks and (self.final is not None or idle)) \
+        # after the end report: the topics it does not list (the monitors, at their own rates) may still have
+        # messages in flight, so also until nothing arrived for QUIET_S
+        quiet = now - self.last_rx[1] >= QUIET_S
+        if (not lacks and ((self.final is not None and quiet) or idle)) \
                 or now - self.stopping_since >= self.param("drain_max"):
             self.close(lacks)
             return False
