@@ -200,23 +200,26 @@ def cmd_sweep(args) -> int:
     axes = [sweep.parse_axis(g) for g in args.grid]
     points = sweep.grid_points(sc, axes)
     out = output_dir(args.out, f"sweep-{sc.name}", args.overwrite)
+    connection = None
+    if args.workers or args.scheduler:
+        from .cluster import connect, evaluate
+
+        connection = connect(args.workers, args.scheduler)
     engine = (f"Dask scheduler {args.scheduler}" if args.scheduler else
               f"Dask LocalCluster of {args.workers} processes" if args.workers else "in-process, batched")
-    print(f"sweep of {sc.name}: {len(points)} points ({' x '.join(f'{a.label} {len(a.values)}' for a in axes)}), "
-          f"{engine}", file=sys.stderr)
+    shape = " x ".join(f"{a.label} ({len(a.values)} values)" for a in axes)
+    print(f"sweep of {sc.name}: {len(points)} points, {shape}, {engine}", file=sys.stderr)
     bar = ProgressBar("points")
     t0 = time.perf_counter()
-    if args.workers or args.scheduler:
-        from .cluster import evaluate
-
-        flat, _ = evaluate(sc, points, workers=args.workers, scheduler=args.scheduler, progress=bar)
+    if connection is not None:
+        flat, _ = evaluate(sc, points, progress=bar, connection=connection)
     else:
         flat = [sweep.flatten(m) for m in sweep.evaluate(sc, points, progress=bar)]
     wall = time.perf_counter() - t0
     rows = [{**p["grid"], **row} for p, row in zip(points, flat)]
-    names = list(dict.fromkeys(k for r in rows for k in r if k != "diverged_at_s")) + ["diverged_at_s"]
+    names = sweep.columns(rows)
     with open(out / "results.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=names)
+        w = csv.DictWriter(f, fieldnames=names, extrasaction="ignore")
         w.writeheader()
         for r in rows:
             w.writerow({k: "" if r.get(k) is None else (json.dumps(r[k]) if isinstance(r[k], list) else r[k])

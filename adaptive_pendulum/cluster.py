@@ -29,14 +29,15 @@ def _task(scenario, points: list[dict], memory_mb: float) -> tuple[list[dict], f
     return rows, time.perf_counter() - t0
 
 
-def _client(workers: int | None, scheduler: str | None):
+def connect(workers: int | None, scheduler: str | None):
+    """(client, cluster or None): a LocalCluster of `workers` processes, or the running cluster at `scheduler`."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
         raise BadInput("--workers and --scheduler need dask and distributed (pip install dask distributed)") from None
     if scheduler:
         try:
-            client = Client(scheduler, timeout="10s")
+            client = Client(scheduler, timeout="5s")
         except (OSError, TimeoutError) as exc:
             raise BadInput(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({exc})") from None
         try:
@@ -52,11 +53,12 @@ def _client(workers: int | None, scheduler: str | None):
 
 
 def evaluate(scenario, points: list[dict], *, workers: int | None = None, scheduler: str | None = None,
-             memory_mb: float = 256.0, progress=None) -> tuple[list[dict], dict]:
-    """Flat metric rows of every point, in order, and the engine's figures (workers, tasks, compute s)."""
+             memory_mb: float = 256.0, progress=None, connection=None) -> tuple[list[dict], dict]:
+    """Flat metric rows of every point, in order, and the engine's figures (workers, tasks, compute s);
+    `connection` a (client, cluster) of connect() to use (and close), else one is made."""
     from distributed import as_completed
 
-    client, cluster = _client(workers, scheduler)
+    client, cluster = connection or connect(workers, scheduler)
     try:
         n_workers = len(client.scheduler_info()["workers"])
         n_tasks = max(1, min(len(points), TASKS_PER_WORKER * n_workers))

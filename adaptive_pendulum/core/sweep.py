@@ -246,3 +246,13 @@ def flatten(m: dict) -> dict:
             put(key, value)
     row["diverged_at_s"] = m.get("diverged_at_s")
     return row
+
+
+def columns(rows: Sequence[dict]) -> list[str]:
+    """The CSV header of flattened rows: every key in first-seen order, diverged_at_s last; a key that is a group
+    of other columns in another row (a window a diverged run did not reach, null there) is left out: its
+    sub-columns stay empty in that row."""
+    names = list(dict.fromkeys(k for r in rows for k in r if k != "diverged_at_s"))
+    prefixes = {".".join(k.split(".")[:i]) for k in names for i in range(1, k.count(".") + 1)}
+    keep = [k for k in names if not (k in prefixes and all(r.get(k) is None for r in rows))]
+    return keep + ["diverged_at_s"]
