@@ -30,6 +30,10 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- the sweep's Dask engines (cluster.py); ros/rosdistro has no key for them yet: rosdep/adaptive_pendulum.yaml
+       defines these two (add it as a rosdep source, README) -->
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

@@ -122,17 +122,24 @@ def cmd_paper(args) -> int:
             return code
         results[name] = json.loads((out / "metrics.json").read_text())
     found = claims.check(results)
+    if set(results) == set(claims.PAPER_SCENARIOS) and not args.duration and not args.param:
+        print("== the claims that need further runs (offline core)", file=sys.stderr, flush=True)
+        found += claims.check_more()
     text = claims.table(found)
     (root / "claims.md").write_text(text + "\n")
-    write_json(root / "claims.json", [c.__dict__ for c in found])
+    write_json(root / "claims.json", [c.as_dict() for c in found])
     runs = {n: load(root / n / "bag", quiet=True) for n in results}
     figures = [f for n, r in runs.items() for f in plot_run(r, root / n / "figures")]
     laws = [runs[n] for n in claims.PAPER_SCENARIOS[:4] if n in runs]
     if len(laws) > 1:
         figures += plot_compare(laws, root / "figures")
     print(text)
+    changed = [c.id for c in found if c.holds is not None and c.documented is not None and c.holds != c.documented]
+    held = sum(c.holds is True for c in found)
+    print(f"{held} of {len(found)} claims hold, {sum(c.holds is False for c in found)} do not (findings, README)"
+          + (f"; DIFFERENT FROM THE DOCUMENTED RESULT: {', '.join(changed)}" if changed else ""))
     print(f"wrote {root}/claims.md, metrics, bags and {len(figures)} figures under {root}")
-    return 0 if all(c.holds is not False for c in found) else 1
+    return 1 if changed else 0
 
 
 def cmd_tune(args) -> int:
@@ -143,8 +150,8 @@ def cmd_tune(args) -> int:
 
     sc = Scenario.load(args.scenario, _overrides(args))
     ex = Experiment.from_scenario(sc)
-    if args.generations < 0:
-        raise BadInput("--generations must not be negative")
+    if args.generations < 0 or args.population < 2:
+        raise BadInput("--generations must not be negative and --population at least 2")
     out = output_dir(args.out, f"tune-{sc.name}", args.overwrite)
     t0 = time.perf_counter()
 
@@ -152,11 +159,12 @@ def cmd_tune(args) -> int:
         print(f"\r[tune] generation {i}/{n}: slowest {best.slowest:.3f} s, spread {best.spread:.2f} "
               f"({time.perf_counter() - t0:.0f} s)", end="", file=sys.stderr, flush=True)
 
-    result = tune(ex, generations=args.generations, progress=progress)
+    result = tune(ex, generations=args.generations, population=args.population, seed=args.seed, progress=progress)
     print(file=sys.stderr)
     table = result.table()
-    header = (f"tuned by `adaptive-pendulum tune --scenario {args.scenario}` ({result.law}, "
-              f"{result.gain_parameter}); before/after:")
+    how = " ".join(["--scenario", args.scenario] + [f"-p {p}" for p in args.param or []]
+                   + [f"--generations {args.generations} --population {args.population} --seed {args.seed}"])
+    header = f"tuned by `adaptive-pendulum tune {how}` ({result.law}, {result.gain_parameter}); before/after:"
     (out / "tuned.yaml").write_text(sc.to_yaml({result.gain_parameter: result.after_gains},
                                                header + "\n" + table.split("\n\n")[1]))
     (out / "tuning.md").write_text(f"# {sc.name}: {header}\n\n{table}\n")
@@ -319,7 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--namespace", help="ROS namespace of this experiment (e.g. /exp2), for runs side by side")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_run)
-    pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, claims table, figures")
+    pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, the claims of Sections "
+                        "IV-VI, figures (exit 1 if a claim's result differs from the documented one)")
     pp.add_argument("--out", help="output directory (default: a new runs/paper-<date>-<time>/)")
     pp.add_argument("--overwrite", action="store_true", help="replace the outputs of a run already in --out")
     pp.add_argument("--offline", action="store_true",
@@ -333,6 +342,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "DIR/tuned.yaml (a scenario file), DIR/tuning.md (before/after)")
     _scenario_options(tu)
     tu.add_argument("--generations", type=int, default=40, help="refinement generations at most (default 40)")
+    tu.add_argument("--population", type=int, default=16, help="gain sets simulated per generation (default 16)")
+    tu.add_argument("--seed", type=int, default=0, help="the refinement's random seed (default 0)")
     tu.set_defaults(func=cmd_tune)
     sw = sub.add_parser("sweep", help="the cartesian product of --grid axes: DIR/results.csv (every metric of every "
                         "point), DIR/sweep.png; in-process, on a local Dask cluster or on a running one")

@@ -37,6 +37,19 @@ def table(m: dict) -> str:
     for w, r in m["tracking_rms"].items():
         lines.append(f"  [{w}] s   " + ("not covered by the run" if r is None else
                                         f"E1 {r['E1']:.3e}   E2 {r['E2']:.3e}   |E| {r['norm']:.3e}"))
+    exc = m.get("excitation")
+    if exc:
+        lines.append(f"persistent excitation (50), rho {exc['rho_s']:g} s: smallest eigenvalue, least-excited "
+                     "direction:")
+        for w, e in exc["windows"].items():
+            lines.append(f"  [{w}] s   " + ("not covered by the run" if e is None else
+                                            f"{e['min_eigenvalue']:10.3e}   " + ", ".join(
+                                                f"{n} {v:+.2f}" for n, v in e["least_excited"].items()
+                                                if abs(v) >= 0.05)))
+    lv = m.get("lyapunov")
+    if lv:
+        lines.append(f"Lyapunov V (20), a simulation diagnostic (true parameters): rises at {lv['increases']} steps "
+                     f"of the sampled run, by at most {lv['max_increase']:.3g}")
     segs = m.get("segments") or []
     if len(segs) > 1:
         lines.append("segments:")

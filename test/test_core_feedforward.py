@@ -45,6 +45,17 @@ def test_the_stepper_runs_the_offline_loops_sequence(scenario, overrides):
     assert [(s.law, s.start_k, s.learning) for s in ff.segments] == offline
 
 
+@pytest.mark.parametrize("scenario", ["paper_craig", "paper_gas_neural"])
+def test_the_monitors_only_observe(scenario):
+    """Monitors on (every block of 10 samples, V every sample) or off: the same estimates and torques bit for bit,
+    and the offline loop's."""
+    on = stepped(scenario, {"duration": 0.3, "excitation.rate": 1000.0, "lyapunov.rate": 1e4})
+    off = stepped(scenario, {"duration": 0.3, "excitation.rate": 0.0, "lyapunov.rate": 0.0})
+    assert np.array_equal(on[2], off[2]) and np.array_equal(on[3], off[3])
+    assert np.array_equal(on[2], on[0].estimates)
+    assert on[1].monitors.excitation is not None and off[1].monitors.excitation is None
+
+
 def test_a_switch_applies_between_samples_through_37():
     sc = Scenario.load("paper_gas_compact", {"duration": 0.1})
     values = sc.node_values(FF)

@@ -41,9 +41,11 @@ PROVIDED_BY = {
     "diagnostic_msgs": "diagnostic_msgs",
     "ament_index_python": "ament_index_python", "launch": "launch", "launch_ros": "launch_ros",
     "pytest": "python3-pytest", "psutil": "python3-psutil", "rosbags": "python3-rosbags-pip",
-    "PIL": "python3-pil",
+    "PIL": "python3-pil", "dask": "python3-dask", "distributed": "python3-distributed",
     "colcon_core": "python3-colcon-common-extensions", "catkin_pkg": "python3-colcon-common-extensions",
 }
+# Keys ros/rosdistro does not define (yet): the package's own rosdep source defines them.
+LOCAL_KEYS = {"python3-dask", "python3-distributed"}
 COPY_IGNORE = shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "runs", "out", "__pycache__",
                                      "*.egg-info", ".pytest_cache", "*.mcap", "*.nbi", "*.nbc")
 
@@ -99,6 +101,17 @@ def test_manifest_is_an_ament_python_package_with_every_import_declared():
         assert not unknown, f"imports {unknown}: add their rosdep keys to package.xml and to PROVIDED_BY"
         missing = sorted({PROVIDED_BY[m] for m in modules} - keys)
         assert not missing, f"package.xml lacks <{what}> {missing}"
+
+
+def test_keys_rosdistro_lacks_are_in_the_packages_own_rosdep_source():
+    import yaml
+
+    local = yaml.safe_load((ROOT / "rosdep" / "adaptive_pendulum.yaml").read_text())
+    assert set(local) == LOCAL_KEYS
+    declared = manifest().get("exec_depend", set())
+    assert LOCAL_KEYS <= declared
+    for key, rules in local.items():
+        assert rules["ubuntu"] == [key] and rules["debian"] == [key], key  # the Debian/Ubuntu package of that name
 
 
 def test_catkin_pkg_accepts_the_manifest():

@@ -7,6 +7,7 @@ relative to its true value 1.33; "within a band by t" means it stays inside the 
 import numpy as np
 import pytest
 
+from adaptive_pendulum import claims
 from adaptive_pendulum.core import metrics
 from adaptive_pendulum.core.experiment import Experiment
 from adaptive_pendulum.core.scenario import Scenario
@@ -126,3 +127,64 @@ def test_craig_inertia_bound_does_not_bind(results):
     """notes 11: the lower bound on I-hat is a safety net only; with Table II's gains it never acts."""
     r = results["paper_craig"]
     assert np.min(r.run.estimates[:, 0:2]) > 10 * r.run.experiment.law.inertia_min
+
+
+# --- every claim of Sections IV-VI (adaptive_pendulum/claims.py) ------------------------------------------------
+
+@pytest.fixture(scope="module")
+def found(results):
+    return {c.id: c for c in claims.check_all({n: r.metrics for n, r in results.items()})}
+
+
+def test_every_claim_is_checked_and_gives_the_documented_result(found):
+    """The README's claims table: what holds and what does not with Table II's gains. A claim that does not hold is
+    a finding (documented False), so a change of either kind fails here."""
+    assert {c.split(" ")[0] for c in found} == {"IV.1", "IV.2", "IV.3", "IV.4", "IV.5", "V.1", "V.2", "V.3", "V.4",
+                                                "V.5", "V.6", "V.7", "V.8", "V.9", "V.10", "VI.1", "VI.2", "VI.3",
+                                                "VI.4", "VI.5", "VI.6"}
+    changed = [(c.id, c.holds, c.evidence) for c in found.values() if c.holds is not c.documented]
+    assert not changed
+
+
+def test_45_with_table_ii_does_not_make_every_weight_converge_within_4s(results):
+    """Fig. 6(b) "all parameters converge at the same fast rate" does not hold with Table II's gains
+    (doc/paper-notes.md#10): neuron 1's damping and coupling weights are the slow ones."""
+    w = results["paper_gas_neural"].metrics["weights"]
+    assert w["w21"]["settle_5pct_s"] == pytest.approx(5.02, abs=0.01)
+    assert w["w41"]["settle_5pct_s"] == pytest.approx(7.54, abs=0.01)
+    assert w["w11"]["settle_5pct_s"] == pytest.approx(1.27, abs=0.01)
+    craig = results["paper_craig"].metrics["parameters"]
+    assert all(e["settle_2pct_s"] <= 2.8 for e in craig.values())  # Craig and (44): every parameter by 2.8 s
+
+
+def test_fig8_the_least_excited_direction_is_where_the_estimate_ends_wrong(results):
+    """(50) on the non-PE training pair: per neuron of (38) one direction is not excited at all (the 4 inputs lie
+    on 3 spectral lines); the weights end wrong along it: neuron 1 exactly, neuron 2 partly (its excited
+    directions had not converged by 5 s either)."""
+    r = results["paper_non_pe"]
+    exc = r.metrics["excitation"]["windows"]
+    assert abs(exc["0.0-5.0"]["min_eigenvalue"]) < 1e-12 and exc["10.0-12.0"]["min_eigenvalue"] > 1.0
+    d = np.array(list(exc["0.0-5.0"]["least_excited"].values()))
+    # analytically: x_1 = [4 cos 2t, 2 sin 2t - 2 cos 2t, 1 - cos 2t, sin 2t] vanishes along [1, 2, 0, -4]
+    assert np.allclose(np.abs(d[:4]), np.array([1, 2, 0, 4]) / np.sqrt(21), atol=1e-6)
+    assert np.allclose(np.abs(d[4:]), np.array([1, 0, 0, 4]) / np.sqrt(17), atol=1e-6)
+    err = r.run.estimates[r.at(5.0)] - r.run.experiment.law.true_estimates()
+    cos = [abs(err[b] @ d[b]) / np.linalg.norm(err[b]) for b in (slice(0, 4), slice(4, 8))]
+    assert cos[0] > 0.99 and 0.5 < cos[1] < 0.6
+    assert np.argmax(np.abs(err[:4])) == np.argmax(np.abs(d[:4])) == 3  # w41: the most wrong, the least excited
+
+
+def test_lyapunov_p_of_18_is_definite_and_v_falls_by_four_orders(results):
+    from adaptive_pendulum.core import lyapunov
+
+    for name in ("paper_gas_compact", "paper_gas_neural"):
+        r = results[name]
+        f = lyapunov.Function(r.run.experiment.law, r.run.experiment.pendulum)
+        assert f.defined and f.spr.p_min_eigenvalue > 0.9 and f.spr.q_min_eigenvalue > 13.0
+        pb = f.spr.p @ np.vstack([np.zeros((2, 2)), np.eye(2)])
+        assert np.allclose(pb, np.hstack([np.eye(2), np.eye(2)]).T)  # P B = C^T, C = [Psi, I]
+        v = f.of(r.run.desired, r.run.state, r.run.estimates)[:, 0]
+        assert v[-1] < 1e-4 * v[0]
+        up = np.flatnonzero(np.diff(v) > 0)
+        assert up.size == r.metrics["lyapunov"]["increases"] > 0
+        assert v[up[0]] < 1e-3 * v[0]  # V only rises once it is at the floor the hold's bias sets (#17)

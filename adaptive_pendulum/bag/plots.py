@@ -122,6 +122,10 @@ def plot_run(run, out: Path) -> list[Path]:
     fig.tight_layout()
     files.append(_save(fig, out / "parameter_errors.png"))
 
+    mon = plot_monitors(run, out / "monitors.png")
+    if mon is not None:
+        files.append(mon)
+
     if is_fig8(run):
         fig, axes = plt.subplots(3, 1, figsize=(6.0, 7.5), sharex=True)
         axes[0].plot(run.t, run.desired[:, 0], color="black", lw=1.0)
@@ -141,6 +145,77 @@ def plot_run(run, out: Path) -> list[Path]:
         fig.tight_layout()
         files.append(_save(fig, out / "fig8.png"))
     return files
+
+
+def monitor_series(run) -> dict:
+    """The monitors of a run: the recorded feedforward/excitation and feedforward/lyapunov rows of a bag, else
+    computed from its arrays (core/monitors.published), {topic: (t, values, labels)}."""
+    from ..core import excitation, lyapunov, monitors
+
+    out = {}
+    for topic, rows in (getattr(run, "monitored", None) or {}).items():
+        if rows is not None:
+            k, values, labels = rows
+            out[topic.split("/")[-1]] = (k * run.dt, values, labels)
+    model = getattr(run, "model", None)
+    if model is not None and len(out) < 2:
+        ff = next((v for k, v in run.parameters.items() if k.endswith("feedforward_controller")), {})
+        exc, lyap = monitors.published(model, ff, run.dt, run.desired, run.state, run.estimates, run.acceleration)
+        if exc is not None and "excitation" not in out:
+            out["excitation"] = (exc[0] * run.dt, exc[1], excitation.value_labels(model.labels))
+        if lyap is not None and "lyapunov" not in out:
+            out["lyapunov"] = (lyap[0] * run.dt, lyap[1], lyapunov.LABELS)
+    return out
+
+
+def plot_monitors(run, path: Path) -> Path | None:
+    """The monitors beside the parameter errors: the smallest eigenvalue of (50) over rho against time (per neuron
+    for the 8-weight laws), and V of (20) for the GAS laws (a simulation diagnostic with the true parameters)."""
+    series = monitor_series(run)
+    if not series:
+        return None
+    plt = _plt()
+    panels = 1 + len(series)
+    fig, axes = plt.subplots(panels, 1, figsize=(6.5, 2.3 * panels + 0.6), sharex=True)
+    from ..core.pendulum import WEIGHT_LABELS
+
+    if tuple(run.labels) == WEIGHT_LABELS:  # each weight against its own true value (37), as the excitation names
+        true = run.pendulum.weights()
+        err = {n: (run.estimates[:, j] - true[j]) / true[j] for j, n in enumerate(WEIGHT_LABELS)}
+    else:
+        err = _errors(run)
+    for i, (name, e) in enumerate(err.items()):
+        axes[0].plot(run.t, e, color=f"C{i % 10}", lw=0.9, label=name)
+    axes[0].axhline(0.0, color="0.3", lw=0.6)
+    head = "Fig. 8 setting" if is_fig8(run) else title_of(run)
+    axes[0].set(ylabel="fraction of true value", title=f"{head}: estimate errors")
+    axes[0].legend(fontsize=6, frameon=False, ncol=4, loc="upper right")
+    ax = iter(axes[1:])
+    if "excitation" in series:
+        t, values, labels = series["excitation"]
+        a = next(ax)
+        for j, lab in enumerate(lb for lb in labels if lb.startswith("min_eigenvalue")):
+            a.semilogy(t, np.maximum(np.abs(values[:, j]), 1e-18), color=f"C{j}", lw=1.0,
+                       label=("neuron " + lab[-1]) if lab[-1].isdigit() else None)
+        a.set(ylabel="smallest eigenvalue", title="persistent excitation (50) over rho: smallest eigenvalue")
+        if sum(lb.startswith("min_eigenvalue") for lb in labels) > 1:
+            a.legend(fontsize=7, frameon=False)
+    if "lyapunov" in series:
+        t, values, _ = series["lyapunov"]
+        a = next(ax)
+        for j, (lab, style) in enumerate(zip(("V", r"$X^T P X$", r"$\Phi^T \Gamma^{-1} \Phi$"), ("-", "--", ":"))):
+            a.semilogy(t, np.maximum(values[:, j], 1e-300), color="black" if j == 0 else f"C{j}", ls=style, lw=1.0,
+                       label=lab)
+        top = float(np.nanmax(values[:, 0])) if values.size else 1.0
+        a.set_ylim(max(top * 1e-8, 1e-300), top * 3)
+        a.set(ylabel="V", title="Lyapunov function V (20): simulation diagnostic (true parameters)")
+        a.legend(fontsize=7, frameon=False)
+    for a in axes:
+        _marks(a, run)
+        a.set_xlim(0, run.duration)
+    axes[-1].set_xlabel("Time (s)")
+    fig.tight_layout()
+    return _save(fig, Path(path))
 
 
 def plot_compare(runs: list, out: Path) -> list[Path]:

@@ -70,9 +70,14 @@ class Convergence:
     @property
     def cost(self) -> float:
         """What the refinement minimises: the slowest time, stretched when the spread exceeds the target."""
+        return self.cost_of(slice(None))
+
+    def cost_of(self, part: slice) -> float:
+        """The cost of some of the parameters (one neuron's)."""
         if self.diverged_at is not None:
             return math.inf
-        return max(self.proxy_settle + self.proxy_t90) * max(1.0, _spread(self.proxy_t90) / SPREAD)
+        t90 = self.proxy_t90[part]
+        return max(self.proxy_settle[part] + t90) * max(1.0, _spread(t90) / SPREAD)
 
 
 def _spread(t) -> float:
@@ -200,10 +205,12 @@ def _evaluate(ex: Experiment, candidates: list[np.ndarray]) -> list[Convergence]
 def tune(ex: Experiment, generations: int = 40, population: int = 16, seed: int = 0, progress=None) -> Tuning:
     """Tune the law's gains on this experiment (its trajectory, duration, initial estimates).
 
-    After the first guess, an evolution strategy in log-gain space: each generation draws `population` gain sets
-    around the current mean (antithetic pairs, step sigma), runs them in one batch, moves the mean to the
-    weighted best quarter, widens sigma after a success and narrows it after a failure. Seeded: the same
-    scenario gives the same gains."""
+    After the first guess, an evolution strategy in log-gain space, one per block of (50) (each neuron of the
+    8-weight laws on its own, they share the runs): each generation draws `population` gain sets around the
+    current means (antithetic pairs, step sigma), runs them in one batch, moves each block's mean to its weighted
+    best quarter by that block's own cost, widens its sigma after a success and narrows it after a failure; the
+    best blocks found so far are run together once per generation. Seeded: the same scenario gives the same
+    gains."""
     run0 = ex.run()
     before = convergence(run0)
     r = excitation_of(ex, run0)
@@ -212,32 +219,44 @@ def tune(ex: Experiment, generations: int = 40, population: int = 16, seed: int 
     guess = first_guess(own, r, ex.law.labels)
     scored = list(zip([own, guess], _evaluate(ex, [own, guess])))
     best_g, best_c = min(scored, key=lambda gc: gc[1].cost)
+    blocks = excitation.blocks_of(ex.law.labels)
     rng = np.random.default_rng(seed)
-    mean, sigma = np.log(best_g), 0.5
+    means = [np.log(best_g[b]) for b in blocks]
+    sigmas = [0.5] * len(blocks)
+    block_best = [(np.log(best_g[b]), best_c.cost_of(b)) for b in blocks]
     evaluated, history, stale = 2, [best_c.cost], 0
     mu = max(1, population // 4)
     weights = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
     weights /= weights.sum()
     for i in range(generations):
-        z = rng.standard_normal((population // 2, mean.size))
-        xs = np.vstack([mean + sigma * z, mean - sigma * z])
+        xs = np.zeros((population, own.size))
+        for b, m, sg in zip(blocks, means, sigmas):
+            z = rng.standard_normal((population // 2, m.size))
+            xs[:, b] = np.vstack([m + sg * z, m - sg * z])
+        combined = np.concatenate([x for x, _ in block_best])
+        xs = np.vstack([xs, combined])
         results = _evaluate(ex, [np.exp(x) for x in xs])
         evaluated += len(xs)
-        costs = np.array([c.cost for c in results])
-        order = np.argsort(costs)
-        top = order[0]
+        for j, (b, (_, bc)) in enumerate(zip(blocks, block_best)):
+            costs = np.array([c.cost_of(b) for c in results[:population]])
+            order = np.argsort(costs)
+            if costs[order[0]] < bc * (1 - 1e-3):
+                block_best[j] = (xs[order[0], b], costs[order[0]])
+                sigmas[j] *= 1.2
+            else:
+                sigmas[j] *= 0.9
+            if np.isfinite(costs[order[mu - 1]]):
+                means[j] = weights @ xs[order[:mu], b]
+        costs = [c.cost for c in results]
+        top = int(np.argmin(costs))
         if costs[top] < best_c.cost * (1 - 1e-3):
             best_g, best_c, stale = np.exp(xs[top]), results[top], 0
-            sigma *= 1.2
         else:
             stale += 1
-            sigma *= 0.75
-        if np.isfinite(costs[order[mu - 1]]):
-            mean = weights @ xs[order[:mu]]
         history.append(best_c.cost)
         if progress:
             progress(i + 1, generations, best_c)
-        if sigma < 0.02 or (best_c.met and stale >= 4):
+        if max(sigmas) < 0.02 or (best_c.met and stale >= 4):
             break
     return Tuning(ex.scenario, ex.law.name, ex.law.gain_parameter, tuple(ex.law.labels), own.tolist(),
                   [float(v) for v in best_g], before, best_c, evaluated, history)
