@@ -95,7 +95,8 @@ def main() -> int:
     n = len(points)
     sweep.evaluate(sc, points[:2])  # warm numba's cache in this process
     ideal = single_thread(sc, points) / CORES
-    res = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count()}, "points": n,
+    res = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "load": os.getloadavg()},
+           "points": n,
            "duration": a.duration, "ideal_s": ideal, "engines": {}}
     with tempfile.TemporaryDirectory() as tmp:
         address, procs = start_scheduler(Path(tmp))
@@ -115,11 +116,12 @@ def main() -> int:
           f"{ideal:.2f} s = {n / ideal:.1f} points/s")
     print("| engine | wall (s) | points/s | overhead per point (ms) | start-up (s) |")
     print("|---|---|---|---|---|")
+    res["best"] = {}
     for name, reps in res["engines"].items():
         wall = min(r["wall_s"] for r in reps)
         start = min(r["startup_s"] for r in reps)
-        res["engines"][name + " (best)"] = {"wall_s": wall, "points_per_s": n / wall,
-                                            "overhead_per_point_ms": 1e3 * (wall - ideal) / n}
+        res["best"][name] = {"wall_s": wall, "points_per_s": n / wall, "startup_s": start,
+                             "overhead_per_point_ms": 1e3 * (wall - ideal) / n}
         print(f"| {name} | {wall:.2f} | {n / wall:.1f} | {1e3 * (wall - ideal) / n:.1f} | {start:.1f} |")
     (HERE / "sweep_results.json").write_text(json.dumps(res, indent=2))
     return 0

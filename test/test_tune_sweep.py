@@ -162,3 +162,18 @@ def test_sweep_on_a_dask_scheduler_with_two_workers_and_a_local_cluster(ros_env,
     assert p.returncode == 0, p.stderr[-3000:]
     assert _rows(tmp_path / "local" / "results.csv") == want
     assert "Dask LocalCluster of 2 processes" in p.stderr
+
+
+def test_only_cluster_py_imports_dask():
+    """The core (and everything but the Dask engine) runs without dask installed."""
+    import ast
+
+    root = Path(__file__).resolve().parents[1] / "adaptive_pendulum"
+    users = set()
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            if any(n.split(".")[0] in ("dask", "distributed") for n in names):
+                users.add(path.relative_to(root).as_posix())
+    assert users == {"cluster.py"}

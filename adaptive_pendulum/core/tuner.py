@@ -202,6 +202,10 @@ def _evaluate(ex: Experiment, candidates: list[np.ndarray]) -> list[Convergence]
     return out
 
 
+EXPLORE = 4  # generations drawn uniformly over EXPLORE_SPAN (in ln gain) around the start, before the strategy
+EXPLORE_SPAN = 2.5
+
+
 def tune(ex: Experiment, generations: int = 40, population: int = 16, seed: int = 0, progress=None) -> Tuning:
     """Tune the law's gains on this experiment (its trajectory, duration, initial estimates).
 
@@ -209,8 +213,9 @@ def tune(ex: Experiment, generations: int = 40, population: int = 16, seed: int 
     8-weight laws on its own, they share the runs): each generation draws `population` gain sets around the
     current means (antithetic pairs, step sigma), runs them in one batch, moves each block's mean to its weighted
     best quarter by that block's own cost, widens its sigma after a success and narrows it after a failure; the
-    best blocks found so far are run together once per generation. Seeded: the same scenario gives the same
-    gains."""
+    best blocks found so far are run together once per generation. The first EXPLORE generations draw uniformly
+    within a factor e^EXPLORE_SPAN of the starting gains instead (the cost has local minima: a larger gain is not
+    always faster). Seeded: the same scenario gives the same gains."""
     run0 = ex.run()
     before = convergence(run0)
     r = excitation_of(ex, run0)
@@ -228,9 +233,13 @@ def tune(ex: Experiment, generations: int = 40, population: int = 16, seed: int 
     mu = max(1, population // 4)
     weights = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
     weights /= weights.sum()
+    start = np.log(best_g)
     for i in range(generations):
         xs = np.zeros((population, own.size))
         for b, m, sg in zip(blocks, means, sigmas):
+            if i < EXPLORE:
+                xs[:, b] = start[b] + rng.uniform(-EXPLORE_SPAN, EXPLORE_SPAN, (population, m.size))
+                continue
             z = rng.standard_normal((population // 2, m.size))
             xs[:, b] = np.vstack([m + sg * z, m - sg * z])
         combined = np.concatenate([x for x, _ in block_best])
@@ -242,10 +251,12 @@ def tune(ex: Experiment, generations: int = 40, population: int = 16, seed: int 
             order = np.argsort(costs)
             if costs[order[0]] < bc * (1 - 1e-3):
                 block_best[j] = (xs[order[0], b], costs[order[0]])
-                sigmas[j] *= 1.2
-            else:
+                sigmas[j] *= 1.2 if i >= EXPLORE else 1.0
+            elif i >= EXPLORE:
                 sigmas[j] *= 0.9
-            if np.isfinite(costs[order[mu - 1]]):
+            if i == EXPLORE - 1:  # the strategy starts from the best block found while exploring
+                means[j] = block_best[j][0].copy()
+            elif i >= EXPLORE and np.isfinite(costs[order[mu - 1]]):
                 means[j] = weights @ xs[order[:mu], b]
         costs = [c.cost for c in results]
         top = int(np.argmin(costs))
