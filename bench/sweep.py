@@ -6,7 +6,8 @@
 Engines: in-process (core.sweep.evaluate, numba's threads over the cores), a Dask LocalCluster of 2 single-threaded
 worker processes (`--workers 2`), and a running Dask scheduler with 2 worker processes started here
 (`--scheduler`). Overhead per point = (wall - ideal) / points, ideal = the points' single-thread compute time
-(measured once, in this process with one numba thread) over the 2 cores; the cluster's start-up is timed apart.
+(in this process with one numba thread, measured in each repetition beside the engines) over the 2 cores;
+medians over the repetitions. The cluster's start-up (and the workers' first import) is timed apart.
 Writes bench/sweep_results.json.
 """
 
@@ -16,6 +17,7 @@ import argparse
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -94,35 +96,41 @@ def main() -> int:
     sc, points = grid(a.duration)
     n = len(points)
     sweep.evaluate(sc, points[:2])  # warm numba's cache in this process
-    ideal = single_thread(sc, points) / CORES
     res = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "load": os.getloadavg()},
            "points": n,
-           "duration": a.duration, "ideal_s": ideal, "engines": {}}
+           "duration": a.duration, "ideal_s": [], "engines": {}}
     with tempfile.TemporaryDirectory() as tmp:
         address, procs = start_scheduler(Path(tmp))
         try:
-            for rep in range(a.reps):
+            for rep in range(a.reps):  # interleaved: the ideal is measured beside the engines of its repetition
+                ideal = single_thread(sc, points) / CORES
+                res["ideal_s"].append(ideal)
                 runs = {"in-process": (in_process(sc, points), 0.0, {}),
                         "LocalCluster, 2 workers": dask_engine(sc, points, workers=2),
                         "scheduler, 2 workers": dask_engine(sc, points, scheduler=address)}
                 for name, (wall, start, info) in runs.items():
-                    res["engines"].setdefault(name, []).append({"wall_s": wall, "startup_s": start, **info})
+                    res["engines"].setdefault(name, []).append({"wall_s": wall, "startup_s": start, "ideal_s": ideal,
+                                                                "overhead_per_point_ms": 1e3 * (wall - ideal) / n,
+                                                                **info})
                 print(f"rep {rep + 1}: " + ", ".join(f"{k} {v[0]:.2f} s" for k, v in runs.items()), file=sys.stderr)
         finally:
             for p in procs[::-1]:
                 p.terminate()
                 p.wait(timeout=20)
-    print(f"{n} points, paper_gas_neural {a.duration:g} s at 0.1 ms; ideal (single-thread compute / {CORES} cores) "
-          f"{ideal:.2f} s = {n / ideal:.1f} points/s")
+    med = statistics.median
+    ideal = med(res["ideal_s"])
+    print(f"{n} points, paper_gas_neural {a.duration:g} s at 0.1 ms, {a.reps} interleaved repetitions (medians); "
+          f"ideal (single-thread compute / {CORES} cores) {ideal:.2f} s = {n / ideal:.1f} points/s; load average "
+          f"{os.getloadavg()[0]:.1f}")
     print("| engine | wall (s) | points/s | overhead per point (ms) | start-up (s) |")
     print("|---|---|---|---|---|")
-    res["best"] = {}
+    res["median"] = {}
     for name, reps in res["engines"].items():
-        wall = min(r["wall_s"] for r in reps)
-        start = min(r["startup_s"] for r in reps)
-        res["best"][name] = {"wall_s": wall, "points_per_s": n / wall, "startup_s": start,
-                             "overhead_per_point_ms": 1e3 * (wall - ideal) / n}
-        print(f"| {name} | {wall:.2f} | {n / wall:.1f} | {1e3 * (wall - ideal) / n:.1f} | {start:.1f} |")
+        wall, start = med(r["wall_s"] for r in reps), med(r["startup_s"] for r in reps)
+        over = med(r["overhead_per_point_ms"] for r in reps)
+        res["median"][name] = {"wall_s": wall, "points_per_s": n / wall, "startup_s": start,
+                               "overhead_per_point_ms": over}
+        print(f"| {name} | {wall:.2f} | {n / wall:.1f} | {over:.0f} | {start:.1f} |")
     (HERE / "sweep_results.json").write_text(json.dumps(res, indent=2))
     return 0
 
