@@ -32,6 +32,10 @@
   <exec_depend>mcap-ros2-support</exec_depend>
   <!-- The live view's Foxglove SDK (PyPI foxglove-sdk) has no rosdep key in ros/rosdistro (rosdep/python.yaml,
        2026-08): `pip install foxglove-sdk` (README, "Live view"); the node says so in one line when it is absent. -->
+  <!-- the sweep's Dask engines (cluster.py); ros/rosdistro has no key for them yet: rosdep/adaptive_pendulum.yaml
+       defines these two (add it as a rosdep source, README) -->
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

@@ -26,6 +26,7 @@ from .core.parameters import BY_NAME, PLANT, RECORDER
 from .core.errors import BadInput
 from .core.scenario import Scenario
 from .graph import CONTROLLERS, GRAPH, LIVE_VIEW, PENDULUM_PLANT, module
+from .middleware import check_profiles
 from .nodes.timing import REALTIME_MIN_DT
 from .wire import status
 
@@ -194,6 +195,7 @@ class Bringup:
         if pv["sync"] == "realtime" and pv["dt"] < REALTIME_MIN_DT:
             raise BadInput(f"sync realtime: dt = {pv['dt']:g} s is shorter than the wall clock can be ticked at here "
                            f"({REALTIME_MIN_DT:g} s at least)")
+        check_profiles()  # before any process: each would refuse it too, one line each
         self.composed = composed
         self.namespace = namespace
         self.quiet = quiet

@@ -1,4 +1,5 @@
-"""`adaptive-pendulum`: simulate offline, run the distributed graph, reproduce the paper, and analyse bags.
+"""`adaptive-pendulum`: simulate offline, run the distributed graph, reproduce the paper, tune gains, sweep them,
+and analyse bags.
 
 Errors: bad input (a scenario, a parameter, a bag, an option) is one line on stderr and exit code 2; anything
 else is a bug and ends with its traceback (exit 1). A signal stops a run cleanly (exit 128 + the signal); a
@@ -20,7 +21,8 @@ from .core.errors import BadInput
 
 EXIT_BAD_INPUT = 2
 DEFAULT_SCENARIO = "paper_gas_compact"
-OUTPUTS = ("bag", "metrics.json", "run_stats.json", "figures", "claims.md", "claims.json")
+OUTPUTS = ("bag", "metrics.json", "run_stats.json", "figures", "claims.md", "claims.json", "tuned.yaml", "tuning.md",
+           "tuning.json", "results.csv", "sweep.png")
 
 
 def write_json(path: Path, doc) -> None:
@@ -123,9 +125,11 @@ def cmd_excitation(args) -> int:
 
 def cmd_run(args, out: Path | None = None) -> int:
     from .bringup import Bringup
+    from .middleware import check_profiles
     from .core.scenario import Scenario
 
     sc = Scenario.load(args.scenario, _overrides(args))
+    check_profiles()  # before the output directory is made (Bringup checks again, for its other callers)
     live = _live_args(args)
     out = out or output_dir(args.out, sc.name, args.overwrite)
     nodes = [n for n in (args.nodes or "").split(",") if n] or None
@@ -177,17 +181,121 @@ def cmd_paper(args) -> int:
             return code
         results[name] = json.loads((out / "metrics.json").read_text())
     found = claims.check(results)
+    if set(results) == set(claims.PAPER_SCENARIOS) and not args.duration and not args.param:
+        print("== the claims that need further runs (offline core)", file=sys.stderr, flush=True)
+        found += claims.check_more()
     text = claims.table(found)
     (root / "claims.md").write_text(text + "\n")
-    write_json(root / "claims.json", [c.__dict__ for c in found])
+    write_json(root / "claims.json", [c.as_dict() for c in found])
     runs = {n: load(root / n / "bag", quiet=True) for n in results}
     figures = [f for n, r in runs.items() for f in plot_run(r, root / n / "figures")]
     laws = [runs[n] for n in claims.PAPER_SCENARIOS[:4] if n in runs]
     if len(laws) > 1:
         figures += plot_compare(laws, root / "figures")
     print(text)
+    changed = [c.id for c in found if c.holds is not None and c.documented is not None and c.holds != c.documented]
+    held = sum(c.holds is True for c in found)
+    print(f"{held} of {len(found)} claims hold, {sum(c.holds is False for c in found)} do not (findings, README)"
+          + (f"; DIFFERENT FROM THE DOCUMENTED RESULT: {', '.join(changed)}" if changed else ""))
     print(f"wrote {root}/claims.md, metrics, bags and {len(figures)} figures under {root}")
-    return 0 if all(c.holds is not False for c in found) else 1
+    return 1 if changed else 0
+
+
+def cmd_tune(args) -> int:
+    """Per-parameter gains for one fast rate (core/tuner.py): DIR/tuned.yaml, DIR/tuning.md, DIR/tuning.json."""
+    from .core.experiment import Experiment
+    from .core.scenario import Scenario
+    from .core.tuner import tune
+
+    sc = Scenario.load(args.scenario, _overrides(args))
+    ex = Experiment.from_scenario(sc)
+    if args.generations < 0 or args.population < 2:
+        raise BadInput("--generations must not be negative and --population at least 2")
+    out = output_dir(args.out, f"tune-{sc.name}", args.overwrite)
+    t0 = time.perf_counter()
+
+    def progress(i, n, best):
+        print(f"\r[tune] generation {i}/{n}: slowest {best.slowest:.3f} s, spread {best.spread:.2f} "
+              f"({time.perf_counter() - t0:.0f} s)", end="", file=sys.stderr, flush=True)
+
+    result = tune(ex, generations=args.generations, population=args.population, seed=args.seed, progress=progress)
+    print(file=sys.stderr)
+    table = result.table()
+    how = " ".join(["--scenario", args.scenario] + [f"-p {p}" for p in args.param or []]
+                   + [f"--generations {args.generations} --population {args.population} --seed {args.seed}"])
+    header = f"tuned by `adaptive-pendulum tune {how}` ({result.law}, {result.gain_parameter}); before/after:"
+    (out / "tuned.yaml").write_text(sc.to_yaml({result.gain_parameter: result.after_gains},
+                                               header + "\n" + table.split("\n\n")[1]))
+    (out / "tuning.md").write_text(f"# {sc.name}: {header}\n\n{table}\n")
+    write_json(out / "tuning.json", result.as_dict())
+    print(table)
+    print(f"wrote {out / 'tuned.yaml'} (run it: adaptive-pendulum simulate --scenario {out / 'tuned.yaml'}), "
+          f"{out / 'tuning.md'}, {out / 'tuning.json'}")
+    return 0
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr: [#####-----] done/total points, elapsed and remaining wall time."""
+
+    def __init__(self, what: str, width: int = 30):
+        self.what, self.width, self.t0 = what, width, time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        frac = done / total if total else 1.0
+        elapsed = time.perf_counter() - self.t0
+        left = f", {elapsed / frac - elapsed:.0f} s left" if 0 < frac < 1 else ""
+        bar = "#" * int(round(frac * self.width))
+        print(f"\r[{bar:<{self.width}}] {done}/{total} {self.what}, {elapsed:.1f} s{left}   ", end="",
+              file=sys.stderr, flush=True)
+        if done >= total:
+            print(file=sys.stderr)
+
+
+def cmd_sweep(args) -> int:
+    """The cartesian product of --grid axes: DIR/results.csv (grid values, every metric), DIR/sweep.png."""
+    import csv
+
+    from .bag.plots import plot_sweep
+    from .core import sweep
+    from .core.scenario import Scenario
+
+    if args.workers is not None and args.workers < 1:
+        raise BadInput("--workers must be at least 1")
+    if args.workers is not None and args.scheduler:
+        raise BadInput("give --workers (a local Dask cluster) or --scheduler (a running one), not both")
+    sc = Scenario.load(args.scenario, _overrides(args))
+    axes = [sweep.parse_axis(g) for g in args.grid]
+    points = sweep.grid_points(sc, axes)
+    out = output_dir(args.out, f"sweep-{sc.name}", args.overwrite)
+    connection = None
+    if args.workers or args.scheduler:
+        from .cluster import connect, evaluate
+
+        connection = connect(args.workers, args.scheduler)
+    engine = (f"Dask scheduler {args.scheduler}" if args.scheduler else
+              f"Dask LocalCluster of {args.workers} processes" if args.workers else "in-process, batched")
+    shape = " x ".join(f"{a.label} ({len(a.values)} values)" for a in axes)
+    print(f"sweep of {sc.name}: {len(points)} points, {shape}, {engine}", file=sys.stderr)
+    bar = ProgressBar("points")
+    t0 = time.perf_counter()
+    if connection is not None:
+        flat, _ = evaluate(sc, points, progress=bar, connection=connection)
+    else:
+        flat = [sweep.flatten(m) for m in sweep.evaluate(sc, points, progress=bar)]
+    wall = time.perf_counter() - t0
+    rows = [{**p["grid"], **row} for p, row in zip(points, flat)]
+    names = sweep.columns(rows)
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=names, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: "" if r.get(k) is None else (json.dumps(r[k]) if isinstance(r[k], list) else r[k])
+                        for k in names})
+    fig = plot_sweep(rows, axes, out / "sweep.png")
+    diverged = sum(r.get("diverged_at_s") is not None for r in rows)
+    print(f"{len(points)} points in {wall:.2f} s wall ({len(points) / wall:.1f} points/s), {diverged} diverged; "
+          f"wrote {out / 'results.csv'}" + (f", {fig}" if fig else " (no figure for more than 2 grid axes)"))
+    return 0
 
 
 def cmd_analyze(args) -> int:
@@ -322,7 +430,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "on another host (README: Across machines)")
     _live_options(r)
     r.set_defaults(func=cmd_run)
-    pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, claims table, figures")
+    pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, the claims of Sections "
+                        "IV-VI, figures (exit 1 if a claim's result differs from the documented one)")
     pp.add_argument("--out", help="output directory (default: a new runs/paper-<date>-<time>/)")
     pp.add_argument("--overwrite", action="store_true", help="replace the outputs of a run already in --out")
     pp.add_argument("--offline", action="store_true",
@@ -332,6 +441,21 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("-p", "--param", action="append", metavar="NAME:=VALUE", help="a parameter for every scenario")
     pp.add_argument("--scenarios", nargs="+", help="a subset of the paper scenarios")
     pp.set_defaults(func=cmd_paper)
+    tu = sub.add_parser("tune", help="per-parameter gains so that every parameter converges at one fast rate: "
+                        "DIR/tuned.yaml (a scenario file), DIR/tuning.md (before/after)")
+    _scenario_options(tu)
+    tu.add_argument("--generations", type=int, default=40, help="refinement generations at most (default 40)")
+    tu.add_argument("--population", type=int, default=16, help="gain sets simulated per generation (default 16)")
+    tu.add_argument("--seed", type=int, default=0, help="the refinement's random seed (default 0)")
+    tu.set_defaults(func=cmd_tune)
+    sw = sub.add_parser("sweep", help="the cartesian product of --grid axes: DIR/results.csv (every metric of every "
+                        "point), DIR/sweep.png; in-process, on a local Dask cluster or on a running one")
+    _scenario_options(sw)
+    sw.add_argument("--grid", action="append", required=True, metavar="NAME=V1,V2,...",
+                    help="a grid axis: a parameter (NAME[i]: one element of an array) and its values (repeatable)")
+    sw.add_argument("--workers", type=int, help="run on a Dask LocalCluster of this many worker processes")
+    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on the Dask cluster of this scheduler")
+    sw.set_defaults(func=cmd_sweep)
     a = sub.add_parser("analyze", help="convergence table (metrics.json) of a bag's run")
     a.add_argument("bag", help="bag directory (metadata.yaml + .mcap) or .mcap file")
     a.add_argument("--json", action="store_true", help="print the metrics as JSON (simulate's metrics.json schema)")

@@ -84,6 +84,9 @@ class Watcher:
                     DATA_QOS)
             elif data != "none":  # a logger like the recorder subscribes to every topic a controller publishes
                 self.node.create_subscription(JointState, topic, lambda raw: None, DATA_QOS, raw=True)
+        if data != "none":  # and to the feedforward's monitors (core/monitors.py)
+            for topic in ("feedforward/excitation", "feedforward/lyapunov"):
+                self.node.create_subscription(Float64MultiArray, topic, lambda raw: None, DATA_QOS, raw=True)
         if data == "all":
             self.node.create_subscription(
                 Float64MultiArray, "joint_accelerations",

@@ -42,13 +42,15 @@ PROVIDED_BY = {
     "diagnostic_msgs": "diagnostic_msgs",
     "ament_index_python": "ament_index_python", "launch": "launch", "launch_ros": "launch_ros",
     "pytest": "python3-pytest", "psutil": "python3-psutil", "rosbags": "python3-rosbags-pip",
-    "PIL": "python3-pil",
+    "PIL": "python3-pil", "dask": "python3-dask", "distributed": "python3-distributed",
     "colcon_core": "python3-colcon-common-extensions", "catkin_pkg": "python3-colcon-common-extensions",
     "websocket": "python3-websocket",
 }
 # Imports with no rosdep key in ros/rosdistro (rosdep/python.yaml, checked 2026-08), installed with pip as the README
 # says: the module, its PyPI name (setup.py must require it) and the README's install line.
 NO_ROSDEP_KEY = {"foxglove": "foxglove-sdk"}
+# Keys ros/rosdistro does not define (yet): the package's own rosdep source defines them.
+LOCAL_KEYS = {"python3-dask", "python3-distributed"}
 COPY_IGNORE = shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "runs", "out", "__pycache__",
                                      "*.egg-info", ".pytest_cache", "*.mcap", "*.nbi", "*.nbc")
 
@@ -112,6 +114,17 @@ def test_pip_only_dependencies_are_required_by_setup_py_and_documented():
     for module, dist in NO_ROSDEP_KEY.items():
         assert f'"{dist}' in setup_py, f"setup.py install_requires lacks {dist} (imported as {module})"
         assert f"pip install {dist}" in readme, f"the README does not say to `pip install {dist}`"
+
+
+def test_keys_rosdistro_lacks_are_in_the_packages_own_rosdep_source():
+    import yaml
+
+    local = yaml.safe_load((ROOT / "rosdep" / "adaptive_pendulum.yaml").read_text())
+    assert set(local) == LOCAL_KEYS
+    declared = manifest().get("exec_depend", set())
+    assert LOCAL_KEYS <= declared
+    for key, rules in local.items():
+        assert rules["ubuntu"] == [key] and rules["debian"] == [key], key  # the Debian/Ubuntu package of that name
 
 
 def test_catkin_pkg_accepts_the_manifest():

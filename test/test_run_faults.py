@@ -228,3 +228,29 @@ def test_offline_runs_write_only_finite_json(tmp_path):
     m = json.loads((tmp_path / "out" / "metrics.json").read_text(), parse_constant=no_nan)
     assert m["diverged_at_s"] is not None and m["samples"] == round(m["diverged_at_s"] / 0.001)
     assert np.isfinite(m["parameters"]["I1"]["final"])
+
+
+@pytest.mark.parametrize("content, words", [
+    (None, "no such file"),
+    ('<?xml version="1.0"?>\n<dds><profiles><participant profile_name="p">\n', "not well-formed XML"),
+    ("<profile/>\n", "root element <profile>"),
+], ids=["missing", "truncated", "not-a-profile"])
+def test_a_bad_fast_dds_profile_is_refused_in_one_line_before_any_process(ros_env, tmp_path, content, words):
+    """Fast DDS itself logs a bad profile and carries on with its defaults: the lossy-link settings would be lost."""
+    import subprocess
+    import sys
+
+    profile = tmp_path / "profile.xml"
+    if content is not None:
+        profile.write_text(content)
+    env = {**ros_env, "FASTRTPS_DEFAULT_PROFILES_FILE": str(profile)}
+    run = RunProcess(["run", *FAST, "--duration", "0.05", "--out", str(tmp_path / "run")], env)
+    rc = run.wait(60)
+    lines = run.text.strip().splitlines()
+    assert rc == 2 and len(lines) == 1, run.text
+    assert f"FASTRTPS_DEFAULT_PROFILES_FILE={profile}" in lines[0] and words in lines[0], lines
+    assert not (tmp_path / "run").exists()  # no process started, nothing written
+    node = subprocess.run([sys.executable, "-m", "adaptive_pendulum.nodes.pd_controller"], env=env,
+                          capture_output=True, text=True, timeout=60)  # a node started alone (ros2 run) too
+    assert node.returncode == 2 and node.stdout == "", node
+    assert node.stderr.strip().count("\n") == 0 and words in node.stderr, node.stderr

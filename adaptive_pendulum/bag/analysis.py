@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core import config, metrics
+from ..core import config, metrics, monitors
 from ..core.feedforward import learning_mask
 from ..core.parameters import FF, PLANT, TRAJ
 from ..core.pendulum import COMPACT_LABELS
@@ -29,7 +29,7 @@ from .reader import Bag, Topic
 
 NEEDED = (T.JOINT_STATES, T.DESIRED, T.ESTIMATES)
 PER_SAMPLE = (T.JOINT_STATES, T.PD_EFFORT, T.FF_EFFORT, T.ESTIMATES, T.ACCELERATION)
-READ = PER_SAMPLE + (T.DESIRED, T.DIAGNOSTICS)
+READ = PER_SAMPLE + (T.DESIRED, T.DIAGNOSTICS, T.EXCITATION, T.LYAPUNOV)
 
 
 @dataclass
@@ -60,6 +60,10 @@ class RunData:
     notes: list[str] = field(default_factory=list)
     trajectory: list[dict] | None = None  # config.trajectory_of the generator's recorded parameters
     discontinuities: list[str] = field(default_factory=list)  # the generator's warnings about its joins
+    acceleration: np.ndarray | None = None  # joint_accelerations (Craig's W (42), the excitation monitor)
+    model: object = None  # the law that ran (a LearningLaw; None after a law switch): the monitors'
+    excitation_window: object = None
+    monitored: dict = field(default_factory=dict)  # recorded monitor rows: topic -> (k, values, labels) or None
 
     @property
     def switches(self) -> list[tuple[float, str]]:
@@ -148,11 +152,15 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     groups = codecs.decode_rows(js_codec, est_topic.sizes, est_topic.blob, est_topic.name)
     k_est = np.concatenate([g.k for g in groups])
     ends[est_topic.name] = _contiguous(k_est, est_topic.name, t)
+    acceleration = np.full((n, 2), np.nan)
     for s in (T.PD_EFFORT, T.FF_EFFORT, T.ACCELERATION):
         if names[s] is not None and bag.topics[names[s]].count:
             top = bag.topics[names[s]]
             k = js_codec.k_of_stamps(top.log_ns, top.name)  # log time = the sample time (stamp or row time)
             ends[top.name] = _contiguous(k, top.name, t)
+            if s == T.ACCELERATION:
+                for g in codecs.decode_rows(js_codec, top.sizes, top.blob, top.name):
+                    acceleration[g.k] = g.values
     covered = np.flatnonzero(np.isnan(desired[:, 0]))
     ends[names[T.DESIRED]] = int(covered[0]) - 1 if covered.size else n - 1
     last = min(ends.values())
@@ -204,6 +212,12 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     timing = final.values.get("timing") if final is not None and final.values.get("source") != "offline" else None
     joins = next((r.values.get("discontinuities") or [] for r in reports if r.kind == status.TRAJECTORY), [])
     sl = slice(0, last + 1)
+    model = None
+    if len({seg["law"] for seg in segments}) == 1 and "dt" in ff:  # the monitors' law (a switch: none)
+        model = config.law_from({**ff, "learning_law": segments[0]["law"]},
+                                config.pendulum_from({**plant, **{k: v for k, v in ff.items()
+                                                                  if k.startswith("pendulum.")}}))
+    monitored = {name: _rows(bag, names.get(name), js_codec) for name in (T.EXCITATION, T.LYAPUNOV)}
     return RunData(path=str(bag.path), scenario=bag.scenario or "unknown", law=law, dt=dt, duration=duration,
                    t=t[sl], desired=desired[sl], state=state[sl], estimates=estimates[sl], labels=tuple(labels),
                    parameters=params, pendulum=config.pendulum_from(plant),
@@ -212,7 +226,19 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
                    samples_recorded=last + 1, segments=segments, stopped_early=stopped, events=events, timing=timing,
                    changes=bag.parameter_changes(), notes=notes,
                    trajectory=config.trajectory_of(traj) if "trajectory.types" in traj else None,
-                   discontinuities=list(joins))
+                   discontinuities=list(joins), acceleration=acceleration[sl], model=model,
+                   excitation_window=monitors.window_of(ff, dt), monitored=monitored)
+
+
+def _rows(bag, name, codec):
+    """A monitor topic's recorded rows (k, values, labels), or None when the bag does not have it."""
+    if name is None or not bag.topics[name].count:
+        return None
+    top = bag.topic(name, T.MULTI_ARRAY_TYPE)
+    groups = codecs.decode_rows(codec, top.sizes, top.blob, top.name)
+    g = groups[-1] if len(groups) == 1 else max(groups, key=lambda g: g.k.size)
+    order = np.argsort(g.k)
+    return g.k[order], g.values[order], g.labels
 
 
 def _segments(reports, ff: dict, groups, last: int, dt: float) -> list[dict]:
@@ -302,7 +328,8 @@ def metrics_of(r: RunData) -> dict:
                            desired=r.desired, state=r.state, estimates=r.estimates, pendulum=r.pendulum,
                            learning_stop_time=r.learning_stop_time, starts=r.starts, diverged_at=r.diverged_at,
                            segments=r.segments, stopped_early=r.stopped_early, events=r.events or None,
-                           timing=r.timing, trajectory=r.trajectory)
+                           timing=r.timing, trajectory=r.trajectory, model=r.model, acceleration=r.acceleration,
+                           excitation_window=r.excitation_window)
 
 
 def metrics_from_bag(path, *, salvage: bool = False, quiet: bool = True) -> dict:

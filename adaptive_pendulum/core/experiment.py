@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from . import config
+from . import config, excitation, monitors
 from .feedforward import Segment, after, lead_sample, learning_mask, output, segments_of
 from .laws import LearningLaw
 from .parameters import FF, PD, PLANT, TRAJ
@@ -43,6 +43,7 @@ class Experiment:
     learning_stop_time: float = -1.0
     ff_lead: float = 0.0  # feedforward output from the desired signals this many periods ahead (#17)
     trajectory: list = field(default_factory=list)  # config.trajectory_of: each segment's type, start, parameters
+    excitation_window: excitation.Window | None = None  # the monitors' window (50), from excitation.rho / rate
 
     @classmethod
     def from_scenario(cls, sc: Scenario) -> "Experiment":
@@ -55,7 +56,8 @@ class Experiment:
                    kd=np.asarray(dv["kd"], float), law=law,
                    learn=learning_mask(n, dt, fv["learning_enabled"], fv["learning_stop_time"]),
                    state_bound=pv["state_bound"], learning_stop_time=fv["learning_stop_time"],
-                   ff_lead=fv["ff_lead"], trajectory=config.trajectory_of(tv))
+                   ff_lead=fv["ff_lead"], trajectory=config.trajectory_of(tv),
+                   excitation_window=monitors.window_of(fv, dt))
 
     @property
     def n_samples(self) -> int:

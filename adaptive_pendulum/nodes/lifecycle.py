@@ -24,6 +24,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from ..core.errors import BadInput
+from ..middleware import check_profiles
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 PR_SET_PDEATHSIG = 1
@@ -120,6 +121,11 @@ def run_node(factory: Callable[[], object], args=None, *, prog: str) -> int:
     stop = StopRequest()
     stop.install()
     stop_with_parent(stop)
+    try:
+        check_profiles()  # Fast DDS would fall back to its defaults with only a log line
+    except BadInput as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
     try:
         rclpy.init(args=sys.argv if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - RCLError and friends: a malformed params file or bad --ros-args
