@@ -166,3 +166,20 @@ def test_divergence_is_reported():
     assert run.diverged_at is not None and 0 < run.diverged_at <= run.t[-1]
     k = int(round(run.diverged_at / DT))
     assert np.isnan(run.state[k:]).all() and not np.isnan(run.state[:k]).any()
+
+
+def test_ff_lead_removes_the_hold_bias_at_1_ms():
+    """doc/paper-notes.md#17: at dt = 1 ms the zero-order hold's half-period delay biases b and k of (44); the
+    feedforward from the desired signals half a period ahead (ff_lead 0.5) removes it; 0 is the paper's loop."""
+    from adaptive_pendulum.core.metrics import of_run
+
+    err = {}
+    for lead in (0.0, 0.5):
+        run = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"dt": 1e-3, "ff_lead": lead})).run()
+        par = of_run(run)["parameters"]
+        err[lead] = {n: abs(par[n]["rel_error"]["12.0"]) for n in ("I1", "I2", "b", "k")}
+    assert err[0.0]["b"] > 0.01 and err[0.0]["k"] > 0.03, err  # biased by the hold
+    assert max(err[0.5].values()) < 1e-4, err  # compensated
+    base = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"dt": 1e-3})).run()
+    assert np.array_equal(base.estimates, Experiment.from_scenario(
+        Scenario.load("paper_gas_compact", {"dt": 1e-3, "ff_lead": 0.0})).run().estimates)  # off by default
