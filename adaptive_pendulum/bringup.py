@@ -6,7 +6,7 @@ the controllers and the trajectory generator, the recorder last (it drains until
 of every topic, then closes it). SIGINT, SIGTERM and SIGHUP stop the run that way within a few seconds and end
 with 128 + the signal; a node that dies stops the run and is named. Writes DIR/metrics.json (from the bag: for
 the part that ran, with `stopped_early` when it ended early) and DIR/run_stats.json (how the run ended, held
-torques, refused parameter sets, and per process: exit code, CPU seconds, peak RSS).
+torques, unexpected publishers (#12), refused parameter sets, and per process: exit code, CPU seconds, peak RSS).
 """
 
 from __future__ import annotations
@@ -378,6 +378,7 @@ class Bringup:
                  "state": final.get("state"), "stopped_early": stopped, "diverged_at_s": final.get("diverged_at_s"),
                  "samples_per_s": final.get("samples_per_s"), "real_time_factor": final.get("real_time_factor"),
                  "held": final.get("held") or {}, "held_first_s": final.get("held_first_s") or {},
+                 "intruders": final.get("intruders") or {}, "intruders_first_s": final.get("intruders_first_s") or {},
                  "timing": final.get("timing"),
                  "refused_parameters": watcher.refused(),
                  "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}

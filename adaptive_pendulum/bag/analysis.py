@@ -152,11 +152,16 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     groups = codecs.decode_rows(js_codec, est_topic.sizes, est_topic.blob, est_topic.name)
     k_est = np.concatenate([g.k for g in groups])
     ends[est_topic.name] = _contiguous(k_est, est_topic.name, t)
+    reports = bag.reports()
+    final = next((r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL), None)
+    intruded = set((final.values.get("intruders") or {}) if final is not None else ())  # #12: the plant dropped them
     acceleration = np.full((n, 2), np.nan)
     for s in (T.PD_EFFORT, T.FF_EFFORT, T.ACCELERATION):
         if names[s] is not None and bag.topics[names[s]].count:
             top = bag.topics[names[s]]
             k = js_codec.k_of_stamps(top.log_ns, top.name)  # log time = the sample time (stamp or row time)
+            if s in intruded:  # the bag holds the other publisher's messages too, with the same stamps
+                k = np.unique(k)
             ends[top.name] = _contiguous(k, top.name, t)
             if s == T.ACCELERATION:
                 for g in codecs.decode_rows(js_codec, top.sizes, top.blob, top.name):
@@ -167,8 +172,6 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     if last < 0:
         raise BagError(f"{bag.path}: no complete sample (every topic of sample 0): nothing to analyse")
 
-    reports = bag.reports()
-    final = next((r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL), None)
     diverged = (float(final.values["diverged_at_s"])
                 if final is not None and final.values.get("state") == status.DIVERGED else None)
     notes, stopped = [], None
@@ -261,10 +264,13 @@ def _segments(reports, ff: dict, groups, last: int, dt: float) -> list[dict]:
 
 
 def _events(final, reports, bag) -> dict:
-    """The abnormal events of a run: held torques, refused parameter sets, what the recorder lacked."""
+    """The abnormal events of a run: held torques, unexpected publishers, refused parameter sets, what the recorder
+    lacked."""
     out = {}
     if final is not None and final.values.get("held"):
         out["held"] = {"samples": final.values["held"], "first_s": final.values.get("held_first_s", {})}
+    if final is not None and final.values.get("intruders"):  # #12: messages of unexpected publishers, not summed
+        out["intruders"] = {"messages": final.values["intruders"], "first_s": final.values.get("intruders_first_s", {})}
     refused = [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), **{k: r.values.get(k) for k in ("name", "reason")}}
                for r in reports if r.kind == status.PARAMETERS and r.level >= status.WARN]
     if refused:

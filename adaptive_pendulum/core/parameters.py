@@ -187,6 +187,12 @@ SPECS: tuple[Spec, ...] = (
          "hold), counts late ones, never waits", (PLANT,), choices=("lockstep", "realtime"), read_only=True),
     Spec("on_timeout", "stop", "On a missing contribution: stop the run, or hold the last torque and count the miss",
          (PLANT,), choices=("stop", "hold")),
+    Spec("contribution_publishers", [PD, FF], "The one node allowed to publish each contribution (pd/effort, "
+         "feedforward/effort, in this order; relative: in the plant's namespace): the plant accepts a message only from "
+         "that node's writer seen at start, by publisher GID (#12)", (PLANT,), length=2, read_only=True),
+    Spec("unexpected_publishers", "stop", "Another publisher on a contribution topic (another node, or a second "
+         "instance of the expected one): stop the run naming it, or ignore its messages and count them; either way "
+         "no message of it enters the sum", (PLANT,), choices=("stop", "ignore")),
     Spec("kp", [25.0, 25.0],
          "Proportional gains Kp of (8) (doc/paper-notes.md#8: omega_n = 5 rad/s); Craig's servo gains in (2)",
          (PD, FF), 0.0, 1e9, length=2),

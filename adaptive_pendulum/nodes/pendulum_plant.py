@@ -11,6 +11,10 @@ the newest contribution of each controller that has arrived (zero-order hold; on
 x_k, and the numbers equal lockstep), then publishes x_{k+1}. It never waits; a contribution that arrives after its
 tick is late, a tick that finds it absent applies an older one and counts a miss (nodes/timing.py).
 
+Integrity (#12, nodes/integrity.py): a contribution counts only when its publisher GID is that of the expected node's
+writer seen at start (contribution_publishers); another publisher (or a second instance of the expected node) stops
+the run with one line naming it, or, with unexpected_publishers ignore, its messages are dropped and counted.
+
 Divergence (NaN, inf, state_bound) stops the run. The run's state and timing are reported as data on diagnostics
 (wire/status.py): about once a second, and at the end with how it ended and the last sample of each topic, which
 the bring-up and the recorder read.
@@ -22,6 +26,7 @@ import sys
 import time
 
 import numpy as np
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -30,6 +35,7 @@ from ..core import config
 from ..core.parameters import PLANT
 from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, CLOCK, DESIRED, DIAGNOSTICS, EFFORT_TOPICS, ESTIMATES, JOINT_STATES
+from .integrity import Gate, Taker, expected_name, graph_publishers, wait_taken
 from .lifecycle import run_node
 from .params import ParametrizedNode, StartupError, status_message_type
 from .timing import REALTIME_MIN_DT, Timing
@@ -37,6 +43,8 @@ from .timing import REALTIME_MIN_DT, Timing
 WARN_AFTER_S = 1.0  # a contribution missing this long is warned about (once a second)
 REPORT_EVERY_S = 1.0
 FAILED_FLUSH_S = 2.0
+NAME_WAIT_S = 1.0  # stop on an unexpected publisher: how long the graph may take to name it
+UNKNOWN = "_NODE_NAME_UNKNOWN_"  # the graph's name of an endpoint whose node it has not yet learnt
 
 
 class PendulumPlant(ParametrizedNode):
@@ -83,9 +91,20 @@ class PendulumPlant(ParametrizedNode):
         self.state_pub = self.create_publisher(JointState, JOINT_STATES, qos.profile(qos.DATA))
         self.acc_pub = self.create_publisher(Float64MultiArray, ACCELERATION, qos.profile(qos.DATA))
         self.clock_pub = self.create_publisher(Clock, CLOCK, qos.profile(qos.DATA))
-        self.effort_subs = [self.create_subscription(JointState, topic, lambda m, i=i: self.on_effort(i, m),
+        # each contribution is taken with its publisher GID from a subscription no executor spins (nodes/integrity.py);
+        # the spun one on the same topic only rings the bell
+        self.effort_subs = [self.create_subscription(JointState, topic, lambda _m, i=i: self.on_bell(i),
                                                      qos.profile(qos.DATA), raw=True)
                             for i, topic in enumerate(EFFORT_TOPICS)]
+        self.taken_subs = []
+        for topic in EFFORT_TOPICS:
+            sub = self.create_subscription(JointState, topic, lambda _m: None, qos.profile(qos.DATA), raw=True,
+                                           event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+            self._subscriptions.remove(sub)  # the executor must not take its messages
+            self.taken_subs.append(sub)
+        self.takers = [Taker(sub) for sub in self.taken_subs]
+        self.gate = Gate(EFFORT_TOPICS, tuple(expected_name(n, self.get_namespace())
+                                              for n in self.param("contribution_publishers")))
         self.ready: set[str] = set()  # the nodes that reported ready (status.READY)
         self.create_subscription(status_message_type(), DIAGNOSTICS, self.on_reports, qos.profile(qos.STATUS))
         self.t_start = self.t_last = self.t_report = self.t_warned = time.monotonic()
@@ -96,6 +115,7 @@ class PendulumPlant(ParametrizedNode):
         """Live parameters, read once per change instead of once per sample."""
         self.changed.clear()
         self.clock_every = self.param("clock_every")
+        self.ignore_unexpected = self.param("unexpected_publishers") == "ignore"
         self.state_bound = self.param("state_bound")
 
     @property
@@ -115,17 +135,20 @@ class PendulumPlant(ParametrizedNode):
         if not self.get_publishers_info_by_topic(desired):
             return f"no publisher on {desired} (is trajectory_generator running?)"
         state_subs = {i.node_name for i in self.get_subscriptions_info_by_topic(self.state_pub.topic_name)}
-        for sub in self.effort_subs:
-            pubs = {i.node_name for i in self.get_publishers_info_by_topic(sub.topic_name)}
-            if not pubs or sub.get_publisher_count() < len(pubs):
+        for i, sub in enumerate(self.effort_subs):
+            writers = graph_publishers(self, sub.topic_name)
+            expected = self.gate.expected[i]
+            if not any(n == expected for _, n in writers):
+                return f"no publisher on {sub.topic_name} from {expected}"
+            if min(sub.get_publisher_count(), self.taken_subs[i].get_publisher_count()) < len(writers):
                 return f"no publisher on {sub.topic_name}"
-            if not pubs <= state_subs:
-                return f"{', '.join(sorted(pubs - state_subs))} not subscribed to {self.state_pub.topic_name}"
+            node = expected.rsplit("/", 1)[-1]
+            if node not in state_subs:
+                return f"{node} not subscribed to {self.state_pub.topic_name}"
         for pub in (self.state_pub, self.acc_pub):
             if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(pub.topic_name)):
                 return f"matching subscribers of {pub.topic_name}"
-        contributors = {i.node_name for sub in self.effort_subs
-                        for i in self.get_publishers_info_by_topic(sub.topic_name)}
+        contributors = {n.rsplit("/", 1)[-1] for n in self.gate.expected}
         waiting = sorted((contributors | set(self.wait_for)) - self.ready)
         if waiting:
             return f"waiting for {', '.join(waiting)} to report ready (their readers to match the plant's writers)"
@@ -133,12 +156,15 @@ class PendulumPlant(ParametrizedNode):
 
     def poll(self) -> None:
         now = time.monotonic()
+        self.drain()
         if self.changed:
             self.apply_changes()
         if self.finished:
             return
         if not self.started:
             reason = self._not_ready()
+            if reason is None and not self.check_start():
+                return
             if reason is None:
                 self.started = True
                 self.state = status.RUNNING
@@ -204,6 +230,78 @@ class PendulumPlant(ParametrizedNode):
         if self.k % self.clock_every == 0:
             self.send(self.clock_pub, self.clock.encode(self.k))  # off the critical path (the generator is ahead)
             self.last[CLOCK] = self.k
+
+    # --- integrity (#12) ---------------------------------------------------------------------------------
+    def check_start(self) -> bool:
+        """Before sample 0: the expected node's writer on each contribution topic is the one accepted; any other
+        publisher the graph shows stops the run (False) or is ignored from the start."""
+        for i, sub in enumerate(self.effort_subs):
+            for name in self.gate.start(i, graph_publishers(self, sub.topic_name)):
+                if not self.unexpected(i, name, first_message=False):
+                    return False
+        return True
+
+    def on_bell(self, i: int) -> None:
+        """A contribution arrived on topic i: take what is waiting, each message with its publisher GID."""
+        got = self.takers[i].take() or wait_taken(self.takers[i])
+        while got is not None:
+            self.on_taken(i, *got)
+            got = self.takers[i].take()
+
+    def drain(self) -> None:
+        """What the bells missed (a writer matched with the taking subscription first): once per spin."""
+        for i, taker in enumerate(self.takers):
+            got = taker.take()
+            while got is not None:
+                self.on_taken(i, *got)
+                got = taker.take()
+
+    def on_taken(self, i: int, data: bytes, gid: bytes) -> None:
+        """The gate (hot path: a set lookup): an accepted writer's message goes on; any other is named and stops the
+        run, or is dropped and counted."""
+        name = self.gate.known(i, gid)
+        if name is None:
+            self.on_effort(i, data)
+            return
+        if self.finished:
+            return
+        if not name:  # never seen: look it up in the graph (discovery may lag behind the data)
+            name = self.gate.learn(i, gid, self.graph_name(i, gid, wait=0.0 if self.ignore_unexpected else NAME_WAIT_S))
+        self.unexpected(i, name)
+
+    def graph_name(self, i: int, gid: bytes, wait: float) -> str | None:
+        """The fully qualified node of the writer with this GID on topic i, waiting up to `wait` s for the graph."""
+        deadline = time.monotonic() + wait
+        while True:
+            name = next((n for g, n in graph_publishers(self, self.effort_subs[i].topic_name) if g == gid), None)
+            if (name is not None and UNKNOWN not in name) or time.monotonic() >= deadline:
+                return name if name is not None and UNKNOWN not in name else None
+            time.sleep(0.01)
+
+    def unexpected(self, i: int, name: str, first_message: bool = True) -> bool:
+        """Another publisher on contribution topic i: stop (False), or count the message and go on (True)."""
+        line = self.gate.line(i, name)
+        first = self.gate.count(i, name, self.k * self.dt, add=first_message)  # not summed, either way
+        if not self.ignore_unexpected:
+            self.end(status.FAILED, line, 1)
+            return False
+        if first:
+            self.warn_unexpected(line if first_message else line + " (in the graph at start)")
+        return True
+
+    def name_unknown(self) -> None:
+        """Ignore mode: writers counted before the graph knew their node get their node's name when it does."""
+        for i in range(len(EFFORT_TOPICS)):
+            for gid, name in list(self.gate.names[i].items()):
+                if name.startswith("unknown publisher"):
+                    found = self.graph_name(i, gid, 0.0)
+                    if found is not None:
+                        self.gate.rename(i, gid, found)
+
+    def warn_unexpected(self, line: str) -> None:
+        text = f"{line}: its messages are ignored and counted (unexpected_publishers ignore)"
+        self.get_logger().warning(text)
+        self.report(status.RUN, status.WARN, text, self.run_values())
 
     def on_effort(self, i: int, data: bytes) -> None:
         """Contributions arrive raw: stamp and efforts are read from the CDR bytes (hot path)."""
@@ -300,6 +398,7 @@ class PendulumPlant(ParametrizedNode):
                   "samples_per_s": round(done / wall, 1), "real_time_factor": round(done * self.dt / wall, 4),
                   "held": {t: n for t, n in zip(EFFORT_TOPICS, self.held) if n},
                   "held_first_s": {t: v for t, v in zip(EFFORT_TOPICS, self.held_first) if v is not None},
+                  "intruders": self.gate.summary(), "intruders_first_s": self.gate.first_summary(),
                   "timing": self.timing.summary()}
         if self.finished:
             values["reason"] = self.reason
@@ -307,6 +406,7 @@ class PendulumPlant(ParametrizedNode):
         return values
 
     def report_run(self, now: float) -> None:
+        self.name_unknown()
         v = self.run_values()
         self.get_logger().info(f"progress t = {v['t']:.3f}/{(self.n - 1) * self.dt:.3f} s, {v['samples_per_s']:.0f} "
                                f"samples/s, real-time factor {v['real_time_factor']:.3f}")
@@ -330,6 +430,7 @@ class PendulumPlant(ParametrizedNode):
         if self.finished:
             return
         self.state, self.reason, self.exit_code = state, reason, code
+        self.name_unknown()
         v = self.run_values()
         if diverged_at is not None:
             v["diverged_at_s"] = diverged_at
@@ -351,6 +452,13 @@ class PendulumPlant(ParametrizedNode):
     def request_stop(self, reason: str) -> None:
         if not self.finished:
             self.end(status.STOPPED, reason or "stopped", 0)
+
+    def destroy_node(self) -> None:
+        for taker, sub in zip(self.takers, self.taken_subs):
+            sub.destroy()
+            taker.close()
+        self.takers, self.taken_subs = [], []
+        super().destroy_node()
 
     def done(self) -> bool:
         """Finished, once every reader has acknowledged what the plant published (or ACK_LIMIT_S has passed)."""
