@@ -53,6 +53,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml") + glob("config/*.xml") + glob("config/*.json"))),
+        ("share/" + PACKAGE + "/config/security", sorted(glob("config/security/*.xml"))),  # #12: the SROS2 policy
         ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
     ],
     cmdclass={"install": install},

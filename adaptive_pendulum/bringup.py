@@ -28,10 +28,11 @@ from .core.scenario import Scenario
 from .graph import CONTROLLERS, GRAPH, LIVE_VIEW, PENDULUM_PLANT, module
 from .middleware import check_profiles
 from .nodes.timing import REALTIME_MIN_DT
+from .security import BRINGUP
 from .wire import status
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-WATCHER = "run_bringup"  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
+WATCHER = BRINGUP  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
 STOP_S = 5.0  # every process gone within this after a signal
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
@@ -101,7 +102,7 @@ def _reap(proc: Proc, timeout: float) -> None:
 class ReportWatcher:
     """An rclpy node in this process reading the graph's reports on diagnostics (TRANSIENT_LOCAL: none is missed)."""
 
-    def __init__(self, namespace: str | None):
+    def __init__(self, namespace: str | None, ros_args: list[str] | None = None):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
@@ -113,7 +114,8 @@ class ReportWatcher:
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=["--ros-args", *ros_args] if ros_args else None, context=self.context,
+                   signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(WATCHER, namespace=namespace or "/", context=self.context,
                          enable_rosout=False, start_parameter_services=False)
         self.reports: list[status.Report] = []
@@ -177,10 +179,12 @@ class ReportWatcher:
 class Bringup:
     def __init__(self, sc: Scenario, out: Path, record: bool = True, composed: bool = False,
                  namespace: str | None = None, quiet: bool = False, nodes: list[str] | None = None,
-                 live: list[str] | None = None):
+                 live: list[str] | None = None, secure: Path | None = None):
         """nodes: the graph's nodes to start on this host (default: all, and the recorder unless record is off);
         without the plant here, the run ends when the plant (on another host) reports its end.
-        live: the live view's ROS arguments (--live), or None."""
+        live: the live view's ROS arguments (--live), or None.
+        secure: an SROS2 keystore (#12): every process in its enclave, Enforce; checked (and the middleware probed)
+        before any node starts."""
         self.sc = sc
         self.out = out
         self.nodes = list(nodes) if nodes else list(GRAPH) + ([RECORDER] if record else [])
@@ -205,6 +209,14 @@ class Bringup:
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.env["PYTHONUNBUFFERED"] = "1"
         self.env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{name}]: {message}")
+        self.secure = secure
+        if secure is not None:
+            from . import security
+
+            if composed:
+                raise BadInput("--secure and --composed do not go together (one enclave per node process)")
+            started = self.nodes + ([LIVE_VIEW] if live is not None else []) + [WATCHER]
+            self.env.update(security.secure(secure, started, self.env))
         self.signum: int | None = None
         self.signals = 0
         self.stop_reason: str | None = None
@@ -216,6 +228,10 @@ class Bringup:
             print(f"[{name}] {line}", file=sys.stderr, flush=True)
 
     def start(self, name: str, mod: str, extra: list[str], pre: list[str] | None = None) -> Proc:
+        if self.secure is not None:
+            from .security import enclave_args
+
+            extra = extra + enclave_args(name)
         cmd = [sys.executable, "-m", mod] + (pre or []) + ros_args(self.sc, self.namespace, extra)
         # each node asks the kernel for a SIGTERM when this process dies (nodes/lifecycle.py: stop_with_parent)
         popen = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -239,7 +255,11 @@ class Bringup:
         t0 = time.monotonic()
         watcher = None
         try:
-            watcher = ReportWatcher(self.namespace)  # first: discovering the graph while it starts
+            if self.secure is not None:  # the watcher is a participant of this process: in its enclave too
+                from .security import enclave_args, environment
+
+                os.environ.update(environment(self.secure))
+            watcher = ReportWatcher(self.namespace, enclave_args(WATCHER) if self.secure is not None else None)
             if self.live is not None:  # its own process in either case, off the critical path; it stops with the nodes
                 self.start(LIVE_VIEW, module(LIVE_VIEW), self.live)
             if self.composed:

@@ -131,10 +131,12 @@ def cmd_run(args, out: Path | None = None) -> int:
     sc = Scenario.load(args.scenario, _overrides(args))
     check_profiles()  # before the output directory is made (Bringup checks again, for its other callers)
     live = _live_args(args)
-    out = out or output_dir(args.out, sc.name, args.overwrite)
     nodes = [n for n in (args.nodes or "").split(",") if n] or None
-    return Bringup(sc, out, record=not args.no_record, composed=args.composed, namespace=args.namespace,
-                   quiet=args.quiet, nodes=nodes, live=live).run()
+    secure = Path(args.secure) if getattr(args, "secure", None) else None
+    bringup = Bringup(sc, out, record=not args.no_record, composed=args.composed, namespace=args.namespace,
+                      quiet=args.quiet, nodes=nodes, live=live, secure=secure)  # --secure refused here, before --out
+    bringup.out = out or output_dir(args.out, sc.name, args.overwrite)
+    return bringup.run()
 
 
 def _live_args(args) -> list[str] | None:
@@ -428,6 +430,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--nodes", metavar="A,B,...",
                    help="only these nodes on this host (graph nodes and mcap_recorder; default: all); the others run "
                         "on another host (README: Across machines)")
+    r.add_argument("--secure", metavar="KEYSTORE",
+                   help="DDS Security (SROS2, Enforce): every node in its enclave /adaptive_pendulum/<node> of this "
+                        "keystore; refused where the middleware has no security (README: Integrity and secure mode)")
     _live_options(r)
     r.set_defaults(func=cmd_run)
     pp = sub.add_parser("paper", help="the paper's experiments (Figs. 5-8) end to end: runs, the claims of Sections "

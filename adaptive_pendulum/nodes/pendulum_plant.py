@@ -281,7 +281,7 @@ class PendulumPlant(ParametrizedNode):
     def unexpected(self, i: int, name: str, first_message: bool = True) -> bool:
         """Another publisher on contribution topic i: stop (False), or count the message and go on (True)."""
         line = self.gate.line(i, name)
-        first = self.gate.count(i, name, self.k * self.dt, add=first_message)  # not summed, either way
+        first = self.gate.count(i, name, round(self.k * self.dt, 9), add=first_message)  # not summed, either way
         if not self.ignore_unexpected:
             self.end(status.FAILED, line, 1)
             return False
