@@ -2,7 +2,7 @@
 
     ros2 launch adaptive_pendulum experiment.launch.py scenario:=paper_gas_compact [duration:=2.0]
         [record:=true] [out:=runs/try1] [overwrite:=false] [namespace:=exp1] [sync:=realtime] [live:=true]
-        [live_port:=8765]
+        [live_port:=8765] [keystore:=KEYSTORE]
 
 `scenario` is a name in share/adaptive_pendulum/config (without .yaml) or a path to a parameter file, resolved
 and checked as `adaptive-pendulum run` does (core/scenario.py); every node gets it as --params-file, with
@@ -11,6 +11,9 @@ shuts down once the recorder has closed the bag (it waits for the plant's end an
 topic), or when the plant exits without recording, or at once when a node fails. Ctrl-C (SIGINT) or SIGTERM
 stops every node cleanly: the plant first reports where the run stopped, the recorder closes a complete bag.
 `live:=true` adds the live view (nodes/live_view.py: the topics in Foxglove / Lichtblick on ws://127.0.0.1:PORT).
+`keystore:=KS` runs every node under DDS Security (#12, security.py): each in its enclave /adaptive_pendulum/<node>
+(--enclave), ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce, ROS_SECURITY_KEYSTORE=KS; a missing enclave
+file is one line before any process starts.
 """
 
 from __future__ import annotations
@@ -19,13 +22,15 @@ import os
 from datetime import datetime
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler, SetEnvironmentVariable
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum import security
+from adaptive_pendulum.core.errors import BadInput
 from adaptive_pendulum.graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT
 
 PACKAGE = "adaptive_pendulum"
@@ -52,12 +57,21 @@ def _graph(context):
     common = {"use_sim_time": True, **({"duration": duration} if duration is not None else {})}
     if arg("sync"):
         common["sync"] = arg("sync")
+    keystore = arg("keystore")
     node = lambda exe, extra=None: Node(  # noqa: E731
         package=PACKAGE, executable=exe, name=exe, namespace=arg("namespace"), output="screen",
         parameters=[params, {**common, **(extra or {})}],
         remappings=[("/clock", "clock")],  # the plant's clock stays inside the namespace (wire/topics.py CLOCK)
+        ros_arguments=security.enclave_args(exe) if keystore else None,
     )
     actions = []
+    if keystore:  # every node in its enclave, Enforce (never Permissive: it falls back to insecure silently)
+        started = list(GRAPH) + ([MCAP_RECORDER] if record else []) + ([LIVE_VIEW] if arg("live") == "true" else [])
+        try:
+            security.check_keystore(keystore, started)
+        except BadInput as exc:
+            raise RuntimeError(str(exc).replace("--secure", "keystore:=")) from None
+        actions += [SetEnvironmentVariable(k, v) for k, v in security.environment(keystore).items()]
     waits = {"wait_for_nodes": [MCAP_RECORDER] if record else [""]}  # the plant and the controllers wait for it
     recorder = None
     if record:
@@ -104,5 +118,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("live", default_value="false", choices=["true", "false"],
                               description="serve the topics to Foxglove / Lichtblick (live_view, Foxglove WebSocket)"),
         DeclareLaunchArgument("live_port", default_value="8765", description="the live view's TCP port"),
+        DeclareLaunchArgument("keystore", default_value="",
+                              description="SROS2 keystore: every node in its enclave /adaptive_pendulum/<node>, "
+                                          "Enforce (empty: no DDS Security)"),
         OpaqueFunction(function=_graph),
     ])

@@ -79,7 +79,8 @@ def extra_parameters(cmd: list[str]) -> dict:
 def test_declares_the_scenario_and_the_run_options():
     description = get_launch_description_from_python_launch_file(str(LAUNCH_FILE))
     args = {a.name: a for a in description.entities if isinstance(a, DeclareLaunchArgument)}
-    assert set(args) == {"scenario", "duration", "record", "out", "overwrite", "namespace", "sync", "live", "live_port"}
+    assert set(args) == {"scenario", "duration", "record", "out", "overwrite", "namespace", "sync", "live", "live_port",
+                         "keystore"}
     assert perform_substitutions(launch.LaunchContext(), args["live"].default_value) == "false"
     assert perform_substitutions(launch.LaunchContext(), args["scenario"].default_value) == "paper_gas_compact"
     assert perform_substitutions(launch.LaunchContext(), args["record"].default_value) == "true"
@@ -123,6 +124,29 @@ def test_live_adds_the_live_view_on_its_port_and_nothing_waits_for_it(tmp_path):
     assert len(handlers) == len(nodes) - 1  # the live view's exit (or failure) ends nothing
     with pytest.raises(RuntimeError, match="live_port"):
         expand(scenario=str(SCENARIO), out=str(tmp_path / "run2"), live="true", live_port="http")
+
+
+def test_keystore_puts_every_node_in_its_enclave_in_enforce_mode(tmp_path):
+    from launch.actions import SetEnvironmentVariable
+
+    from adaptive_pendulum import security
+
+    ks = tmp_path / "ks"
+    for node in GRAPH | {"mcap_recorder"}:
+        d = security.enclave_dir(ks, node)
+        d.mkdir(parents=True)
+        for f in security.REQUIRED_FILES:
+            (d / f).write_text("dummy")
+    context, actions = expand(scenario=str(SCENARIO), out=str(tmp_path / "run"), keystore=str(ks))
+    env = {perform_substitutions(context, a.name): perform_substitutions(context, a.value)
+           for a in actions if isinstance(a, SetEnvironmentVariable)}
+    assert env == security.environment(ks)
+    for node in (a for a in actions if isinstance(a, Node)):
+        cmd = command_line(context, node)
+        assert cmd[cmd.index("--enclave") + 1] == f"/adaptive_pendulum/{node.node_executable}", cmd
+    (security.enclave_dir(ks, "pd_controller") / "key.pem").unlink()
+    with pytest.raises(RuntimeError, match="enclave /adaptive_pendulum/pd_controller lacks key.pem"):
+        expand(scenario=str(SCENARIO), out=str(tmp_path / "run2"), keystore=str(ks))
 
 
 def test_bad_scenarios_fail_before_any_node_starts(tmp_path):

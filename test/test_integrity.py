@@ -1,0 +1,233 @@
+"""#12: the plant sums contributions only from the expected publishers (an intruder in another process stops the run,
+or is ignored and counted, and not one of its messages enters the sum); secure mode is refused on the wheels, and
+the enclaves and permissions are those of the wire contract."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adaptive_pendulum import security
+from adaptive_pendulum.bag.analysis import load
+from adaptive_pendulum.bag.reader import Bag
+from adaptive_pendulum.core.errors import BadInput
+from adaptive_pendulum.core.experiment import Experiment
+from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER
+from adaptive_pendulum.nodes.integrity import Gate
+from adaptive_pendulum.wire import cdr, status
+from adaptive_pendulum.wire.topics import JOINT_STATE_TYPE, NODE_TOPICS, PD_EFFORT
+from run_harness import RunProcess, alive
+
+pytestmark = pytest.mark.timeout(240)
+
+ROOT = Path(__file__).resolve().parents[1]
+INTRUDER = Path(__file__).with_name("intruder.py")
+FAST = ["--scenario", "paper_gas_compact", "-p", "dt:=0.001"]
+SHARED = ("diagnostics", "/rosout", "/parameter_events")  # every node's
+
+
+def intruder(env: dict, name: str = "intruder", topic: str = PD_EFFORT) -> subprocess.Popen:
+    p = subprocess.Popen([sys.executable, str(INTRUDER), name, topic], env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
+    assert p.stdout.readline().strip() == "intruder: up"
+    return p
+
+
+def stop_intruder(p: subprocess.Popen) -> str:
+    if p.poll() is None:
+        p.send_signal(2)
+    try:
+        out, _ = p.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        out, _ = p.communicate()
+    return out
+
+
+def final_report(bag_dir: Path) -> status.Report:
+    reports = Bag(bag_dir, ["diagnostics"], quiet=True).reports()
+    return next(r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL)
+
+
+def keystore(root: Path, nodes) -> Path:
+    """A keystore layout as `ros2 security create_enclave` leaves it, with dummy files."""
+    for node in nodes:
+        d = security.enclave_dir(root, node)
+        d.mkdir(parents=True)
+        for f in security.REQUIRED_FILES:
+            (d / f).write_text("dummy\n")
+    return root
+
+
+# --- the gate (no ROS) ----------------------------------------------------------------------------------------
+def test_the_gate_accepts_the_expected_writer_and_names_the_others():
+    g = Gate(("pd/effort", "feedforward/effort"), ("/pd_controller", "/feedforward_controller"))
+    assert g.start(0, [(b"A" * 16, "/pd_controller")]) == []
+    assert g.start(1, [(b"B" * 16, "/feedforward_controller"), (b"C" * 16, "/feedforward_controller")]) == [
+        "/feedforward_controller (second instance)"]
+    assert g.known(0, b"A" * 16) is None and g.known(0, b"B" * 16) == "" and g.known(1, b"C" * 16).endswith("instance)")
+    assert g.line(1, "/feedforward_controller (second instance)") == \
+        "a second feedforward_controller publishes on feedforward/effort"
+    name = g.learn(0, b"X" * 16, None)
+    assert name.startswith("unknown publisher ") and g.count(0, name, 0.5) and not g.count(0, name, 0.6)
+    g.rename(0, b"X" * 16, "/intruder")
+    assert g.summary() == {"pd/effort": {"/intruder": 2}} and g.first_summary() == {"pd/effort": {"/intruder": 0.5}}
+    assert g.line(0, "/intruder") == "unexpected publisher /intruder on pd/effort"
+
+
+# --- secure mode ----------------------------------------------------------------------------------------------
+def test_the_shipped_policy_is_the_contract_each_node_publishes_only_its_own_topics():
+    assert (ROOT / "config" / "security" / "policy.xml").read_text() == security.policy_xml()
+    tree = ET.fromstring(security.policy_xml())
+    assert tree.tag == "policy" and tree.get("version") == "0.2.0"
+    published: dict[str, list[str]] = {}
+    for enclave in tree.iter("enclave"):
+        (profile,) = enclave.iter("profile")
+        node = profile.get("node")
+        assert enclave.get("path") == f"/adaptive_pendulum/{node}" and profile.get("ns") == "/"
+        allowed = {(t.get("publish") and "publish") or (t.get("subscribe") and "subscribe"): [x.text for x in t]
+                   for t in profile.iter("topics")}
+        published[node] = allowed.get("publish", [])
+        if node in NODE_TOPICS:
+            assert sorted(allowed["publish"]) == sorted(set(NODE_TOPICS[node][0]) | set(SHARED)), node
+            assert set(NODE_TOPICS[node][1]) <= set(allowed["subscribe"]), node
+    assert set(published) == set(security.SECURE_NODES)
+    for topic in {t for ts in published.values() for t in ts} - set(SHARED):  # one writer per contract topic
+        assert len([n for n, ts in published.items() if topic in ts]) == 1, topic
+    recorder = next(e for e in tree.iter("enclave") if e.get("path").endswith(MCAP_RECORDER))
+    calls = [x.text for t in recorder.iter("services") if t.get("request") for x in t]
+    assert "pd_controller/get_parameters" in calls and not any("set_" in c for c in calls)  # it only reads
+
+
+def test_run_secure_checks_the_keystore_and_refuses_on_the_wheels_before_any_node(tmp_path, ros_env):
+    missing = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "run", *FAST, "--secure",
+                              str(tmp_path / "none"), "--out", str(tmp_path / "a")], env=ros_env, capture_output=True,
+                             text=True, timeout=60)
+    assert missing.returncode == 2 and "not a keystore" in missing.stderr and not (tmp_path / "a").exists()
+    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP))
+    t0 = time.monotonic()
+    run = RunProcess(["run", *FAST, "--duration", "1", "--secure", str(ks), "--out", str(tmp_path / "b")], ros_env)
+    rc = run.wait(60)
+    lines = [x for x in run.err if x.strip()]
+    assert rc == 2, run.text
+    assert len(lines) == 1 and "doesn't have the security libraries" in lines[0], lines  # one line, no traceback
+    assert time.monotonic() - t0 < 30 and not (tmp_path / "b").exists()
+    (security.enclave_dir(ks, "pd_controller") / "permissions.p7s").unlink()
+    with pytest.raises(BadInput, match="enclave /adaptive_pendulum/pd_controller lacks permissions.p7s"):
+        security.check_keystore(ks, GRAPH)
+
+
+def test_the_bring_up_would_pass_each_node_its_enclave_in_enforce_mode(tmp_path, monkeypatch):
+    from adaptive_pendulum import bringup
+
+    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP))
+    monkeypatch.setattr(security, "probe", lambda keystore, env=None: None)  # the middleware of a real Jazzy install
+    started = []
+    monkeypatch.setattr(bringup.subprocess, "Popen", lambda cmd, **kw: started.append((cmd, kw["env"])) or object())
+    b = bringup.Bringup(Scenario.load("paper_gas_compact", {"duration": 1.0}), tmp_path / "out", secure=ks)
+    for name in GRAPH + (MCAP_RECORDER,):
+        b.start(name, f"adaptive_pendulum.nodes.{name}", [])
+    for (cmd, env), name in zip(started, GRAPH + (MCAP_RECORDER,)):
+        assert cmd[cmd.index("--ros-args"):].count("--enclave") == 1, cmd
+        assert cmd[cmd.index("--enclave") + 1] == f"/adaptive_pendulum/{name}"
+        assert {k: env[k] for k in ("ROS_SECURITY_KEYSTORE", "ROS_SECURITY_ENABLE", "ROS_SECURITY_STRATEGY")} == {
+            "ROS_SECURITY_KEYSTORE": str(ks.resolve()), "ROS_SECURITY_ENABLE": "true",
+            "ROS_SECURITY_STRATEGY": "Enforce"}
+    with pytest.raises(BadInput, match="--composed"):
+        bringup.Bringup(Scenario.load("paper_gas_compact", {}), tmp_path / "o2", composed=True, secure=ks)
+
+
+# --- intruders in another process -----------------------------------------------------------------------------
+def test_an_intruder_on_pd_effort_stops_the_run_in_one_line_and_none_of_its_torque_is_summed(ros_env, tmp_path):
+    out = tmp_path / "run"
+    run = RunProcess(["run", *FAST, "--duration", "30", "--out", str(out)], ros_env)
+    intr = None
+    try:
+        assert run.wait_for("progress t =", 90), run.text[-3000:]
+        children = run.children()
+        intr = intruder(ros_env)
+        rc = run.wait(60)
+    finally:
+        if run.popen.poll() is None:
+            run.popen.kill()
+        sent = stop_intruder(intr) if intr else ""
+    assert rc == 1, run.text[-3000:]
+    assert "unexpected publisher /intruder on pd/effort" in run.text, run.text[-3000:]
+    assert "Traceback" not in run.text
+    assert not alive(children), "orphans"
+    assert "intruder: first sent" in sent
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["stopped_early"] and "unexpected publisher /intruder on pd/effort" in m["stopped_early"]["reason"]
+    assert m["events"]["intruders"]["messages"]["pd/effort"]["/intruder"] >= 1
+    assert json.loads((out / "run_stats.json").read_text())["intruders"]["pd/effort"]["/intruder"] >= 1
+    bag = Bag(out / "bag", quiet=True)
+    assert bag.contents.complete
+    final = final_report(out / "bag")
+    assert final.values["state"] == status.FAILED and final.values["intruders"]["pd/effort"]["/intruder"] >= 1
+    read = cdr.joint_state_reader()  # the torque the plant held over each sample (joint_states effort): no 1e6
+    held = np.array([read(data)[3] for _, data in bag.topic("/joint_states", JOINT_STATE_TYPE).messages()][1:])
+    assert held.shape[0] >= m["samples"] - 1 and np.max(np.abs(held)) < 1e3
+    n = m["samples"]  # and every state up to the stop is the offline run's
+    ref = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"duration": 30.0, "dt": 0.001})).run()
+    assert np.max(np.abs(load(out / "bag", quiet=True).state[:n] - ref.state[:n])) <= 1e-9
+
+
+def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_env, tmp_path, capsys):
+    out = tmp_path / "run"
+    intr = intruder(ros_env)  # in the graph before sample 0, and sending all along
+    try:
+        run = RunProcess(["run", *FAST, "--duration", "2", "-p", "unexpected_publishers:=ignore", "--out", str(out)],
+                         ros_env)
+        try:
+            rc = run.wait(120)
+        finally:
+            if run.popen.poll() is None:
+                run.popen.kill()
+    finally:
+        sent = stop_intruder(intr)
+    assert rc == 0, run.text[-3000:]
+    assert "unexpected publisher /intruder on pd/effort" in run.text and "ignored" in run.text, run.text[-3000:]
+    n_sent = int(sent.strip().splitlines()[-1].split()[-1])
+    m = json.loads((out / "metrics.json").read_text())
+    counted = m["events"]["intruders"]["messages"]["pd/effort"]["/intruder"]
+    assert 0 < counted <= n_sent and m["stopped_early"] is None, (counted, n_sent)
+    assert final_report(out / "bag").values["intruders"] == {"pd/effort": {"/intruder": counted}}
+    reports = Bag(out / "bag", ["diagnostics"], quiet=True).reports()
+    assert any(r.level == status.WARN and "unexpected publisher /intruder" in r.message for r in reports)
+    ref = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"duration": 2.0, "dt": 0.001})).run()
+    r = load(out / "bag", quiet=True)
+    assert r.state.shape == ref.state.shape and np.max(np.abs(r.state - ref.state)) <= 1e-9
+    assert np.max(np.abs(r.estimates - ref.estimates)) <= 1e-9
+    from adaptive_pendulum import cli
+
+    capsys.readouterr()
+    assert cli.main(["analyze", str(out / "bag")]) == 0
+    assert "event intruders" in capsys.readouterr().out
+
+
+def test_a_second_pd_controller_stops_the_run_naming_it(ros_env, tmp_path):
+    out = tmp_path / "run"
+    intr = intruder(ros_env, name="pd_controller")  # same node name and namespace as the graph's
+    try:
+        run = RunProcess(["run", *FAST, "--duration", "30", "--out", str(out)], ros_env)
+        try:
+            rc = run.wait(120)
+        finally:
+            if run.popen.poll() is None:
+                run.popen.kill()
+    finally:
+        stop_intruder(intr)
+    assert rc == 1, run.text[-3000:]
+    assert "a second pd_controller publishes on pd/effort" in run.text, run.text[-3000:]
+    m = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").exists() else None
+    stats = json.loads((out / "run_stats.json").read_text())
+    assert "a second pd_controller publishes on pd/effort" in stats["stopped_early"]["reason"]
+    assert m is None or "pd/effort" in m["events"].get("intruders", {}).get("messages", {})
