@@ -173,7 +173,7 @@ def test_an_intruder_on_pd_effort_stops_the_run_in_one_line_and_none_of_its_torq
     final = final_report(out / "bag")
     assert final.values["state"] == status.FAILED and final.values["intruders"]["pd/effort"]["/intruder"] >= 1
     read = cdr.joint_state_reader()  # the torque the plant held over each sample (joint_states effort): no 1e6
-    held = np.array([read(data)[3] for _, data in bag.topic("/joint_states", JOINT_STATE_TYPE).messages()][1:])
+    held = np.array([read(bytes(data))[3] for _, data in bag.topic("/joint_states", JOINT_STATE_TYPE).messages()][1:])
     assert held.shape[0] >= m["samples"] - 1 and np.max(np.abs(held)) < 1e3
     n = m["samples"]  # and every state up to the stop is the offline run's
     ref = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"duration": 30.0, "dt": 0.001})).run()
