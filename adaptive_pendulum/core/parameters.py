@@ -188,8 +188,8 @@ SPECS: tuple[Spec, ...] = (
     Spec("on_timeout", "stop", "On a missing contribution: stop the run, or hold the last torque and count the miss",
          (PLANT,), choices=("stop", "hold")),
     Spec("contribution_publishers", [PD, FF], "The one node allowed to publish each contribution (pd/effort, "
-         "feedforward/effort, in this order; relative: in the plant's namespace): the plant accepts a message only from "
-         "that node's writer seen at start, by publisher GID (#12)", (PLANT,), length=2, read_only=True),
+         "feedforward/effort, in this order; relative: in the plant's namespace): the plant accepts a message only "
+         "from that node's writer seen at start, by publisher GID (#12)", (PLANT,), length=2, read_only=True),
     Spec("unexpected_publishers", "stop", "Another publisher on a contribution topic (another node, or a second "
          "instance of the expected one): stop the run naming it, or ignore its messages and count them; either way "
          "no message of it enters the sum", (PLANT,), choices=("stop", "ignore")),
