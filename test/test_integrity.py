@@ -21,7 +21,7 @@ from adaptive_pendulum.core.errors import BadInput
 from adaptive_pendulum.core.experiment import Experiment
 from adaptive_pendulum.core.scenario import Scenario
 from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER
-from adaptive_pendulum.nodes.integrity import Gate
+from adaptive_pendulum.nodes.integrity import Bell, Gate
 from adaptive_pendulum.wire import cdr, status
 from adaptive_pendulum.wire.topics import JOINT_STATE_TYPE, NODE_TOPICS, PD_EFFORT
 from run_harness import RunProcess, alive
@@ -68,6 +68,21 @@ def keystore(root: Path, nodes) -> Path:
 
 
 # --- the gate (no ROS) ----------------------------------------------------------------------------------------
+
+def test_a_ring_whose_message_was_taken_already_does_not_wait():
+    """The realtime plant at 1 kHz: a burst of ticks queues several contributions; the first ring takes them all and
+    the later rings must not wait 2 ms each for a message that is gone (they did: ticks released 1.4 s late)."""
+    queue, waits = [], []
+    bell = Bell(lambda: queue.pop(0) if queue else None, lambda: waits.append(1))
+    queue += [(b"m1", b"g"), (b"m2", b"g"), (b"m3", b"g")]  # three messages, then their three rings
+    assert [m for m, _ in bell.ring()] == [b"m1", b"m2", b"m3"]
+    assert list(bell.ring()) == [] and list(bell.ring()) == [] and not waits
+    assert list(bell.ring()) == [] and waits == [1]  # a ring ahead of its copy waits for it, once
+    queue.append((b"m4", b"g"))
+    assert [m for m, _ in bell.drain()] == [b"m4"] and bell.ahead == 0  # the late copy, taken by the spin's drain
+    queue.append((b"m5", b"g"))
+    assert [m for m, _ in bell.ring()] == [b"m5"] and waits == [1]  # and the next ring is its own message's
+
 def test_the_gate_accepts_the_expected_writer_and_names_the_others():
     g = Gate(("pd/effort", "feedforward/effort"), ("/pd_controller", "/feedforward_controller"))
     assert g.start(0, [(b"A" * 16, "/pd_controller")]) == []

@@ -188,3 +188,35 @@ def wait_taken(taker: Taker, timeout: float = BELL_WAIT_S) -> tuple[bytes, bytes
         got = taker.take()
         if got is not None or time.monotonic() > deadline:
             return got
+
+
+class Bell:
+    """The taking side of one contribution topic: what a ring of the spun twin subscription takes.
+
+    `ahead` counts messages taken minus rings heard. A ring whose message an earlier take already got does not wait
+    for it: in realtime a burst of late ticks queues several contributions, the first ring takes them all, and a
+    2 ms wait per later ring would block the loop (measured: ticks released up to 1.4 s late at 1 kHz)."""
+
+    def __init__(self, take, wait=None):
+        self.take = take  # () -> (bytes, gid) | None, without blocking
+        self.wait = wait or (lambda: None)  # () -> (bytes, gid) | None, waiting a moment for a copy behind
+        self.ahead = 0
+
+    def ring(self):
+        """The messages to handle for one ring of the twin subscription."""
+        self.ahead -= 1  # this ring's message
+        got = self.take()
+        if got is None and self.ahead < 0:  # not taken yet: the taking subscription's copy is a moment behind
+            got = self.wait()
+        while got is not None:
+            self.ahead += 1
+            yield got
+            got = self.take()
+
+    def drain(self):
+        """What is waiting without a ring (a ring's wait ran out; a writer matched the taking side first)."""
+        got = self.take()
+        while got is not None:
+            self.ahead += 1
+            yield got
+            got = self.take()

@@ -35,7 +35,7 @@ from ..core import config
 from ..core.parameters import PLANT
 from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, CLOCK, DESIRED, DIAGNOSTICS, EFFORT_TOPICS, ESTIMATES, JOINT_STATES
-from .integrity import Gate, Taker, expected_name, graph_publishers, wait_taken
+from .integrity import Bell, Gate, Taker, expected_name, graph_publishers, wait_taken
 from .lifecycle import run_node
 from .params import ParametrizedNode, StartupError, status_message_type
 from .timing import REALTIME_MIN_DT, Timing
@@ -103,6 +103,7 @@ class PendulumPlant(ParametrizedNode):
             self._subscriptions.remove(sub)  # the executor must not take its messages
             self.taken_subs.append(sub)
         self.takers = [Taker(sub) for sub in self.taken_subs]
+        self.bells = [Bell(t.take, lambda t=t: wait_taken(t)) for t in self.takers]
         self.gate = Gate(EFFORT_TOPICS, tuple(expected_name(n, self.get_namespace())
                                               for n in self.param("contribution_publishers")))
         self.ready: set[str] = set()  # the nodes that reported ready (status.READY)
@@ -243,18 +244,14 @@ class PendulumPlant(ParametrizedNode):
 
     def on_bell(self, i: int) -> None:
         """A contribution arrived on topic i: take what is waiting, each message with its publisher GID."""
-        got = self.takers[i].take() or wait_taken(self.takers[i])
-        while got is not None:
+        for got in self.bells[i].ring():
             self.on_taken(i, *got)
-            got = self.takers[i].take()
 
     def drain(self) -> None:
         """What the bells missed (a writer matched with the taking subscription first): once per spin."""
-        for i, taker in enumerate(self.takers):
-            got = taker.take()
-            while got is not None:
+        for i, bell in enumerate(self.bells):
+            for got in bell.drain():
                 self.on_taken(i, *got)
-                got = taker.take()
 
     def on_taken(self, i: int, data: bytes, gid: bytes) -> None:
         """The gate (hot path: a set lookup): an accepted writer's message goes on; any other is named and stops the
