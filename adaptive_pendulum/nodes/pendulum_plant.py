@@ -103,7 +103,10 @@ class PendulumPlant(ParametrizedNode):
             self._subscriptions.remove(sub)  # the executor must not take its messages
             self.taken_subs.append(sub)
         self.takers = [Taker(sub) for sub in self.taken_subs]
-        self.bells = [Bell(t.take, lambda t=t: wait_taken(t)) for t in self.takers]
+        # lockstep waits a moment for a copy behind its ring; realtime never waits (the spin's drain before each
+        # tick takes it)
+        self.bells = [Bell(t.take, (lambda t=t: wait_taken(t)) if self.sync == "lockstep" else None)
+                      for t in self.takers]
         self.gate = Gate(EFFORT_TOPICS, tuple(expected_name(n, self.get_namespace())
                                               for n in self.param("contribution_publishers")))
         self.ready: set[str] = set()  # the nodes that reported ready (status.READY)
