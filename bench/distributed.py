@@ -56,7 +56,7 @@ def graph_realtime(rate: float, seconds: float, domain: int, composed: bool = Fa
                                 str(seconds), "--out", str(out), "--quiet", *(["--composed"] if composed else [])),
                            env=_env(domain), cwd=ROOT,
                            capture_output=True, text=True, timeout=seconds * 3 + 180)
-        if p.returncode != 0:
+        if not (out / "run_stats.json").is_file():
             return {"rate_hz": rate, "error": (p.stderr or p.stdout).strip().splitlines()[-1:]}
         stats = json.loads((out / "run_stats.json").read_text())
     t = stats["timing"]
@@ -64,6 +64,7 @@ def graph_realtime(rate: float, seconds: float, domain: int, composed: bool = Fa
     return {"rate_hz": rate, "ticks": t["ticks"], "late": t["late"], "missed": t["missed"],
             "late_fraction": late / (len(t["late"]) * max(t["ticks"], 1)), "latency_s": t["latency_s"],
             "jitter_s": t["jitter_s"], "age_max": t.get("age_max"), "wall_s": stats["wall_s"],
+            "exit_code": p.returncode, "state": stats.get("state"), "diverged_at_s": stats.get("diverged_at_s"),
             "cpu_s_per_process": {k: v["cpu_s"] for k, v in stats["processes"].items()}}
 
 
@@ -170,13 +171,16 @@ def report(res: dict) -> str:
                 jit = " / ".join(f"{1e3 * r['jitter_s'][q]:.2f}" for q in ("p99", "max"))
                 wall = n / r["rate_hz"]  # realtime: simulated = wall seconds (graph CPU includes its start-up)
                 cpu = ", ".join(f"{k.split('/')[0]} {v / wall:.2f}" for k, v in r["cpu_s_per_process"].items())
-                lines.append(f"| {r['rate_hz']:g} Hz | {side} | {late} ({100 * r['late_fraction']:.3f} all) | "
+                how = "" if r.get("state") in (None, "complete") else f" ({r['state']}, exit {r.get('exit_code')})"
+                lines.append(f"| {r['rate_hz']:g} Hz | {side}{how} | {late} ({100 * r['late_fraction']:.3f} all) | "
                              f"{missed} | {lat} | {jit} | {cpu} |")
             f = pair["floor"]
             for side in ("graph", "composed"):
                 g = pair.get(side)
                 if g is not None and "error" not in g:
-                    lines.append(f"| | {side} / floor | {g['late_fraction'] / max(f['late_fraction'], 1e-12):.2f}x"
+                    ratio = (f"{g['late_fraction'] / f['late_fraction']:.2f}x" if f["late_fraction"] else
+                             f"{g['late_fraction']:.2%} vs 0")
+                    lines.append(f"| | {side} / floor | {ratio}"
                                  f" | | p99 {g['latency_s']['p99'] / f['latency_s']['p99']:.2f}x | | |")
         for s in rt["search"]:
             lines.append(f"search {s['rate_hz']:g} Hz: " + (f"late {100 * s['late_fraction']:.3f} %" if "error" not in s
