@@ -52,6 +52,22 @@ def stop_intruder(p: subprocess.Popen) -> str:
     return out
 
 
+def run_beside_intruder(args: list[str], env: dict, **who) -> tuple[RunProcess, int, str]:
+    """`adaptive-pendulum run ARGS` with an intruder in the graph from before sample 0; (run, exit code, what the
+    intruder printed)."""
+    intr = intruder(env, **who)
+    try:
+        run = RunProcess(["run", *args], env)
+        try:
+            rc = run.wait(120)
+        finally:
+            if run.popen.poll() is None:
+                run.popen.kill()
+    finally:
+        sent = stop_intruder(intr)
+    return run, rc, sent
+
+
 def final_report(bag_dir: Path) -> status.Report:
     reports = Bag(bag_dir, ["diagnostics"], quiet=True).reports()
     return next(r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL)
@@ -196,18 +212,9 @@ def test_an_intruder_on_pd_effort_stops_the_run_in_one_line_and_none_of_its_torq
 
 
 def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_env, tmp_path, capsys):
-    out = tmp_path / "run"
-    intr = intruder(ros_env)  # in the graph before sample 0, and sending all along
-    try:
-        run = RunProcess(["run", *FAST, "--duration", "2", "-p", "unexpected_publishers:=ignore", "--out", str(out)],
-                         ros_env)
-        try:
-            rc = run.wait(120)
-        finally:
-            if run.popen.poll() is None:
-                run.popen.kill()
-    finally:
-        sent = stop_intruder(intr)
+    out = tmp_path / "run"  # the intruder is in the graph before sample 0, and sends all along
+    run, rc, sent = run_beside_intruder([*FAST, "--duration", "2", "-p", "unexpected_publishers:=ignore", "--out",
+                                         str(out)], ros_env)
     assert rc == 0, run.text[-3000:]
     assert "unexpected publisher /intruder on pd/effort" in run.text and "ignored" in run.text, run.text[-3000:]
     n_sent = int(sent.strip().splitlines()[-1].split()[-1])
@@ -230,16 +237,8 @@ def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_e
 
 def test_a_second_pd_controller_stops_the_run_naming_it(ros_env, tmp_path):
     out = tmp_path / "run"
-    intr = intruder(ros_env, name="pd_controller")  # same node name and namespace as the graph's
-    try:
-        run = RunProcess(["run", *FAST, "--duration", "30", "--out", str(out)], ros_env)
-        try:
-            rc = run.wait(120)
-        finally:
-            if run.popen.poll() is None:
-                run.popen.kill()
-    finally:
-        stop_intruder(intr)
+    run, rc, _ = run_beside_intruder([*FAST, "--duration", "30", "--out", str(out)], ros_env,
+                                     name="pd_controller")  # same node name and namespace as the graph's
     assert rc == 1, run.text[-3000:]
     assert "a second pd_controller publishes on pd/effort" in run.text, run.text[-3000:]
     m = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").exists() else None
