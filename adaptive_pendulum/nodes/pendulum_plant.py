@@ -144,6 +144,8 @@ class PendulumPlant(ParametrizedNode):
             expected = self.gate.expected[i]
             if not any(n == expected for _, n in writers):
                 return f"no publisher on {sub.topic_name} from {expected}"
+            if any(UNKNOWN in n for _, n in writers):  # the gate classifies writers by node: wait for the names
+                return f"waiting for the graph to name every publisher on {sub.topic_name}"
             if min(sub.get_publisher_count(), self.taken_subs[i].get_publisher_count()) < len(writers):
                 return f"no publisher on {sub.topic_name}"
             node = expected.rsplit("/", 1)[-1]
