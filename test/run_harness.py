@@ -65,3 +65,23 @@ def wait_gone(procs: list[psutil.Process], timeout: float) -> float | None:
             return time.monotonic() - t0
         time.sleep(0.05)
     return None
+
+
+def run_pausing(args: list[str], env: dict, module: str, seconds: float, after: float = 0.0) -> tuple[RunProcess, int]:
+    """`adaptive-pendulum ARGS`; once it makes progress, SIGSTOP the child running `module` for `seconds` (`after`
+    seconds later), then SIGCONT it; (the run, its exit code)."""
+    import signal
+
+    run = RunProcess(args, env)
+    try:
+        assert run.wait_for("progress t =", 90), run.text[-3000:]
+        proc = run.child(module)
+        time.sleep(after)
+        proc.send_signal(signal.SIGSTOP)
+        time.sleep(seconds)
+        proc.send_signal(signal.SIGCONT)
+        rc = run.wait(120)
+    finally:
+        if run.popen.poll() is None:
+            run.popen.kill()
+    return run, rc

@@ -4,8 +4,6 @@ hold), never waits, and counts late and missed contributions (timing in metrics.
 from __future__ import annotations
 
 import json
-import signal
-import time
 
 import numpy as np
 import pytest
@@ -13,7 +11,7 @@ import pytest
 from adaptive_pendulum import cli
 from adaptive_pendulum.core import config
 from adaptive_pendulum.core.scenario import Scenario
-from run_harness import RunProcess
+from run_harness import RunProcess, run_pausing
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -53,18 +51,8 @@ def states_and_held_torques(bag_dir):
 
 def test_realtime_never_waits_for_a_paused_controller_and_counts_what_it_missed(ros_env, tmp_path):
     args = ["--scenario", "paper_gas_compact", "-p", "dt:=0.01", "--duration", "4.0", "--sync", "realtime"]
-    run = RunProcess(["run", *args, "--out", str(tmp_path / "rt")], ros_env)
-    try:
-        assert run.wait_for("progress t =", 90), run.text[-3000:]
-        pd = run.child("nodes.pd_controller")
-        time.sleep(0.5)
-        pd.send_signal(signal.SIGSTOP)
-        time.sleep(0.5)
-        pd.send_signal(signal.SIGCONT)
-        rc = run.wait(120)
-    finally:
-        if run.popen.poll() is None:
-            run.popen.kill()
+    run, rc = run_pausing(["run", *args, "--out", str(tmp_path / "rt")], ros_env, "nodes.pd_controller", 0.5,
+                          after=0.5)
     assert rc == 0, run.text[-3000:]
     m = json.loads((tmp_path / "rt" / "metrics.json").read_text())
     t = m["timing"]

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from adaptive_pendulum.bag.reader import Bag
-from run_harness import RunProcess, alive, wait_gone
+from run_harness import RunProcess, alive, run_pausing, wait_gone
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -90,18 +90,8 @@ def test_a_killed_node_stops_the_run_named_and_its_bag_analyses_to_the_last_samp
 
 def test_a_paused_controller_with_on_timeout_hold_is_counted_everywhere(ros_env, tmp_path, capsys):
     out = tmp_path / "run"
-    run = RunProcess(["run", *FAST, "--duration", "4", "-p", "on_timeout:=hold", "-p", "step_timeout:=0.3",
-                      "--out", str(out)], ros_env)
-    try:
-        assert run.wait_for("progress t =", 90), run.text[-3000:]
-        pd = run.child("nodes.pd_controller")
-        pd.send_signal(signal.SIGSTOP)
-        time.sleep(1.5)
-        pd.send_signal(signal.SIGCONT)
-        rc = run.wait(120)
-    finally:
-        if run.popen.poll() is None:
-            run.popen.kill()
+    run, rc = run_pausing(["run", *FAST, "--duration", "4", "-p", "on_timeout:=hold", "-p", "step_timeout:=0.3",
+                           "--out", str(out)], ros_env, "nodes.pd_controller", 1.5)
     assert rc == 0, run.text[-3000:]
     held = json.loads((out / "run_stats.json").read_text())["held"]
     assert set(held) == {"pd/effort"} and held["pd/effort"] >= 2
