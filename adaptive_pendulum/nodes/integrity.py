@@ -208,10 +208,10 @@ class Bell:
         got = self.take()
         if got is None and self.ahead < 0:  # not taken yet: the taking subscription's copy is a moment behind
             got = self.wait()
-        while got is not None:
+        if got is not None:
             self.ahead += 1
             yield got
-            got = self.take()
+            yield from self.drain()
 
     def drain(self):
         """What is waiting without a ring (a ring's wait ran out; a writer matched the taking side first)."""
