@@ -125,16 +125,14 @@ def cmd_excitation(args) -> int:
 
 def cmd_run(args, out: Path | None = None) -> int:
     from .bringup import Bringup
-    from .middleware import check_profiles
     from .core.scenario import Scenario
 
     sc = Scenario.load(args.scenario, _overrides(args))
-    check_profiles()  # before the output directory is made (Bringup checks again, for its other callers)
     live = _live_args(args)
     nodes = [n for n in (args.nodes or "").split(",") if n] or None
     secure = Path(args.secure) if getattr(args, "secure", None) else None
     bringup = Bringup(sc, out, record=not args.no_record, composed=args.composed, namespace=args.namespace,
-                      quiet=args.quiet, nodes=nodes, live=live, secure=secure)  # --secure refused here, before --out
+                      quiet=args.quiet, nodes=nodes, live=live, secure=secure)  # bad input refused here, before --out
     bringup.out = out or output_dir(args.out, sc.name, args.overwrite)
     return bringup.run()
 
