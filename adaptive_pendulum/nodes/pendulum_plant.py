@@ -275,9 +275,10 @@ class PendulumPlant(ParametrizedNode):
         """The fully qualified node of the writer with this GID on topic i, waiting up to `wait` s for the graph."""
         deadline = time.monotonic() + wait
         while True:
-            name = next((n for g, n in graph_publishers(self, self.effort_subs[i].topic_name) if g == gid), None)
-            if (name is not None and UNKNOWN not in name) or time.monotonic() >= deadline:
-                return name if name is not None and UNKNOWN not in name else None
+            name = next((n for g, n in graph_publishers(self, self.effort_subs[i].topic_name)
+                         if g == gid and UNKNOWN not in n), None)
+            if name is not None or time.monotonic() >= deadline:
+                return name
             time.sleep(0.01)
 
     def unexpected(self, i: int, name: str, first_message: bool = True) -> bool:
