@@ -21,7 +21,7 @@ from ..core.parameters import FF, PLANT, TRAJ
 from ..core.pendulum import COMPACT_LABELS
 from ..core.errors import BadInput
 from ..core.trajectory import EQUATIONS, Sines
-from ..wire import codecs, status
+from ..wire import cdr, codecs, status
 from ..wire import topics as T
 from . import BagError
 from .params import node_key
@@ -102,6 +102,15 @@ def _by_size(topic: Topic):
         yield idx, np.full(idx.size, size), blob
 
 
+def _samples_of(topic: Topic, codec: codecs.JointStates) -> np.ndarray:
+    """The sample index of each message from its content (JointState stamp, or row time), never its log time: our
+    recorder logs the sample time, but `ros2 bag record` logs when it received the message (doc/rosbag2.md)."""
+    if topic.type == T.JOINT_STATE_TYPE:
+        return np.concatenate([codec.k_of_stamps(cdr.decode_joint_states(sizes, blob, topic.name).stamp_ns, topic.name)
+                               for _, sizes, blob in _by_size(topic)])
+    return np.concatenate([g.k for g in codecs.decode_rows(codec, topic.sizes, topic.blob, topic.name)])
+
+
 def _contiguous(k: np.ndarray, name: str, t: np.ndarray) -> int:
     """The last sample of a per-sample topic whose samples run 0 .. last without a gap (-1 if none)."""
     if k.size == 0:
@@ -159,7 +168,7 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     for s in (T.PD_EFFORT, T.FF_EFFORT, T.ACCELERATION):
         if names[s] is not None and bag.topics[names[s]].count:
             top = bag.topics[names[s]]
-            k = js_codec.k_of_stamps(top.log_ns, top.name)  # log time = the sample time (stamp or row time)
+            k = _samples_of(top, js_codec)
             if s in intruded:  # the bag holds the other publisher's messages too, with the same stamps
                 k = np.unique(k)
             ends[top.name] = _contiguous(k, top.name, t)
