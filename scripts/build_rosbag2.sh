@@ -161,7 +161,7 @@ t_colcon=$((SECONDS - t1))
 
 # --- what the build is: sources, wheels, an environment file, the stamp
 printf '%s' "$sources_tsv" >"$W/sources.tsv"
-"$V/bin/pip" freeze --disable-pip-version-check 2>/dev/null | grep -iE '^(ros-jazzy-(rclpy|rcl|fastrtps|ament-cmake|rmw-fastrtps-cpp)|colcon-core)==' >"$W/wheels.txt" || true
+"$V/bin/pip" freeze --disable-pip-version-check 2>/dev/null | grep -iE '^(ros-jazzy-(rclpy|ament-cmake)|ros-(rcl|fastrtps|rmw-fastrtps-cpp)|colcon-core|numpy)==' >"$W/wheels.txt" || true
 cat >"$env_sh" <<EOF
 # source this file to use the rosbag2 build in $W (written by scripts/build_rosbag2.sh)
 export ROS_DISTRO=jazzy AMENT_PREFIX_PATH=$V PATH=$V/bin:\$PATH
