@@ -142,6 +142,38 @@ sed -i -e "s#URL https://github.com/cameron314/readerwriterqueue/archive/$rwq.zi
 grep -q "URL $W/deps/rwq.tar.gz" "$S/rosbag2/shared_queues_vendor/CMakeLists.txt" ||
   die "shared_queues_vendor no longer downloads readerwriterqueue $rwq: update this script"
 sed -i "s#https://github.com/jbeder/yaml-cpp.git#file://$(gd jbeder+yaml-cpp)#" "$S/yaml_cpp_vendor/CMakeLists.txt"
+# --qos-profile-overrides-path (play, record): rosbag2_py casts the rclpy QoSProfile's get_c_qos_profile() to its
+# rmw_qos_profile_t, a pybind11 type registered by the rclpy wheel (another pybind11 build): "Unable to cast Python
+# instance to C++ type". Read the profile's fields instead.
+"$V/bin/python" - "$S/rosbag2/rosbag2_py/src/rosbag2_py/_transport.cpp" <<'PATCH' || die "rosbag2_py's qos_from_handle changed: update this script"
+import sys
+path = sys.argv[1]
+text = open(path).read()
+old = """  PyObject * raw_obj = PyObject_CallMethod(source.ptr(), "get_c_qos_profile", "");
+  const auto py_obj = py::cast<py::object>(raw_obj);
+  const auto rmw_qos_profile = py_obj.cast<rmw_qos_profile_t>();
+"""
+new = """  // build_rosbag2.sh: the fields of the rclpy QoSProfile, not a cast of its rmw_qos_profile_t
+  auto duration = [](py::handle d) {
+      const auto ns = d.attr("nanoseconds").cast<int64_t>();
+      return rmw_time_t{static_cast<uint64_t>(ns / 1000000000), static_cast<uint64_t>(ns % 1000000000)};
+    };
+  rmw_qos_profile_t rmw_qos_profile = rmw_qos_profile_default;
+  rmw_qos_profile.history = static_cast<rmw_qos_history_policy_t>(source.attr("history").cast<int>());
+  rmw_qos_profile.depth = source.attr("depth").cast<size_t>();
+  rmw_qos_profile.reliability =
+    static_cast<rmw_qos_reliability_policy_t>(source.attr("reliability").cast<int>());
+  rmw_qos_profile.durability = static_cast<rmw_qos_durability_policy_t>(source.attr("durability").cast<int>());
+  rmw_qos_profile.deadline = duration(source.attr("deadline"));
+  rmw_qos_profile.lifespan = duration(source.attr("lifespan"));
+  rmw_qos_profile.liveliness = static_cast<rmw_qos_liveliness_policy_t>(source.attr("liveliness").cast<int>());
+  rmw_qos_profile.liveliness_lease_duration = duration(source.attr("liveliness_lease_duration"));
+  rmw_qos_profile.avoid_ros_namespace_conventions = source.attr("avoid_ros_namespace_conventions").cast<bool>();
+"""
+if old not in text:
+    sys.exit(1)
+open(path, "w").write(text.replace(old, new))
+PATCH
 for p in $PACKAGES; do ln -sfn "$S/$p" "$W/ws/src/$(basename "$p")"; done
 
 # --- colcon

@@ -102,6 +102,17 @@ def _by_size(topic: Topic):
         yield idx, np.full(idx.size, size), blob
 
 
+def _with_declared(params: dict[str, dict], reports) -> dict[str, dict]:
+    """Each node's parameters as announced on /parameter_events, over those of its `declared` report: a bag that
+    `ros2 bag record` wrote lacks the announcements made before it matched the node (doc/rosbag2.md)."""
+    out = {k: dict(v) for k, v in params.items()}
+    for r in reports:
+        if r.kind == status.DECLARED:
+            key = node_key(out, r.node) or "/" + r.node
+            out[key] = {**r.values, **out.get(key, {})}
+    return out
+
+
 def _samples_of(topic: Topic, codec: codecs.JointStates) -> np.ndarray:
     """The sample index of each message from its content (JointState stamp, or row time), never its log time: our
     recorder logs the sample time, but `ros2 bag record` logs when it received the message (doc/rosbag2.md)."""
@@ -131,7 +142,8 @@ def _contiguous(k: np.ndarray, name: str, t: np.ndarray) -> int:
 
 def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     bag = Bag(path, list(READ), salvage=salvage, quiet=quiet)
-    params = bag.initial_parameters() or bag.parameters()
+    reports = bag.reports()
+    params = _with_declared(bag.initial_parameters() or bag.parameters(), reports)
     plant = _need(params.get(node_key(params, PLANT) or ""), PLANT,
                   ("dt", "duration", "pendulum.length", "pendulum.mass", "pendulum.inertia", "pendulum.gravity"),
                   bag.path)
@@ -161,7 +173,6 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     groups = codecs.decode_rows(js_codec, est_topic.sizes, est_topic.blob, est_topic.name)
     k_est = np.concatenate([g.k for g in groups])
     ends[est_topic.name] = _contiguous(k_est, est_topic.name, t)
-    reports = bag.reports()
     final = next((r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL), None)
     intruded = set((final.values.get("intruders") or {}) if final is not None else ())  # #12: the plant dropped them
     acceleration = np.full((n, 2), np.nan)

@@ -16,6 +16,7 @@ from rclpy.node import Node
 
 from ..core.errors import BadInput
 from ..core.parameters import Spec, dependent_specs, specs_for
+from ..graph import GRAPH
 from ..wire import qos, status
 from ..wire.topics import DIAGNOSTICS
 
@@ -76,6 +77,8 @@ class ParametrizedNode(Node):
         self.status_pub = self.create_publisher(status_message_type(), DIAGNOSTICS, qos.profile(qos.STATUS))
         self.report_stamp_ns = 0  # the simulated time reports are stamped with (the node's latest sample)
         self.flush_until: float | None = None
+        if self.node_key in GRAPH:  # the run's setup, latched (/parameter_events is not: wire/status.py DECLARED)
+            self.report(status.DECLARED, status.OK, "parameters at start", self.values(), 0)
 
     # --- parameters ------------------------------------------------------------------------------------------
     def _declare(self, specs) -> None:

@@ -12,6 +12,9 @@ Reports (DiagnosticStatus name "<node>: <kind>"):
   parameters     any node: a parameter set it refused, with the reason
   trajectory     trajectory_generator at start: its segments' types and starts, and a warning for each join
                  that is discontinuous in angle or velocity
+  declared       each graph node, once at start: every parameter of its table with its starting value (latched as
+                 every report, so a recorder that matched after the node's /parameter_events announcements, as
+                 `ros2 bag record` does, still holds the run's setup: doc/rosbag2.md)
 Values are strings (DiagnosticStatus KeyValue); lists and dicts are JSON.
 """
 
@@ -24,8 +27,8 @@ from . import cdr
 from .topics import DIAGNOSTIC_TYPE
 
 OK, WARN, ERROR = 0, 1, 2
-RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY = (
-    "run", "ready", "configuration", "parameters", "timing", "trajectory")
+RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY, DECLARED = (
+    "run", "ready", "configuration", "parameters", "timing", "trajectory", "declared")
 #: The plant's run states; the last four end a run.
 RUNNING, COMPLETE, STOPPED, DIVERGED, FAILED = "running", "complete", "stopped", "diverged", "failed"
 FINAL = (COMPLETE, STOPPED, DIVERGED, FAILED)
