@@ -17,7 +17,7 @@ from setuptools.command.install import install as _install
 
 PACKAGE = "adaptive_pendulum"
 GRAPH = runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), PACKAGE, "graph.py"))  # the node list
-SCRIPTS = {**{exe: GRAPH["module"](exe) for exe in GRAPH["NODES"]}, GRAPH["CLI"]: "adaptive_pendulum.cli"}
+SCRIPTS = {**{exe: GRAPH["module"](exe) for exe in GRAPH["NODES"]}, GRAPH["CLI"]: "adaptive_pendulum.app.cli"}
 WRAPPER = """#!/bin/sh
 # `ros2 run {pkg} {exe}` looks only in <prefix>/lib/{pkg}/; pip installed the console script in <prefix>/bin.
 bin="$(dirname "$0")/../../bin/{exe}"

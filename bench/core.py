@@ -25,9 +25,9 @@ SCALING_DURATIONS = (1.0, 4.0, 12.0, 48.0)
 
 def _child(scenario: str, reps: int, durations: list[float]) -> dict:
     t0 = time.perf_counter()
-    from adaptive_pendulum.core import metrics
-    from adaptive_pendulum.core.experiment import Experiment
-    from adaptive_pendulum.core.scenario import Scenario
+    from adaptive_pendulum.core.analysis import metrics
+    from adaptive_pendulum.core.sim.experiment import Experiment
+    from adaptive_pendulum.core.params.scenario import Scenario
     t1 = time.perf_counter()
     ex = Experiment.from_scenario(Scenario.load(scenario))
     t2 = time.perf_counter()
@@ -72,8 +72,8 @@ def baselines(reps: int, core_estimates=None) -> dict:
     import numpy as np
 
     import baseline
-    from adaptive_pendulum.core.experiment import Experiment
-    from adaptive_pendulum.core.scenario import Scenario
+    from adaptive_pendulum.core.sim.experiment import Experiment
+    from adaptive_pendulum.core.params.scenario import Scenario
 
     core = Experiment.from_scenario(Scenario.load("paper_gas_compact")).run()
     res = {}
@@ -103,10 +103,10 @@ def sweep_bench(runs: int, reps: int) -> dict:
     """runs/s of sweep() (batched, all cores) against the same runs one by one (run() + metrics)."""
     import numpy as np
 
-    from adaptive_pendulum.core import metrics
-    from adaptive_pendulum.core.experiment import Experiment
-    from adaptive_pendulum.core.scenario import Scenario
-    from adaptive_pendulum.core.sweep import chunk_size, sweep
+    from adaptive_pendulum.core.analysis import metrics
+    from adaptive_pendulum.core.sim.experiment import Experiment
+    from adaptive_pendulum.core.params.scenario import Scenario
+    from adaptive_pendulum.core.sim.sweep import chunk_size, sweep
 
     ex = Experiment.from_scenario(Scenario.load("paper_gas_compact"))
     rng = np.random.default_rng(0)

@@ -36,7 +36,7 @@ def one(scenario: str, dt: float, lead: float, mode: str, domain: int) -> dict:
             cmd = ["run", "--scenario", scenario, *over, "--sync", "realtime", "--out", str(out), "--quiet"]
         env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
                "PYTHONPATH": str(ROOT)}
-        p = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", *cmd], env=env, cwd=ROOT,
+        p = subprocess.run([sys.executable, "-m", "adaptive_pendulum", *cmd], env=env, cwd=ROOT,
                            capture_output=True, text=True, timeout=600)
         if not (out / "metrics.json").is_file():
             return {"error": (p.stderr or p.stdout).strip().splitlines()[-1:]}

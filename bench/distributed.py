@@ -46,7 +46,7 @@ def _env(domain: int, **extra) -> dict:
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "adaptive_pendulum.cli", *args]
+    return [sys.executable, "-m", "adaptive_pendulum", *args]
 
 
 def graph_realtime(rate: float, seconds: float, domain: int, composed: bool = False) -> dict:

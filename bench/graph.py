@@ -19,7 +19,7 @@ from pathlib import Path
 
 from floor import ros_env
 
-CLI = [sys.executable, "-m", "adaptive_pendulum.cli"]
+CLI = [sys.executable, "-m", "adaptive_pendulum"]
 
 
 def available() -> str | None:
@@ -75,8 +75,8 @@ def run_graph(scenario: str, duration: float, record: bool, composed: bool, doma
 
 def profile_composed(scenario: str, duration: float, domain: int, top: int = 25) -> dict:
     """The composed graph (no recorder) under cProfile: functions by own time, and the run's samples/s."""
-    from adaptive_pendulum.bringup import ros_args
-    from adaptive_pendulum.core.scenario import Scenario
+    from adaptive_pendulum.app.bringup import ros_args
+    from adaptive_pendulum.core.params.scenario import Scenario
 
     sc = Scenario.load(scenario, {"duration": duration})
     env = ros_env(domain)

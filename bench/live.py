@@ -25,7 +25,7 @@ from floor import ros_env
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test"))
-CLI = [sys.executable, "-m", "adaptive_pendulum.cli"]
+CLI = [sys.executable, "-m", "adaptive_pendulum"]
 CONFIGS = ("off", "live, no client", "live, client", "live, stalled client")
 
 

@@ -27,8 +27,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from adaptive_pendulum.core import sweep  # noqa: E402
-from adaptive_pendulum.core.scenario import Scenario  # noqa: E402
+from adaptive_pendulum.core.sim import sweep  # noqa: E402
+from adaptive_pendulum.core.params.scenario import Scenario  # noqa: E402
 
 CORES = 2
 
@@ -58,11 +58,11 @@ def single_thread(sc, points) -> float:
 
 
 def dask_engine(sc, points, *, workers=None, scheduler=None) -> tuple[float, float, dict]:
-    from adaptive_pendulum import cluster
+    from adaptive_pendulum.core.sim import cluster
 
     t0 = time.perf_counter()
     conn = cluster.connect(workers, scheduler)
-    conn[0].run(lambda: __import__("adaptive_pendulum.core.experiment"))  # import (and load numba's cache) first
+    conn[0].run(lambda: __import__("adaptive_pendulum.core.sim.experiment"))  # import (and load numba's cache) first
     start = time.perf_counter() - t0
     t0 = time.perf_counter()
     _, info = cluster.evaluate(sc, points, connection=conn)

@@ -29,8 +29,8 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from adaptive_pendulum.core.scenario import Scenario
-from adaptive_pendulum import security
+from adaptive_pendulum.core.params.scenario import Scenario
+from adaptive_pendulum.deploy import security
 from adaptive_pendulum.core.errors import BadInput
 from adaptive_pendulum.graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT
 

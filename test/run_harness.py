@@ -12,7 +12,7 @@ import psutil
 
 class RunProcess:
     def __init__(self, args: list[str], env: dict, cwd=None):
-        self.popen = subprocess.Popen([sys.executable, "-m", "adaptive_pendulum.cli", *args], env=env, cwd=cwd,
+        self.popen = subprocess.Popen([sys.executable, "-m", "adaptive_pendulum", *args], env=env, cwd=cwd,
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.out: list[str] = []
         self.err: list[str] = []

@@ -30,7 +30,7 @@ B_NODES = "pd_controller,feedforward_controller"
 def two_host_run(ros_env, tmp_path, tag: int, *, duration: float, loss: float = 0.0, cut_at_t: float | None = None):
     """Both sides of one run; returns (A's output, B's output, A's out dir)."""
     env = {**ros_env, "FASTRTPS_DEFAULT_PROFILES_FILE": str(PROFILE), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    cli = [sys.executable, "-m", "adaptive_pendulum.cli", "run", *ARGS, "--duration", str(duration)]
+    cli = [sys.executable, "-m", "adaptive_pendulum", "run", *ARGS, "--duration", str(duration)]
     with Hosts(tag) as h:
         if loss:
             h.loss(loss)
@@ -60,7 +60,7 @@ def two_host_run(ros_env, tmp_path, tag: int, *, duration: float, loss: float = 
 
 
 def offline(tmp_path, duration: float) -> dict:
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     assert cli.main(["simulate", *ARGS, "--duration", str(duration), "--out", str(tmp_path / "sim"), "--no-bag"]) == 0
     return json.loads((tmp_path / "sim" / "metrics.json").read_text())

@@ -16,12 +16,12 @@ PY = sys.executable
 
 
 def _cli(env, *args, timeout=300) -> subprocess.CompletedProcess:
-    return subprocess.run([PY, "-m", "adaptive_pendulum.cli", *args], env=env, capture_output=True, text=True,
+    return subprocess.run([PY, "-m", "adaptive_pendulum", *args], env=env, capture_output=True, text=True,
                           timeout=timeout)
 
 
 def test_graph_run_bag_has_every_message_and_analyses_like_simulate(ros_env, tmp_path):
-    from adaptive_pendulum.core.scenario import Scenario
+    from adaptive_pendulum.core.params.scenario import Scenario
 
     r = _cli(ros_env, "run", "--scenario", "paper_craig", "--duration", "0.3", "--out", str(tmp_path / "run"))
     assert r.returncode == 0, r.stderr[-2000:]

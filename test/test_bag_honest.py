@@ -8,7 +8,7 @@ import shutil
 
 import pytest
 
-from adaptive_pendulum import cli
+from adaptive_pendulum.app import cli
 from adaptive_pendulum.bag.reader import Bag
 from adaptive_pendulum.bag.writer import BagWriter
 from adaptive_pendulum.wire import status

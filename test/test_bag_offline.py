@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from adaptive_pendulum import cli
+from adaptive_pendulum.app import cli
 from adaptive_pendulum.wire import topics as T
 from adaptive_pendulum.bag import BagError
 from adaptive_pendulum.bag.analysis import metrics_from_bag
@@ -53,7 +53,7 @@ def test_bag_has_the_graph_topics_layouts_and_counts(sims):
     want = {"/" + k: v for k, v in T.TYPES.items()} | {"/parameter_events": "rcl_interfaces/msg/ParameterEvent"}
     assert bag.types == want
     counts = {k: t.count for k, t in bag.topics.items()}
-    from adaptive_pendulum.core.parameters import BY_NAME
+    from adaptive_pendulum.core.params.table import BY_NAME
 
     blocks = -(-n // BY_NAME["block_size"].default)  # ceil: the last block is shorter
     assert counts == {"/desired": blocks, "/joint_states": n, "/joint_accelerations": n, "/pd/effort": n,

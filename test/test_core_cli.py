@@ -15,7 +15,7 @@ def cli() -> list[str]:
     if exe.exists():
         return [str(exe)]
     found = shutil.which("adaptive-pendulum")
-    return [found] if found else [sys.executable, "-m", "adaptive_pendulum.cli"]
+    return [found] if found else [sys.executable, "-m", "adaptive_pendulum"]
 
 
 ROOT = Path(__file__).resolve().parents[1]

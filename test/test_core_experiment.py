@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from adaptive_pendulum.core.config import sample_count
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.feedforward import learning_mask
-from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.core.params.build import sample_count
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.sim.feedforward import learning_mask
+from adaptive_pendulum.core.params.scenario import Scenario
 
 I, B, K, MGL = 1.33, 1.0, 1.0, 9.81  # Table I, L = m = 1  # noqa: E741 - I is the paper's inertia
 M = np.diag([I, I])
@@ -171,7 +171,7 @@ def test_divergence_is_reported():
 def test_ff_lead_removes_the_hold_bias_at_1_ms():
     """doc/paper-notes.md#17: at dt = 1 ms the zero-order hold's half-period delay biases b and k of (44); the
     feedforward from the desired signals half a period ahead (ff_lead 0.5) removes it; 0 is the paper's loop."""
-    from adaptive_pendulum.core.metrics import of_run
+    from adaptive_pendulum.core.analysis.metrics import of_run
 
     err = {}
     for lead in (0.0, 0.5):

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from adaptive_pendulum.core import feedforward
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.parameters import FF
-from adaptive_pendulum.core.pendulum import compact_to_weights
-from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.core.sim import feedforward
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.table import FF
+from adaptive_pendulum.core.model.pendulum import compact_to_weights
+from adaptive_pendulum.core.params.scenario import Scenario
 from adaptive_pendulum.wire import codecs
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from adaptive_pendulum.core.laws import LAWS, Craig, Delta, GasCompact, GasNeural, law_class
-from adaptive_pendulum.core.pendulum import Pendulum, compact_to_weights
+from adaptive_pendulum.core.model.pendulum import Pendulum, compact_to_weights
 
 # An arbitrary, deliberately asymmetric setting: L != 1, I1 != I2, gains unlike the defaults.
 P = Pendulum(length=0.9, mass=1.2, inertia=(1.4, 1.1), damping=0.7, stiffness=1.3)

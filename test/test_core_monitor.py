@@ -4,9 +4,9 @@ import math
 
 import pytest
 
-from adaptive_pendulum.core.monitor import Monitor
-from adaptive_pendulum.core.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum
-from adaptive_pendulum.core.trajectory import Schedule
+from adaptive_pendulum.core.analysis.live_series import Monitor
+from adaptive_pendulum.core.model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum
+from adaptive_pendulum.core.model.trajectory import Schedule
 
 PENDULUM = Pendulum(inertia=(1.5, 1.2), damping=0.7, stiffness=2.0)
 

@@ -3,7 +3,7 @@
 import pytest
 
 from adaptive_pendulum.core.laws import LAWS
-from adaptive_pendulum.core.parameters import BY_NAME, FF, PD, PLANT, SPECS, TRAJ, defaults, specs_for
+from adaptive_pendulum.core.params.table import BY_NAME, FF, PD, PLANT, SPECS, TRAJ, defaults, specs_for
 
 
 def test_every_default_passes_its_own_check():
@@ -90,8 +90,8 @@ def test_the_feedforward_reads_true_b_and_k_only_for_the_lyapunov_diagnostic():
     estimates do not depend on them (only V does)."""
     import numpy as np
 
-    from adaptive_pendulum.core.feedforward import Feedforward
-    from adaptive_pendulum.core.parameters import defaults
+    from adaptive_pendulum.core.sim.feedforward import Feedforward
+    from adaptive_pendulum.core.params.table import defaults
 
     d, x = np.array([0.1, 1.0, 0.5, -0.2, 3.0, -1.0]), np.array([0.09, 1.01, 0.4, -0.1])
     outs = []

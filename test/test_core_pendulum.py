@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from adaptive_pendulum.core.pendulum import (COMPACT_LABELS, WEIGHT_LABELS, Pendulum, compact_to_weights,
-                                             weight_mappings, weights_to_compact)
+from adaptive_pendulum.core.model.pendulum import (COMPACT_LABELS, WEIGHT_LABELS, Pendulum, compact_to_weights,
+                                                   weight_mappings, weights_to_compact)
 
 L, MGL = 0.8, 1.3 * 9.81 * 0.8
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_pendulum.core.pendulum import Pendulum
-from adaptive_pendulum.core.plant import Plant, discretize
+from adaptive_pendulum.core.model.pendulum import Pendulum
+from adaptive_pendulum.core.model.plant import Plant, discretize
 
 TABLE_I = Pendulum()
 

@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.parameters import FF, PD, PLANT, TRAJ
-from adaptive_pendulum.core.scenario import Scenario, ScenarioError, scenario_names
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.table import FF, PD, PLANT, TRAJ
+from adaptive_pendulum.core.params.scenario import Scenario, ScenarioError, scenario_names
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 FILES = sorted(CONFIG.glob("*.yaml"))

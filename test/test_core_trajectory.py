@@ -6,7 +6,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from adaptive_pendulum.core.trajectory import Schedule, first_sample_at
+from adaptive_pendulum.core.model.trajectory import Schedule, first_sample_at
 
 TWO_PI = 2 * math.pi
 
@@ -94,9 +94,9 @@ def scenario_file(tmp_path, trajectory: str, extra: str = "", name: str = "s.yam
 
 
 def schedule_of(path: str, overrides=None) -> Schedule:
-    from adaptive_pendulum.core import config
-    from adaptive_pendulum.core.parameters import TRAJ
-    from adaptive_pendulum.core.scenario import Scenario
+    from adaptive_pendulum.core.params import build as config
+    from adaptive_pendulum.core.params.table import TRAJ
+    from adaptive_pendulum.core.params.scenario import Scenario
 
     return config.schedule_from(Scenario.load(path, overrides).node_values(TRAJ))
 

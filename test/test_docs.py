@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from adaptive_pendulum.docs import parameter_table, topic_table
+from adaptive_pendulum.app.reference import parameter_table, topic_table
 
 README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
 

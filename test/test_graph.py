@@ -7,12 +7,12 @@ import time
 import numpy as np
 import pytest
 
-from adaptive_pendulum.core.experiment import Experiment
+from adaptive_pendulum.core.sim.experiment import Experiment
 from adaptive_pendulum.core.laws.gas_neural import GasNeural
-from adaptive_pendulum.core.pendulum import Pendulum, compact_to_weights
-from adaptive_pendulum.core.trajectory import Schedule
-from adaptive_pendulum.core.scenario import Scenario, resolve
-from adaptive_pendulum.docs import NODE_TOPICS
+from adaptive_pendulum.core.model.pendulum import Pendulum, compact_to_weights
+from adaptive_pendulum.core.model.trajectory import Schedule
+from adaptive_pendulum.core.params.scenario import Scenario, resolve
+from adaptive_pendulum.app.reference import NODE_TOPICS
 from graph_harness import NODES, Watcher, start_node, stop
 
 pytestmark = pytest.mark.timeout(180)

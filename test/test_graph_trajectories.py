@@ -11,8 +11,8 @@ import sys
 import numpy as np
 import pytest
 
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.scenario import Scenario
 from graph_harness import NODES, Watcher, start_node, stop
 
 pytestmark = pytest.mark.timeout(240)
@@ -86,7 +86,7 @@ def test_separate_processes_equal_simulate_and_serve_the_segment_parameters(ros_
 
 
 def _cli(env, *args, timeout=240):
-    return subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", *args], env=env, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "adaptive_pendulum", *args], env=env, capture_output=True,
                           text=True, timeout=timeout)
 
 

@@ -14,12 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive_pendulum import security
+from adaptive_pendulum.deploy import security
 from adaptive_pendulum.bag.analysis import load
 from adaptive_pendulum.bag.reader import Bag
 from adaptive_pendulum.core.errors import BadInput
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.scenario import Scenario
 from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER
 from adaptive_pendulum.nodes.integrity import Bell, Gate
 from adaptive_pendulum.wire import cdr, status
@@ -139,7 +139,7 @@ def test_the_shipped_policy_is_the_contract_each_node_publishes_only_its_own_top
 
 
 def test_run_secure_checks_the_keystore_and_refuses_on_the_wheels_before_any_node(tmp_path, ros_env):
-    missing = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "run", *FAST, "--secure",
+    missing = subprocess.run([sys.executable, "-m", "adaptive_pendulum", "run", *FAST, "--secure",
                               str(tmp_path / "none"), "--out", str(tmp_path / "a")], env=ros_env, capture_output=True,
                              text=True, timeout=60)
     assert missing.returncode == 2 and "not a keystore" in missing.stderr and not (tmp_path / "a").exists()
@@ -157,7 +157,7 @@ def test_run_secure_checks_the_keystore_and_refuses_on_the_wheels_before_any_nod
 
 
 def test_the_bring_up_would_pass_each_node_its_enclave_in_enforce_mode(tmp_path, monkeypatch):
-    from adaptive_pendulum import bringup
+    from adaptive_pendulum.app import bringup
 
     ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP))
     monkeypatch.setattr(security, "probe", lambda keystore, env=None: None)  # the middleware of a real Jazzy install
@@ -228,7 +228,7 @@ def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_e
     r = load(out / "bag", quiet=True)
     assert r.state.shape == ref.state.shape and np.max(np.abs(r.state - ref.state)) <= 1e-9
     assert np.max(np.abs(r.estimates - ref.estimates)) <= 1e-9
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     capsys.readouterr()
     assert cli.main(["analyze", str(out / "bag")]) == 0

@@ -21,7 +21,7 @@ from launch.launch_description_sources import get_launch_description_from_python
 from launch.utilities import perform_substitutions  # noqa: E402
 from launch_ros.actions import Node  # noqa: E402
 
-from adaptive_pendulum.core.scenario import ScenarioError  # noqa: E402
+from adaptive_pendulum.core.params.scenario import ScenarioError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = ROOT / "launch" / "experiment.launch.py"
@@ -129,7 +129,7 @@ def test_live_adds_the_live_view_on_its_port_and_nothing_waits_for_it(tmp_path):
 def test_keystore_puts_every_node_in_its_enclave_in_enforce_mode(tmp_path):
     from launch.actions import SetEnvironmentVariable
 
-    from adaptive_pendulum import security
+    from adaptive_pendulum.deploy import security
 
     ks = tmp_path / "ks"
     for node in GRAPH | {"mcap_recorder"}:

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive_pendulum.core.pendulum import Pendulum
-from adaptive_pendulum.core.trajectory import Schedule
+from adaptive_pendulum.core.model.pendulum import Pendulum
+from adaptive_pendulum.core.model.trajectory import Schedule
 from adaptive_pendulum.wire import topics as T
 from foxglove_client import FoxgloveClient, port_of
 from graph_harness import Watcher, start_node, stop
@@ -164,7 +164,7 @@ def _rate(client: FoxgloveClient, topic: str, seconds: float) -> float:
 
 def test_replay_live_decimates_to_max_hz_and_max_hz_is_live(ros_env, tmp_path):
     sim = tmp_path / "sim"
-    subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "simulate", *FAST, "--duration", "20",
+    subprocess.run([sys.executable, "-m", "adaptive_pendulum", "simulate", *FAST, "--duration", "20",
                     "--out", str(sim)], env=ros_env, check=True, capture_output=True)
     replay = RunProcess(["replay", str(sim / "bag"), "--rate", "1", "--live", "--live-port", "0"], ros_env)
     watcher = Watcher(ros_env, 1e-3, data="none")
@@ -298,7 +298,7 @@ def test_a_port_in_use_and_a_max_hz_of_zero_are_one_line_and_exit_2(ros_env, tmp
         busy.bind(("127.0.0.1", 0))
         busy.listen()
         port = busy.getsockname()[1]
-        cli = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "run", *FAST, "--duration", "1",
+        cli = subprocess.run([sys.executable, "-m", "adaptive_pendulum", "run", *FAST, "--duration", "1",
                               "--out", str(tmp_path / "r"), "--live", "--live-port", str(port)],
                              env=ros_env, capture_output=True, text=True, timeout=60)
         node = subprocess.run([sys.executable, "-m", "adaptive_pendulum.nodes.live_view", "--ros-args",
@@ -306,7 +306,7 @@ def test_a_port_in_use_and_a_max_hz_of_zero_are_one_line_and_exit_2(ros_env, tmp
     assert not (tmp_path / "r").exists()  # refused before anything started
     hz = subprocess.run([sys.executable, "-m", "adaptive_pendulum.nodes.live_view", "--ros-args", "-p", "max_hz:=0.0"],
                         env=ros_env, capture_output=True, text=True, timeout=60)
-    cli_hz = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "replay", str(tmp_path / "none"),
+    cli_hz = subprocess.run([sys.executable, "-m", "adaptive_pendulum", "replay", str(tmp_path / "none"),
                              "--live", "--live-max-hz", "0"], env=ros_env, capture_output=True, text=True, timeout=60)
     for proc, words in ((cli, f"--live-port {port}: address already in use"),
                         (node, f"cannot serve the live view on 127.0.0.1:{port}"), (hz, "max_hz must be > 0"),
@@ -347,8 +347,8 @@ def _walk(doc, fields: str):
 
 
 def test_the_foxglove_layout_plots_what_the_live_view_serves():
-    from adaptive_pendulum.core.monitor import Monitor
-    from adaptive_pendulum.core.pendulum import COMPACT_LABELS, WEIGHT_LABELS
+    from adaptive_pendulum.core.analysis.live_series import Monitor
+    from adaptive_pendulum.core.model.pendulum import COMPACT_LABELS, WEIGHT_LABELS
     from adaptive_pendulum.nodes.live_view import PARAMETERS_TOPIC, TRACKING_TOPIC
 
     layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())

@@ -9,9 +9,9 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from adaptive_pendulum.core import monitors
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.core.analysis import monitors
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.scenario import Scenario
 from adaptive_pendulum.nodes.params import ParametrizedNode, StartupError
 from adaptive_pendulum.wire import codecs, status
 from adaptive_pendulum.wire import topics as T

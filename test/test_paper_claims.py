@@ -7,10 +7,10 @@ relative to its true value 1.33; "within a band by t" means it stays inside the 
 import numpy as np
 import pytest
 
-from adaptive_pendulum import claims
-from adaptive_pendulum.core import metrics
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.paper import claims
+from adaptive_pendulum.core.analysis import metrics
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.scenario import Scenario
 
 SCENARIOS = ("paper_craig", "paper_gas_compact", "paper_gas_neural", "paper_delta", "paper_non_pe")
 CONVERGING = ("paper_craig", "paper_gas_compact", "paper_gas_neural")
@@ -175,7 +175,7 @@ def test_fig8_the_least_excited_direction_is_where_the_estimate_ends_wrong(resul
 
 
 def test_lyapunov_p_of_18_is_definite_and_v_falls_by_four_orders(results):
-    from adaptive_pendulum.core import lyapunov
+    from adaptive_pendulum.core.analysis import lyapunov
 
     for name in ("paper_gas_compact", "paper_gas_neural"):
         r = results[name]

@@ -13,9 +13,9 @@ import pytest
 import yaml
 
 from adaptive_pendulum.core.laws import LAWS
-from adaptive_pendulum.core.pendulum import Pendulum
-from adaptive_pendulum.core.scenario import resolve
-from adaptive_pendulum.core.trajectory import Schedule
+from adaptive_pendulum.core.model.pendulum import Pendulum
+from adaptive_pendulum.core.params.scenario import resolve
+from adaptive_pendulum.core.model.trajectory import Schedule
 from graph_harness import NODES, Watcher, start_node, stop
 
 pytestmark = pytest.mark.timeout(300)

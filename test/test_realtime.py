@@ -8,9 +8,9 @@ import json
 import numpy as np
 import pytest
 
-from adaptive_pendulum import cli
-from adaptive_pendulum.core import config
-from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.app import cli
+from adaptive_pendulum.core.params import build as config
+from adaptive_pendulum.core.params.scenario import Scenario
 from run_harness import RunProcess, run_pausing
 
 pytestmark = pytest.mark.timeout(240)

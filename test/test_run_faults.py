@@ -83,7 +83,7 @@ def test_a_killed_node_stops_the_run_named_and_its_bag_analyses_to_the_last_samp
     assert not alive(children)
     m = json.loads((out / "metrics.json").read_text())
     assert "pd_controller" in m["stopped_early"]["reason"] and m["diverged_at_s"] is None
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     assert cli.main(["analyze", str(out / "bag")]) == 0
 
@@ -97,7 +97,7 @@ def test_a_paused_controller_with_on_timeout_hold_is_counted_everywhere(ros_env,
     assert set(held) == {"pd/effort"} and held["pd/effort"] >= 2
     m = json.loads((out / "metrics.json").read_text())
     assert m["events"]["held"]["samples"] == held and m["stopped_early"] is None
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     capsys.readouterr()
     assert cli.main(["analyze", str(out / "bag")]) == 0
@@ -131,7 +131,7 @@ def test_a_live_law_switch_is_a_run_of_segments(ros_env, tmp_path, capsys):
     assert all(abs(a["end_s"] + 0.001 - b["start_s"]) < 1e-9 for a, b in zip(segs, segs[1:]))
     assert [len(s["labels"]) for s in segs] == [4, 8, 4] and segs[1]["gains"]["delta.eta"] == [0.004] * 8
     assert set(m["parameters"]) == {"I1", "I2", "b", "k"} and m["law"] == "gas_compact -> delta -> craig"
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     capsys.readouterr()
     assert cli.main(["analyze", str(out / "bag")]) == 0
@@ -176,7 +176,7 @@ def test_errors_bad_input_is_one_line_a_bug_is_a_traceback_a_closed_pipe_is_quie
     import subprocess
     import sys
 
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     # every command is there, whatever imports
     p = cli.build_parser()
@@ -197,7 +197,7 @@ def test_errors_bad_input_is_one_line_a_bug_is_a_traceback_a_closed_pipe_is_quie
     # a closed pipe: no traceback, no "Broken pipe"
     sim = tmp_path / "sim"
     assert cli.main(["simulate", "--duration", "0.2", "--out", str(sim)]) == 0
-    proc = subprocess.Popen([sys.executable, "-m", "adaptive_pendulum.cli", "analyze", str(sim / "bag"), "--json"],
+    proc = subprocess.Popen([sys.executable, "-m", "adaptive_pendulum", "analyze", str(sim / "bag"), "--json"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     proc.stdout.close()  # the reader is gone before a byte is written
     err = proc.stderr.read()
@@ -207,7 +207,7 @@ def test_errors_bad_input_is_one_line_a_bug_is_a_traceback_a_closed_pipe_is_quie
 
 def test_offline_runs_write_only_finite_json(tmp_path):
     """A diverging offline run: null where a value does not exist, never NaN (json.loads would accept NaN)."""
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     scenario = tmp_path / "delta_1ms.yaml"
     scenario.write_text("/**:\n  ros__parameters:\n    dt: 0.001\n    duration: 2.0\n    learning_law: delta\n")

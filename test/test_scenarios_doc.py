@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptive_pendulum.core import metrics
-from adaptive_pendulum.core.excitation import excitation
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.parameters import TRAJ
-from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.core.analysis import metrics
+from adaptive_pendulum.core.analysis.excitation import excitation
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.table import TRAJ
+from adaptive_pendulum.core.params.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = (ROOT / "doc" / "scenarios.md").read_text()
@@ -40,7 +40,7 @@ def test_the_documents_scenario_files_are_config_files_and_load(tmp_path):
 
 def simulate(env, tmp_path, scenario: str) -> dict:
     out = tmp_path / scenario
-    r = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "simulate", "--scenario", scenario, "--no-bag",
+    r = subprocess.run([sys.executable, "-m", "adaptive_pendulum", "simulate", "--scenario", scenario, "--no-bag",
                         "--out", str(out)], env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     return json.loads((out / "metrics.json").read_text())
@@ -68,7 +68,7 @@ def test_example_2_is_persistently_exciting_and_converges(ros_env, tmp_path):
 
 
 def test_excitation_command_and_the_papers_own_cases(ros_env):
-    r = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "excitation", "--scenario", "paper_non_pe",
+    r = subprocess.run([sys.executable, "-m", "adaptive_pendulum", "excitation", "--scenario", "paper_non_pe",
                         "--to", "5", "--json"], env=ros_env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     found = json.loads(r.stdout)

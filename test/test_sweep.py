@@ -4,10 +4,10 @@ import math
 
 import pytest
 
-from adaptive_pendulum.core import metrics
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.scenario import Scenario
-from adaptive_pendulum.core.sweep import chunk_size, sweep
+from adaptive_pendulum.core.analysis import metrics
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.scenario import Scenario
+from adaptive_pendulum.core.sim.sweep import chunk_size, sweep
 
 SHORT = {"duration": 0.5}
 

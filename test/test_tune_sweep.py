@@ -14,15 +14,16 @@ from pathlib import Path
 import pytest
 import yaml
 
-from adaptive_pendulum.core import metrics, sweep
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.scenario import Scenario
+from adaptive_pendulum.core.analysis import metrics
+from adaptive_pendulum.core.sim import sweep
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.scenario import Scenario
 
 PY = sys.executable
 
 
 def _cli(env, *args, timeout=300) -> subprocess.CompletedProcess:
-    return subprocess.run([PY, "-m", "adaptive_pendulum.cli", *args], env=env, capture_output=True, text=True,
+    return subprocess.run([PY, "-m", "adaptive_pendulum", *args], env=env, capture_output=True, text=True,
                           timeout=timeout)
 
 

@@ -15,12 +15,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core import config, metrics, monitors
-from ..core.feedforward import learning_mask
-from ..core.parameters import FF, PLANT, TRAJ
-from ..core.pendulum import COMPACT_LABELS
+from ..core.params import build as config
+from ..core.analysis import metrics, monitors
+from ..core.sim.feedforward import learning_mask
+from ..core.params.table import FF, PLANT, TRAJ
+from ..core.model.pendulum import COMPACT_LABELS
 from ..core.errors import BadInput
-from ..core.trajectory import EQUATIONS, Sines
+from ..core.model.trajectory import EQUATIONS, Sines
 from ..wire import codecs, status
 from ..wire import topics as T
 from . import BagError

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import monitors
-from ..core.parameters import FF, PD, PLANT, TRAJ
+from ..core.analysis import monitors
+from ..core.params.table import FF, PD, PLANT, TRAJ
 from ..graph import GRAPH
 from ..wire import cdr, codecs, qos, status
 from ..wire import topics as T

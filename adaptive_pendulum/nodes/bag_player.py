@@ -18,9 +18,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..bag import BagError
 from ..bag.reader import Bag
-from ..core.parameters import PLAYER
+from ..core.params.table import PLAYER
 from ..wire import cdr
-from .lifecycle import run_node
+from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-from .lifecycle import run_node
+from .process import run_node
 
 
 def graph_nodes(record: bool, plant_waits: list[str]) -> list:

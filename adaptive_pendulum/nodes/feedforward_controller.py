@@ -18,12 +18,12 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..core import feedforward
-from ..core.parameters import FF
+from ..core.sim import feedforward
+from ..core.params.table import FF
 from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, ESTIMATES, EXCITATION, FF_EFFORT, LYAPUNOV
 from .controller import SampleController
-from .lifecycle import run_node
+from .process import run_node
 
 
 class FeedforwardController(SampleController):

@@ -37,15 +37,15 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.serialization import deserialize_message
 
 from ..bag.params import python_value
-from ..core import config
+from ..core.params import build as config
 from ..core.errors import BadInput
-from ..core.monitor import Monitor
-from ..core.parameters import LIVE
+from ..core.analysis.live_series import Monitor
+from ..core.params.table import LIVE
 from ..graph import CONTROLLERS, PENDULUM_PLANT
 from ..wire import cdr, qos
 from ..wire import topics as T
 from ..wire.definitions import definition
-from .lifecycle import run_node
+from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode, StartupError
 

@@ -25,11 +25,11 @@ from rclpy.qos import DurabilityPolicy
 from ..bag import BagError
 from ..bag.params import apply_event, parameter_event, python_value
 from ..bag.writer import BagWriter, qos_entry
-from ..core.parameters import RECORDER
+from ..core.params.table import RECORDER
 from ..graph import GRAPH
 from ..wire import cdr, qos, status
 from ..wire import topics as T
-from .lifecycle import run_node
+from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode, StartupError
 

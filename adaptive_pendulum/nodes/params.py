@@ -15,7 +15,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from ..core.errors import BadInput
-from ..core.parameters import Spec, dependent_specs, specs_for
+from ..core.params.table import Spec, dependent_specs, specs_for
 from ..wire import qos, status
 from ..wire.topics import DIAGNOSTICS
 

@@ -11,12 +11,12 @@ import sys
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from ..core.parameters import PD
-from ..core.pd import pd_output
+from ..core.params.table import PD
+from ..core.model.pd import pd_output
 from ..wire import qos, status
 from ..wire.topics import PD_EFFORT
 from .controller import SampleController
-from .lifecycle import run_node
+from .process import run_node
 
 
 class PdController(SampleController):

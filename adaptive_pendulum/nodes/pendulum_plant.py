@@ -31,14 +31,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..core import config
-from ..core.parameters import PLANT
+from ..core.params import build as config
+from ..core.params.table import PLANT
 from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, CLOCK, DESIRED, DIAGNOSTICS, EFFORT_TOPICS, ESTIMATES, JOINT_STATES
 from .integrity import Bell, Gate, Taker, expected_name, graph_publishers, wait_taken
-from .lifecycle import run_node
+from .process import run_node
 from .params import ParametrizedNode, StartupError, status_message_type
-from .timing import REALTIME_MIN_DT, Timing
+from ..core.sync.timing import REALTIME_MIN_DT, Timing
 
 WARN_AFTER_S = 1.0  # a contribution missing this long is warned about (once a second)
 REPORT_EVERY_S = 1.0

@@ -13,11 +13,11 @@ import sys
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from ..core import config
-from ..core.parameters import TRAJ
+from ..core.params import build as config
+from ..core.params.table import TRAJ
 from ..wire import codecs, qos, status
 from ..wire.topics import CLOCK, DESIRED
-from .lifecycle import run_node
+from .process import run_node
 from .params import ParametrizedNode, StartupError
 
 

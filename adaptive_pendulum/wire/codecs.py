@@ -125,14 +125,14 @@ def estimates(dt: float, labels) -> Rows:
 
 def excitation(dt: float, labels) -> Rows:
     """feedforward/excitation: [t_k, min eigenvalue(s), least-excited direction in the law's `labels`]."""
-    from ..core.excitation import value_labels
+    from ..core.analysis.excitation import value_labels
 
     return Rows(dt, value_labels(labels))
 
 
 def lyapunov(dt: float) -> Rows:
     """feedforward/lyapunov: [t_k, V, X^T P X, Phi^T Gamma^-1 Phi] of (20)."""
-    from ..core.lyapunov import LABELS
+    from ..core.analysis.lyapunov import LABELS
 
     return Rows(dt, LABELS)
 

@@ -7,8 +7,8 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import BadInput
-from ..pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, compact_to_weights, weights_to_compact
-from ..signals import DDTH_D, DTH_D, TH_D
+from ..model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, compact_to_weights, weights_to_compact
+from ..model.signals import DDTH_D, DTH_D, TH_D
 from . import context
 from .kernels import adapt, control
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..signals import DTH, TH
+from ..model.signals import DTH, TH
 from . import ids
 from .base import CompactLaw, compact_regressor
 

@@ -3,7 +3,7 @@ output (7)."""
 
 from __future__ import annotations
 
-from ..signals import DDTH_D, DTH_D, TH_D
+from ..model.signals import DDTH_D, DTH_D, TH_D
 from . import ids
 from .base import CompactLaw, compact_regressor
 

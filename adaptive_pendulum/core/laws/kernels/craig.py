@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ...pd import filtered_error, pd_output
-from ...signals import DDTH_D, DTH, TH
+from ...model.pd import filtered_error, pd_output
+from ...model.signals import DDTH_D, DTH, TH
 from ..context import INERTIA_MIN, KD, KP, PSI
 from .compact import gradient_step, model_torque
 

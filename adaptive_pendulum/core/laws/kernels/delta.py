@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ...pd import pd_output
+from ...model.pd import pd_output
 from ..context import GAINS, KD, KP
 from .network import network_torque, weight_step
 

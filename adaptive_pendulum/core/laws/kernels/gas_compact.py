@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from ...pd import filtered_error
-from ...signals import DDTH_D, DTH_D, TH_D
+from ...model.pd import filtered_error
+from ...model.signals import DDTH_D, DTH_D, TH_D
 from ..context import MINV, PSI
 from .compact import gradient_step, model_torque
 

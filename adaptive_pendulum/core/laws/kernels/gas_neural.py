@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ...pd import filtered_error
+from ...model.pd import filtered_error
 from ..context import GAINS, MINV, PSI
 from .network import network_torque, weight_step
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ...signals import DDTH_D, DTH_D, TH_D
+from ...model.signals import DDTH_D, DTH_D, TH_D
 
 
 @njit(cache=True)

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .errors import BadInput
+from ..errors import BadInput
 
 HALF_PI = 0.5 * math.pi
 

@@ -11,7 +11,7 @@ import os
 import xml.etree.ElementTree as ET
 from typing import Mapping
 
-from .core.errors import BadInput
+from ..core.errors import BadInput
 
 # Fast DDS 2.x (ROS 2 Jazzy) reads the first; 3.x the second. Either may be set.
 PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")

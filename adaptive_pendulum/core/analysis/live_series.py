@@ -15,8 +15,8 @@ import math
 import numpy as np
 
 from .metrics import as_compact
-from .pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum
-from .trajectory import Schedule, desired_samples
+from ..model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum
+from ..model.trajectory import Schedule, desired_samples
 
 
 def _number(v: float) -> float | None:

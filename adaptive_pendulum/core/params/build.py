@@ -3,13 +3,13 @@ offline loop share, so a parameter file means the same in both."""
 
 from __future__ import annotations
 
-from ..graph import TRAJECTORY_GENERATOR
-from .errors import BadInput
-from .laws import LearningLaw, law_class
-from .parameters import dependent_specs, segment_name
-from .pendulum import Pendulum
-from .plant import Plant
-from .trajectory import NAMED, Samples, Schedule, Segment, Sines
+from ...graph import TRAJECTORY_GENERATOR
+from ..errors import BadInput
+from ..laws import LearningLaw, law_class
+from .table import dependent_specs, segment_name
+from ..model.pendulum import Pendulum
+from ..model.plant import Plant
+from ..model.trajectory import NAMED, Samples, Schedule, Segment, Sines
 
 SINE_ARRAYS = ("amplitudes", "frequencies", "phases")
 

@@ -17,7 +17,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from .core.errors import BadInput
+from ..core.errors import BadInput
 
 EXIT_BAD_INPUT = 2
 DEFAULT_SCENARIO = "paper_gas_compact"
@@ -59,7 +59,7 @@ def output_dir(out: str | None, stem: str, overwrite: bool = False) -> Path:
 
 
 def _overrides(args) -> dict:
-    from .core.scenario import parse_overrides
+    from ..core.params.scenario import parse_overrides
 
     values = parse_overrides(getattr(args, "param", None))
     if getattr(args, "duration", None) is not None:
@@ -70,9 +70,9 @@ def _overrides(args) -> dict:
 
 
 def cmd_simulate(args, out: Path | None = None) -> int:
-    from .core import metrics
-    from .core.experiment import Experiment
-    from .core.scenario import Scenario
+    from ..core.analysis import metrics
+    from ..core.sim.experiment import Experiment
+    from ..core.params.scenario import Scenario
     from .report import table
 
     sc = Scenario.load(args.scenario, _overrides(args))
@@ -90,7 +90,7 @@ def cmd_simulate(args, out: Path | None = None) -> int:
     print(table(m))
     print(f"{ex.n_samples} samples in {wall:.3f} s wall; wrote {out / 'metrics.json'}")
     if not getattr(args, "no_bag", False):  # the graph's bag format, so analyze/plot/replay serve both
-        from .bag.offline import write_run
+        from ..bag.offline import write_run
 
         t0 = time.perf_counter()
         meta = write_run(run, sc, out / "bag")
@@ -100,9 +100,9 @@ def cmd_simulate(args, out: Path | None = None) -> int:
 
 def cmd_excitation(args) -> int:
     """(50) of the scenario's trajectory for its law, before running it."""
-    from .core.excitation import excitation
-    from .core.experiment import Experiment
-    from .core.scenario import Scenario
+    from ..core.analysis.excitation import excitation
+    from ..core.sim.experiment import Experiment
+    from ..core.params.scenario import Scenario
 
     sc = Scenario.load(args.scenario, _overrides(args))
     ex = Experiment.from_scenario(sc)
@@ -125,7 +125,7 @@ def cmd_excitation(args) -> int:
 
 def cmd_run(args, out: Path | None = None) -> int:
     from .bringup import Bringup
-    from .core.scenario import Scenario
+    from ..core.params.scenario import Scenario
 
     sc = Scenario.load(args.scenario, _overrides(args))
     live = _live_args(args)
@@ -143,7 +143,7 @@ def _live_args(args) -> list[str] | None:
         return None
     import socket
 
-    from .core.parameters import BY_NAME
+    from ..core.params.table import BY_NAME
 
     for option, name, value in (("--live-port", "port", args.live_port), ("--live-max-hz", "max_hz", args.live_max_hz)):
         reason = BY_NAME[name].check(BY_NAME[name].coerce(value))
@@ -163,9 +163,9 @@ def _live_args(args) -> list[str] | None:
 
 def cmd_paper(args) -> int:
     """Figs. 5-8 end to end: every paper scenario, then the claims table, metrics, bags and figures."""
-    from . import claims
-    from .bag.analysis import load
-    from .bag.plots import plot_compare, plot_run
+    from ..paper import claims
+    from ..bag.analysis import load
+    from ..bag.plots import plot_compare, plot_run
 
     root = output_dir(args.out, "paper", args.overwrite)
     names = args.scenarios or claims.PAPER_SCENARIOS
@@ -203,9 +203,9 @@ def cmd_paper(args) -> int:
 
 def cmd_tune(args) -> int:
     """Per-parameter gains for one fast rate (core/tuner.py): DIR/tuned.yaml, DIR/tuning.md, DIR/tuning.json."""
-    from .core.experiment import Experiment
-    from .core.scenario import Scenario
-    from .core.tuner import tune
+    from ..core.sim.experiment import Experiment
+    from ..core.params.scenario import Scenario
+    from ..core.sim.tuner import tune
 
     sc = Scenario.load(args.scenario, _overrides(args))
     ex = Experiment.from_scenario(sc)
@@ -255,9 +255,9 @@ def cmd_sweep(args) -> int:
     """The cartesian product of --grid axes: DIR/results.csv (grid values, every metric), DIR/sweep.png."""
     import csv
 
-    from .bag.plots import plot_sweep
-    from .core import sweep
-    from .core.scenario import Scenario
+    from ..bag.plots import plot_sweep
+    from ..core.sim import sweep
+    from ..core.params.scenario import Scenario
 
     if args.workers is not None and args.workers < 1:
         raise BadInput("--workers must be at least 1")
@@ -269,7 +269,7 @@ def cmd_sweep(args) -> int:
     out = output_dir(args.out, f"sweep-{sc.name}", args.overwrite)
     connection = None
     if args.workers or args.scheduler:
-        from .cluster import connect, evaluate
+        from ..core.sim.cluster import connect, evaluate
 
         connection = connect(args.workers, args.scheduler)
     engine = (f"Dask scheduler {args.scheduler}" if args.scheduler else
@@ -299,7 +299,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_analyze(args) -> int:
-    from .bag.analysis import load, metrics_of, setup_lines
+    from ..bag.analysis import load, metrics_of, setup_lines
     from .report import table
 
     run = load(args.bag, salvage=args.salvage)
@@ -318,8 +318,8 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .bag.analysis import load
-    from .bag.plots import plot_run
+    from ..bag.analysis import load
+    from ..bag.plots import plot_run
 
     run = load(args.bag, salvage=args.salvage)
     out = Path(args.out) if args.out else Path(args.bag) / "figures" if Path(args.bag).is_dir() else Path("figures")
@@ -331,8 +331,8 @@ def cmd_plot(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .bag.analysis import load
-    from .bag.plots import plot_compare
+    from ..bag.analysis import load
+    from ..bag.plots import plot_compare
 
     runs = []
     for i, b in enumerate(args.bags):
@@ -347,7 +347,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from .nodes.bag_player import replay
+    from ..nodes.bag_player import replay
 
     if args.rate < 0 or args.start_offset < 0:
         raise BadInput("--rate and --start-offset must not be negative")
@@ -358,7 +358,7 @@ def cmd_replay(args) -> int:
     import signal
     import subprocess
 
-    from .graph import LIVE_VIEW, module
+    from ..graph import LIVE_VIEW, module
 
     view = subprocess.Popen([sys.executable, "-m", module(LIVE_VIEW), "--ros-args", *live])
     try:  # the player waits (10 s at most) for the live view on /parameter_events: they carry the true values
@@ -376,7 +376,7 @@ def cmd_replay(args) -> int:
 
 
 def cmd_parameters(args) -> int:
-    from .docs import parameter_table, topic_table
+    from .reference import parameter_table, topic_table
 
     print(topic_table() if args.topics else parameter_table(args.node))
     return 0

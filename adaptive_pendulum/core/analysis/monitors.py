@@ -14,7 +14,7 @@ import copy
 import numpy as np
 
 from . import excitation, lyapunov
-from .laws import LearningLaw
+from ..laws import LearningLaw
 
 
 def window_of(values: dict, dt: float) -> excitation.Window:

@@ -17,16 +17,16 @@ import math
 import re
 from dataclasses import dataclass, replace
 
-from ..graph import BAG_PLAYER as PLAYER
-from ..graph import FEEDFORWARD_CONTROLLER as FF
-from ..graph import LIVE_VIEW as LIVE
-from ..graph import MCAP_RECORDER as RECORDER
-from ..graph import PD_CONTROLLER as PD
-from ..graph import PENDULUM_PLANT as PLANT
-from ..graph import TRAJECTORY_GENERATOR as TRAJ
-from .laws import LAWS
-from .plant import INTEGRATORS
-from .trajectory import TYPES
+from ...graph import BAG_PLAYER as PLAYER
+from ...graph import FEEDFORWARD_CONTROLLER as FF
+from ...graph import LIVE_VIEW as LIVE
+from ...graph import MCAP_RECORDER as RECORDER
+from ...graph import PD_CONTROLLER as PD
+from ...graph import PENDULUM_PLANT as PLANT
+from ...graph import TRAJECTORY_GENERATOR as TRAJ
+from ..laws import LAWS
+from ..model.plant import INTEGRATORS
+from ..model.trajectory import TYPES
 
 __all__ = ["BY_NAME", "FF", "LIVE", "PD", "PLANT", "PLAYER", "RECORDER", "SPECS", "TRAJ", "Spec", "defaults",
            "specs_for", "spec_of", "dependent_specs", "segment_name"]

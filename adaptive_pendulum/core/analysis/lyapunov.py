@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .signals import DTH, DTH_D, TH, TH_D
+from ..model.signals import DTH, DTH_D, TH, TH_D
 
 #: The laws whose adaptation is (25) and so have V of (20).
 GAS_LAWS = ("gas_compact", "gas_neural")

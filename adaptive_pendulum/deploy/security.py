@@ -18,9 +18,9 @@ import sys
 from pathlib import Path
 from xml.sax.saxutils import escape
 
-from .core.errors import BadInput
-from .graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT
-from .wire.topics import CLOCK, DIAGNOSTICS, NODE_TOPICS, PARAMETER_EVENTS, TYPES
+from ..core.errors import BadInput
+from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT
+from ..wire.topics import CLOCK, DIAGNOSTICS, NODE_TOPICS, PARAMETER_EVENTS, TYPES
 
 ROOT = "/adaptive_pendulum"  # every enclave of the graph lives under it
 BRINGUP = "run_bringup"  # the bring-up's report watcher (bringup.py), a node of its own process

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import yaml
 
-from ..graph import GRAPH
-from .errors import BadInput
-from .parameters import SEGMENT_PREFIX, SPECS, dependent_specs, spec_of, specs_for
+from ...graph import GRAPH
+from ..errors import BadInput
+from .table import SEGMENT_PREFIX, SPECS, dependent_specs, spec_of, specs_for
 
 PACKAGE = "adaptive_pendulum"
 #: What a scenario may set: the parameters of the graph's nodes (templates: trajectory.segment<n>.*).
@@ -178,7 +178,7 @@ class Scenario:
     def _validate_trajectory(self, where: str) -> None:
         """Each segment parameter given belongs to a segment of that type, each one needed is set, and the
         trajectory builds (equal array lengths, a readable samples file that covers its segment)."""
-        from . import config
+        from . import build as config
 
         for node in GRAPH:
             if "trajectory.types" not in {s.name for s in specs_for(node)}:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .signals import DDTH_D, DTH, DTH_D, TH, TH_D
+from ..model.signals import DDTH_D, DTH, DTH_D, TH, TH_D
 
 DEFAULT_RHO = 2.0
 DEFAULT_RATE = 10.0

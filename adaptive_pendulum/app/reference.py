@@ -4,8 +4,8 @@ A trajectory segment's parameters appear once each, as their templates (`traject
 
 from __future__ import annotations
 
-from .core.parameters import SPECS, Spec
-from .wire.topics import DIAGNOSTICS, NODE_TOPICS, TYPES
+from ..core.params.table import SPECS, Spec
+from ..wire.topics import DIAGNOSTICS, NODE_TOPICS, TYPES
 
 
 def _range(s: Spec) -> str:

@@ -14,15 +14,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from . import config, excitation, monitors
+from ..params import build as config
+from ..analysis import excitation, monitors
 from .feedforward import Segment, after, lead_sample, learning_mask, output, segments_of
-from .laws import LearningLaw
-from .parameters import FF, PD, PLANT, TRAJ
-from .pd import pd_output
-from .pendulum import Pendulum
-from .plant import Plant, acceleration, step
-from .scenario import Scenario
-from .trajectory import Schedule
+from ..laws import LearningLaw
+from ..params.table import FF, PD, PLANT, TRAJ
+from ..model.pd import pd_output
+from ..model.pendulum import Pendulum
+from ..model.plant import Plant, acceleration, step
+from ..params.scenario import Scenario
+from ..model.trajectory import Schedule
 
 
 @dataclass

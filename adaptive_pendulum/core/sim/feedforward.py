@@ -17,11 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import config
-from .laws import LearningLaw, law_class
-from .monitors import Live
-from .laws.kernels import adapt, control
-from .trajectory import first_sample_at
+from ..params import build as config
+from ..laws import LearningLaw, law_class
+from ..analysis.monitors import Live
+from ..laws.kernels import adapt, control
+from ..model.trajectory import first_sample_at
 
 NEVER = 1 << 62
 
@@ -212,8 +212,8 @@ class Feedforward:
 
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel a feedforward may run, for every law, before sample 0."""
-    from .laws import LAWS
-    from .pendulum import Pendulum
+    from ..laws import LAWS
+    from ..model.pendulum import Pendulum
 
     d, x, acc, out = np.zeros(6), np.zeros(4), np.zeros(2), np.empty(2)
     lead_sample(d, d, 0.5, np.empty(6))

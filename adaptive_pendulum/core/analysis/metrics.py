@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from .pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, weight_mappings, weights_to_compact
-from .trajectory import first_sample_at
+from ..model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, weight_mappings, weights_to_compact
+from ..model.trajectory import first_sample_at
 
 BANDS = {"settle_2pct_s": 0.02, "settle_5pct_s": 0.05}
 

@@ -22,10 +22,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import excitation
-from .errors import BadInput
+from ..analysis import excitation
+from ..errors import BadInput
 from .experiment import Experiment, Run
-from .metrics import settling_time
+from ..analysis.metrics import settling_time
 from .sweep import batch_inputs, chunk_size
 
 TARGET_S = 4.0  # the paper's "approximately 4 s"

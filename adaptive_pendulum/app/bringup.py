@@ -21,15 +21,15 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .core import config
-from .core.parameters import BY_NAME, PLANT, RECORDER
-from .core.errors import BadInput
-from .core.scenario import Scenario
-from .graph import CONTROLLERS, GRAPH, LIVE_VIEW, PENDULUM_PLANT, module
-from .middleware import check_profiles
-from .nodes.timing import REALTIME_MIN_DT
-from .security import BRINGUP
-from .wire import status
+from ..core.params import build as config
+from ..core.params.table import BY_NAME, PLANT, RECORDER
+from ..core.errors import BadInput
+from ..core.params.scenario import Scenario
+from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, PENDULUM_PLANT, module
+from ..deploy.middleware import check_profiles
+from ..core.sync.timing import REALTIME_MIN_DT
+from ..deploy.security import BRINGUP
+from ..wire import status
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 WATCHER = BRINGUP  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
@@ -109,8 +109,8 @@ class ReportWatcher:
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
 
-        from .wire import qos
-        from .wire.topics import DIAGNOSTICS
+        from ..wire import qos
+        from ..wire.topics import DIAGNOSTICS
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
@@ -211,7 +211,7 @@ class Bringup:
         self.env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{name}]: {message}")
         self.secure = secure
         if secure is not None:
-            from . import security
+            from ..deploy import security
 
             if composed:
                 raise BadInput("--secure and --composed do not go together (one enclave per node process)")
@@ -229,7 +229,7 @@ class Bringup:
 
     def start(self, name: str, mod: str, extra: list[str], pre: list[str] | None = None) -> Proc:
         if self.secure is not None:
-            from .security import enclave_args
+            from ..deploy.security import enclave_args
 
             extra = extra + enclave_args(name)
         cmd = [sys.executable, "-m", mod] + (pre or []) + ros_args(self.sc, self.namespace, extra)
@@ -256,7 +256,7 @@ class Bringup:
         watcher = None
         try:
             if self.secure is not None:  # the watcher is a participant of this process: in its enclave too
-                from .security import enclave_args, environment
+                from ..deploy.security import enclave_args, environment
 
                 os.environ.update(environment(self.secure))
             watcher = ReportWatcher(self.namespace, enclave_args(WATCHER) if self.secure is not None else None)
@@ -352,8 +352,8 @@ class Bringup:
         plant; the recorder waits for it before it closes the bag."""
         if not self.record or not (self.out / "bag" / "metadata.yaml").is_file():
             return None
-        from .bag import BagError
-        from .bag.reader import Bag
+        from ..bag import BagError
+        from ..bag.reader import Bag
 
         try:
             reports = Bag(self.out / "bag", ["diagnostics"], quiet=True).reports()
@@ -380,8 +380,8 @@ class Bringup:
             print(f"{p.name} failed ({p.how()}): {last}", file=sys.stderr)
         m = None
         if self.record:
-            from .bag import BagError
-            from .bag.analysis import metrics_from_bag
+            from ..bag import BagError
+            from ..bag.analysis import metrics_from_bag
 
             try:
                 m = metrics_from_bag(self.out / "bag")
