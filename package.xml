@@ -29,6 +29,7 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>mcap-ros2-support</exec_depend>
   <!-- The live view's Foxglove SDK (PyPI foxglove-sdk) has no rosdep key in ros/rosdistro (rosdep/python.yaml,
        2026-08): `pip install foxglove-sdk` (README, "Live view"); the node says so in one line when it is absent. -->

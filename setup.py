@@ -60,7 +60,7 @@ setup(
     # The ROS 2 Python packages (rclpy, messages, launch) come from apt on a ROS install (package.xml) and from
     # the ros-jazzy-* wheels in a plain venv (README), so they are not listed here.
     install_requires=["numpy>=1.26", "scipy>=1.11", "numba>=0.58", "pyyaml>=6.0", "mcap>=1.1", "mcap-ros2-support>=0.5",
-                      "matplotlib>=3.6", "dask>=2022.12", "distributed>=2022.12", "setuptools",
+                      "matplotlib>=3.6", "tqdm>=4.64", "dask>=2022.12", "distributed>=2022.12", "setuptools",
                       "foxglove-sdk>=0.30"],
     extras_require={"test": ["pytest", "pytest-timeout", "rosbags>=0.10", "psutil", "colcon-common-extensions",
                             "ruff", "websocket-client>=1.7"]},

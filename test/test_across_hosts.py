@@ -68,7 +68,7 @@ def offline(tmp_path, duration: float) -> dict:
 
 def complete_bag(out: Path, n: int) -> None:
     """Every per-sample topic holds all n samples, the recorder lacked nothing, the snapshot is in."""
-    bag = Bag(out / "bag", quiet=True)
+    bag = Bag(out / "bag")
     counts = {k.lstrip("/"): t.count for k, t in bag.topics.items()}
     for topic in ("joint_states", "pd/effort", "feedforward/effort", "feedforward/estimates", "joint_accelerations"):
         assert counts[topic] == n, (topic, counts)

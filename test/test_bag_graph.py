@@ -30,7 +30,7 @@ def test_graph_run_bag_has_every_message_and_analyses_like_simulate(ros_env, tmp
     sc = Scenario.load("paper_craig", {"duration": 0.3})
     n = 3001
     block, every = sc.node_values("trajectory_generator")["block_size"], sc.node_values("pendulum_plant")["clock_every"]
-    bag = Bag(tmp_path / "run" / "bag", quiet=True)
+    bag = Bag(tmp_path / "run" / "bag")
     counts = {k: t.count for k, t in bag.topics.items()}
     # the reports: progress about once a wall second, so their number varies; the end-of-run report is the last
     ends = [r for r in bag.reports() if r.kind == "run" and r.values["state"] != "running"]
@@ -42,7 +42,7 @@ def test_graph_run_bag_has_every_message_and_analyses_like_simulate(ros_env, tmp
         "/feedforward/excitation": n // 1000}  # (50) at 10 Hz, Craig's W (42); Craig has no V of (20)
     from adaptive_pendulum.bag.analysis import load
 
-    live, sim = load(tmp_path / "run" / "bag", quiet=True), load(tmp_path / "sim" / "bag", quiet=True)
+    live, sim = load(tmp_path / "run" / "bag"), load(tmp_path / "sim" / "bag")
     k, rows, labels = live.monitored["feedforward/excitation"]
     assert labels == ("min_eigenvalue", "I1", "I2", "b", "k") and k.tolist() == [999, 1999, 2999]
     assert (rows == sim.monitored["feedforward/excitation"][1]).all()  # the node's rows are the offline ones
@@ -56,7 +56,7 @@ def test_graph_run_bag_has_every_message_and_analyses_like_simulate(ros_env, tmp
 def test_replay_feeds_a_subscriber_the_recorded_messages(ros_env, tmp_path):
     s = _cli(ros_env, "simulate", "--scenario", "paper_gas_neural", "--duration", "0.1", "--out", str(tmp_path / "sim"))
     assert s.returncode == 0, s.stderr
-    src = Bag(tmp_path / "sim" / "bag", quiet=True)
+    src = Bag(tmp_path / "sim" / "bag")
     # everything, as fast as possible, into the recorder
     out = tmp_path / "again"
     rec = _recorder(ros_env, out)
@@ -66,7 +66,7 @@ def test_replay_feeds_a_subscriber_the_recorded_messages(ros_env, tmp_path):
     assert p.returncode == 0, p.stderr
     _, err = _stop(rec)
     assert rec.returncode == 0, err
-    again = Bag(out, quiet=True)
+    again = Bag(out)
     for name, t in src.topics.items():
         if name == "/parameter_events":
             continue
@@ -83,7 +83,7 @@ def test_replay_feeds_a_subscriber_the_recorded_messages(ros_env, tmp_path):
              "--start-offset", "0.05", "--wait-for-subscribers", "1", timeout=120)
     assert p.returncode == 0, p.stderr
     _stop(rec)
-    part = Bag(out2, quiet=True)
+    part = Bag(out2)
     want = [t for t in src.topics["/joint_states"].log_ns.tolist() if t >= 50_000_000]
     assert part.topics["/joint_states"].log_ns.tolist() == want
     assert sorted(part.topics["/clock"].log_ns.tolist()) == want

@@ -29,7 +29,7 @@ def sim(tmp_path_factory):
 
 def _copy(src, dst, keep=lambda name, log, data: True, reports=True):
     """A bag rewritten message by message, keeping what `keep` says (as a stopped or killed graph would leave it)."""
-    b = Bag(src, quiet=True)
+    b = Bag(src)
     w = BagWriter(dst)
     for name, t in b.topics.items():
         if not reports and name.endswith("diagnostics"):
@@ -87,7 +87,7 @@ def test_diverged_only_where_the_plant_reported_it(tmp_path, capsys):
     code, raw = _analyze(capsys, tmp_path / "sim" / "bag", "--json")
     m = _strict_json(raw)
     assert code == 1 and m["diverged_at_s"] is not None and m["stopped_early"] is None
-    reports = [r for r in Bag(tmp_path / "sim" / "bag", quiet=True).reports() if r.kind == status.RUN]
+    reports = [r for r in Bag(tmp_path / "sim" / "bag").reports() if r.kind == status.RUN]
     assert reports[-1].values["state"] == status.DIVERGED
     # the same data without the plant's report: it ends early, nothing more is known
     bare = _copy(tmp_path / "sim" / "bag", tmp_path / "bare", reports=False)

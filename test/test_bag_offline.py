@@ -49,7 +49,7 @@ def test_analyze_cli_prints_the_table_and_json(sims, capsys):
 def test_bag_has_the_graph_topics_layouts_and_counts(sims):
     d = sims["paper_gas_neural"]
     n = 2501
-    bag = Bag(d / "bag", quiet=True)
+    bag = Bag(d / "bag")
     want = {"/" + k: v for k, v in T.TYPES.items()} | {"/parameter_events": "rcl_interfaces/msg/ParameterEvent"}
     assert bag.types == want
     counts = {k: t.count for k, t in bag.topics.items()}
@@ -76,7 +76,7 @@ def test_rosbags_reads_every_message_strictly(sims):
     ts = get_typestore(Stores.ROS2_JAZZY)
     counts = collections.Counter()
     with Reader(d / "bag") as r:
-        assert {c.topic: c.msgtype for c in r.connections} == Bag(d / "bag", quiet=True).types
+        assert {c.topic: c.msgtype for c in r.connections} == Bag(d / "bag").types
         expected = {c.topic: c.msgcount for c in r.connections}
         for conn, t, raw in r.messages():
             msg = ts.deserialize_cdr(raw, conn.msgtype)
@@ -165,7 +165,7 @@ def test_bad_inputs_give_one_line_errors(sims, tmp_path, capsys):
     (cut / "bag_0.mcap").write_bytes(data[: len(data) * 2 // 3])
     err = _error(capsys, ["analyze", str(cut)])
     assert "truncated" in err and "adaptive-pendulum analyze: error:" in err
-    salvaged = Bag(cut, salvage=True, quiet=True)  # an offline bag is written topic by topic
+    salvaged = Bag(cut, salvage=True)  # an offline bag is written topic by topic
     assert not salvaged.contents.complete and salvaged.contents.chunks_read >= 1
     assert 0 < salvaged.topics["/joint_states"].count <= 2501 and salvaged.parameters()["/pendulum_plant"]["dt"] == 1e-4
     if salvaged.topics["/feedforward/estimates"].count == 0:
@@ -192,7 +192,7 @@ def test_bad_inputs_give_one_line_errors(sims, tmp_path, capsys):
     w.write_many(cid, np.arange(10) * 100_000, cdr.clocks(np.arange(10) * 100_000))
     w.close()
     assert "no parameters of pendulum_plant" in _error(capsys, ["analyze", str(tmp_path / "clock_only")])
-    src = Bag(good, quiet=True)
+    src = Bag(good)
     w = BagWriter(tmp_path / "no_states")
     for name in ("/parameter_events", "/desired", "/clock"):
         t = src.topics[name]
@@ -206,7 +206,7 @@ def test_bad_inputs_give_one_line_errors(sims, tmp_path, capsys):
 
 
 def test_lost_messages_are_reported_not_analysed(sims, tmp_path):
-    src = Bag(sims["paper_gas_compact"] / "bag", quiet=True)
+    src = Bag(sims["paper_gas_compact"] / "bag")
     from adaptive_pendulum.bag.writer import BagWriter
 
     w = BagWriter(tmp_path / "gap")

@@ -194,7 +194,7 @@ def test_round_trip_every_published_message_is_in_the_bag(ros_env, tmp_path):
     stdout, stderr = _stop(rec)
     assert rec.returncode == 0, stderr
     assert "wrote" in stdout
-    bag = Bag(out, quiet=True)
+    bag = Bag(out)
     assert bag.contents.complete
     for topic, n in published.items():
         assert bag.topics[topic].count == n, topic
@@ -244,7 +244,7 @@ def test_sigint_mid_run_leaves_a_complete_bag(ros_env, tmp_path):
     assert rec.returncode == 0, stderr
     pub.kill()
     pub.communicate()
-    bag = Bag(out, quiet=True)
+    bag = Bag(out)
     assert bag.contents.complete
     n = bag.topics["/joint_states"].count
     assert 0 < n < 200000
@@ -271,8 +271,8 @@ def test_sigkill_mid_run_keeps_every_finished_chunk(ros_env, tmp_path):
     pub.communicate()
     assert not (out / "metadata.yaml").exists()
     with pytest.raises(BagError, match="truncated"):
-        Bag(out, quiet=True)
-    bag = Bag(out, salvage=True, quiet=True)
+        Bag(out)
+    bag = Bag(out, salvage=True)
     n = bag.topics["/joint_states"].count
     assert n >= 400 and bag.contents.chunks_read >= 20
     assert sorted(bag.topics["/joint_states"].log_ns.tolist()) == [k * 100_000 for k in range(n)]

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_pendulum.core.analysis.metrics import compute, report_times, rms_windows, settling_time, time_key
+from adaptive_pendulum.core.analysis.metrics import compute, settling_time
+from adaptive_pendulum.core.analysis.windows import report_times, rms_windows, time_key
 from adaptive_pendulum.core.model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum
 
 T = np.arange(11) * 0.5  # 0 .. 5 s

@@ -69,7 +69,7 @@ def run_beside_intruder(args: list[str], env: dict, **who) -> tuple[RunProcess, 
 
 
 def final_report(bag_dir: Path) -> status.Report:
-    reports = Bag(bag_dir, ["diagnostics"], quiet=True).reports()
+    reports = Bag(bag_dir, ["diagnostics"]).reports()
     return next(r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL)
 
 
@@ -199,7 +199,7 @@ def test_an_intruder_on_pd_effort_stops_the_run_in_one_line_and_none_of_its_torq
     assert m["stopped_early"] and "unexpected publisher /intruder on pd/effort" in m["stopped_early"]["reason"]
     assert m["events"]["intruders"]["messages"]["pd/effort"]["/intruder"] >= 1
     assert json.loads((out / "run_stats.json").read_text())["intruders"]["pd/effort"]["/intruder"] >= 1
-    bag = Bag(out / "bag", quiet=True)
+    bag = Bag(out / "bag")
     assert bag.contents.complete
     final = final_report(out / "bag")
     assert final.values["state"] == status.FAILED and final.values["intruders"]["pd/effort"]["/intruder"] >= 1
@@ -208,7 +208,7 @@ def test_an_intruder_on_pd_effort_stops_the_run_in_one_line_and_none_of_its_torq
     assert held.shape[0] >= m["samples"] - 1 and np.max(np.abs(held)) < 1e3
     n = m["samples"]  # and every state up to the stop is the offline run's
     ref = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"duration": 30.0, "dt": 0.001})).run()
-    assert np.max(np.abs(load(out / "bag", quiet=True).state[:n] - ref.state[:n])) <= 1e-9
+    assert np.max(np.abs(load(out / "bag").state[:n] - ref.state[:n])) <= 1e-9
 
 
 def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_env, tmp_path, capsys):
@@ -222,10 +222,10 @@ def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_e
     counted = m["events"]["intruders"]["messages"]["pd/effort"]["/intruder"]
     assert 0 < counted <= n_sent and m["stopped_early"] is None, (counted, n_sent)
     assert final_report(out / "bag").values["intruders"] == {"pd/effort": {"/intruder": counted}}
-    reports = Bag(out / "bag", ["diagnostics"], quiet=True).reports()
+    reports = Bag(out / "bag", ["diagnostics"]).reports()
     assert any(r.level == status.WARN and "unexpected publisher /intruder" in r.message for r in reports)
     ref = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"duration": 2.0, "dt": 0.001})).run()
-    r = load(out / "bag", quiet=True)
+    r = load(out / "bag")
     assert r.state.shape == ref.state.shape and np.max(np.abs(r.state - ref.state)) <= 1e-9
     assert np.max(np.abs(r.estimates - ref.estimates)) <= 1e-9
     from adaptive_pendulum.app import cli

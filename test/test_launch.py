@@ -234,6 +234,6 @@ def test_ros2_launch_stops_every_node_on_a_signal_and_closes_the_bag(tmp_path, r
     out = "".join(lines)
     assert gone is not None and gone < 6.0, [c.cmdline() for c in alive(children)]
     assert "Traceback" not in out and "process has died" not in out, out[-3000:]
-    assert Bag(tmp_path / "bag", quiet=True).contents.complete and (tmp_path / "bag" / "metadata.yaml").is_file()
-    r = load(tmp_path / "bag", quiet=True)
+    assert Bag(tmp_path / "bag").contents.complete and (tmp_path / "bag" / "metadata.yaml").is_file()
+    r = load(tmp_path / "bag")
     assert r.stopped_early is not None and r.diverged_at is None and r.samples_recorded > 100

@@ -35,7 +35,8 @@ BAD_PARAMETER = {
 # rosdep key: pip installs them with mcap, which the mcap-ros2-support pip key brings).
 PROVIDED_BY = {
     "numpy": "python3-numpy", "scipy": "python3-scipy", "numba": "python3-numba", "yaml": "python3-yaml",
-    "matplotlib": "python3-matplotlib", "mcap": "mcap-ros2-support", "mcap_ros2": "mcap-ros2-support",
+    "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "mcap": "mcap-ros2-support",
+    "mcap_ros2": "mcap-ros2-support",
     "lz4": "mcap-ros2-support", "zstandard": "mcap-ros2-support",
     "rclpy": "rclpy", "builtin_interfaces": "builtin_interfaces", "rcl_interfaces": "rcl_interfaces",
     "rosgraph_msgs": "rosgraph_msgs", "std_msgs": "std_msgs", "sensor_msgs": "sensor_msgs",

@@ -42,7 +42,7 @@ def states_and_held_torques(bag_dir):
     from adaptive_pendulum.bag.reader import Bag
     from adaptive_pendulum.wire import cdr
 
-    js = Bag(bag_dir, quiet=True).topics["/joint_states"]
+    js = Bag(bag_dir).topics["/joint_states"]
     d = cdr.decode_joint_states(js.sizes, js.blob, js.name)
     order = np.argsort(d.stamp_ns)
     x = np.hstack([d.arrays["position"], d.arrays["velocity"]])[order]

@@ -53,7 +53,7 @@ def test_a_signal_stops_every_node_and_keeps_a_complete_bag_and_metrics(ros_env,
     assert rc == 128 + sig, run.text[-3000:]
     assert time.monotonic() - t0 < 20
     assert "Traceback" not in run.text and "Error occurred" not in run.text, run.text[-3000:]
-    bag = Bag(out / "bag", quiet=True)
+    bag = Bag(out / "bag")
     assert bag.contents.complete and (out / "bag" / "metadata.yaml").is_file()
     assert _independent_read(out / "bag") == sum(t.count for t in bag.topics.values())
     m = json.loads((out / "metrics.json").read_text())
@@ -141,7 +141,7 @@ def test_a_live_law_switch_is_a_run_of_segments(ros_env, tmp_path, capsys):
     from adaptive_pendulum.bag.analysis import load
     from adaptive_pendulum.bag.plots import title_of
 
-    r = load(out / "bag", quiet=True)
+    r = load(out / "bag")
     assert [x for x, _ in r.switches] == [segs[1]["start_s"], segs[2]["start_s"]]
     assert "delta rule" in title_of(r) and "Adaptive controller" in title_of(r)
 
@@ -153,7 +153,7 @@ def test_composed_records_its_scenario_and_prints_progress(ros_env, tmp_path):
     assert rc == 0, run.text[-3000:]
     assert "progress t =" in run.text
     assert json.loads((out / "metrics.json").read_text())["scenario"] == "paper_gas_compact"
-    assert Bag(out / "bag", quiet=True).scenario == "paper_gas_compact"
+    assert Bag(out / "bag").scenario == "paper_gas_compact"
 
 
 def test_runs_repeat_without_out_and_an_existing_out_needs_overwrite(ros_env, tmp_path):
@@ -189,8 +189,7 @@ def test_errors_bad_input_is_one_line_a_bug_is_a_traceback_a_closed_pipe_is_quie
     assert cli.main(["simulate", "-p", "dt=0.001", "--out", str(tmp_path / "y")]) == 2
     assert "NAME:=VALUE" in capsys.readouterr().err
     # a bug: not hidden as bad input
-    monkeypatch.setattr(cli, "cmd_parameters", lambda args: {}["missing"])
-    p = cli.build_parser()
+    monkeypatch.setattr(cli.verb("parameters"), "main", lambda args: {}["missing"])
     with pytest.raises(KeyError):
         cli.main(["parameters"])
     monkeypatch.undo()

@@ -30,6 +30,16 @@ from ..deploy.middleware import check_profiles
 from ..core.sync.timing import REALTIME_MIN_DT
 from ..deploy.security import BRINGUP
 from ..wire import status
+from ..bag import BagError
+from ..bag.analysis import metrics_from_bag
+from ..bag.reader import Bag
+from ..deploy import security
+from ..deploy.security import enclave_args
+from ..deploy.security import environment
+from ..wire import qos
+from ..wire.topics import DIAGNOSTICS
+from .output import write_json
+from .report import table
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 WATCHER = BRINGUP  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
@@ -109,8 +119,6 @@ class ReportWatcher:
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
 
-        from ..wire import qos
-        from ..wire.topics import DIAGNOSTICS
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
@@ -211,7 +219,6 @@ class Bringup:
         self.env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{name}]: {message}")
         self.secure = secure
         if secure is not None:
-            from ..deploy import security
 
             if composed:
                 raise BadInput("--secure and --composed do not go together (one enclave per node process)")
@@ -229,7 +236,6 @@ class Bringup:
 
     def start(self, name: str, mod: str, extra: list[str], pre: list[str] | None = None) -> Proc:
         if self.secure is not None:
-            from ..deploy.security import enclave_args
 
             extra = extra + enclave_args(name)
         cmd = [sys.executable, "-m", mod] + (pre or []) + ros_args(self.sc, self.namespace, extra)
@@ -256,7 +262,6 @@ class Bringup:
         watcher = None
         try:
             if self.secure is not None:  # the watcher is a participant of this process: in its enclave too
-                from ..deploy.security import enclave_args, environment
 
                 os.environ.update(environment(self.secure))
             watcher = ReportWatcher(self.namespace, enclave_args(WATCHER) if self.secure is not None else None)
@@ -352,11 +357,9 @@ class Bringup:
         plant; the recorder waits for it before it closes the bag."""
         if not self.record or not (self.out / "bag" / "metadata.yaml").is_file():
             return None
-        from ..bag import BagError
-        from ..bag.reader import Bag
 
         try:
-            reports = Bag(self.out / "bag", ["diagnostics"], quiet=True).reports()
+            reports = Bag(self.out / "bag", ["diagnostics"]).reports()
         except (BagError, OSError):
             return None
         return next((r for r in reversed(reports) if r.kind == status.RUN and r.node == PENDULUM_PLANT
@@ -380,8 +383,6 @@ class Bringup:
             print(f"{p.name} failed ({p.how()}): {last}", file=sys.stderr)
         m = None
         if self.record:
-            from ..bag import BagError
-            from ..bag.analysis import metrics_from_bag
 
             try:
                 m = metrics_from_bag(self.out / "bag")
@@ -404,8 +405,6 @@ class Bringup:
                  "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
                                for p in self.procs}}
         stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in self.procs) / pv["duration"]
-        from .cli import write_json
-        from .report import table
 
         write_json(self.out / "run_stats.json", stats)
         if m is not None:

@@ -121,8 +121,8 @@ def _contiguous(k: np.ndarray, name: str, t: np.ndarray) -> int:
     return last
 
 
-def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
-    bag = Bag(path, list(READ), salvage=salvage, quiet=quiet)
+def load(path, *, salvage: bool = False, progress=None) -> RunData:
+    bag = Bag(path, list(READ), salvage=salvage, progress=progress)
     params = bag.initial_parameters() or bag.parameters()
     plant = _need(params.get(node_key(params, PLANT) or ""), PLANT,
                   ("dt", "duration", "pendulum.length", "pendulum.mass", "pendulum.inertia", "pendulum.gravity"),
@@ -339,6 +339,6 @@ def metrics_of(r: RunData) -> dict:
                            excitation_window=r.excitation_window)
 
 
-def metrics_from_bag(path, *, salvage: bool = False, quiet: bool = True) -> dict:
+def metrics_from_bag(path, *, salvage: bool = False) -> dict:
     """metrics.json of the run recorded in the bag at `path` (same schema as simulate's)."""
-    return metrics_of(load(path, salvage=salvage, quiet=quiet))
+    return metrics_of(load(path, salvage=salvage))

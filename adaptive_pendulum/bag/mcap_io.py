@@ -370,6 +370,8 @@ def scan(path: str, wanted=None, *, salvage: bool = False, progress=None):
             raise BagError(f"{name} is truncated (no MCAP footer{'' if cut is None else f', cut at byte {cut}'}): "
                            "the writer did not finish; `--salvage` reads its complete chunks")
         out.truncated_at = cut if cut is not None else len(buf)
+    if progress:
+        progress(size, size)
     result = {}
     for cid, (t, n, parts, seq) in msgs.items():
         result[cid] = tuple(np.frombuffer(a, dtype=np.uint64).astype(np.int64) for a in (t, n)) + (b"".join(parts),) + (

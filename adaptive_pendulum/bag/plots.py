@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from ..core.analysis.metrics import parameter_series
+from ..core.analysis import excitation, lyapunov, monitors
+from ..core.model.pendulum import WEIGHT_LABELS
 
 FIGURE = {"craig": "Fig. 5", "gas_compact": "Fig. 6(a)", "gas_neural": "Fig. 6(b)", "delta": "Fig. 7"}
 TITLE = {"craig": "Adaptive controller (41)", "gas_compact": "Neural controller, GAS law (44)",
@@ -164,7 +166,6 @@ def plot_run(run, out: Path) -> list[Path]:
 def monitor_series(run) -> dict:
     """The monitors of a run: the recorded feedforward/excitation and feedforward/lyapunov rows of a bag, else
     computed from its arrays (core/monitors.published), {topic: (t, values, labels)}."""
-    from ..core.analysis import excitation, lyapunov, monitors
 
     out = {}
     for topic, rows in (getattr(run, "monitored", None) or {}).items():
@@ -191,7 +192,6 @@ def plot_monitors(run, path: Path) -> Path | None:
     plt = _plt()
     panels = 1 + len(series)
     fig, axes = plt.subplots(panels, 1, figsize=(6.5, 2.3 * panels + 0.6), sharex=True)
-    from ..core.model.pendulum import WEIGHT_LABELS
 
     if tuple(run.labels) == WEIGHT_LABELS:  # each weight against its own true value (37), as the excitation names
         true = run.pendulum.weights()
@@ -267,7 +267,6 @@ def plot_compare(runs: list, out: Path) -> list[Path]:
 def _settle_columns(rows: list[dict]) -> list[str]:
     """The 2 % settling-time columns of the law's own estimates in flattened sweep rows: the weights of an
     8-weight law (each against its own true value), else the compact parameters."""
-    from ..core.model.pendulum import WEIGHT_LABELS
 
     cols = [k for k in rows[0] if k.endswith(".settle_2pct_s")]
     weights = [k for k in cols if k.split(".")[0] in WEIGHT_LABELS]

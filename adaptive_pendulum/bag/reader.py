@@ -6,7 +6,6 @@ used. Errors name the problem in one line (BagError, the CLI exits 2).
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +17,7 @@ from ..wire.topics import PARAMETER_EVENT_TYPE
 from . import BagError
 from .mcap_io import scan
 from .params import apply_event, python_value
+from ..wire import status
 
 
 @dataclass
@@ -38,17 +38,6 @@ class Topic:
             yield t, mv[a:b]
 
 
-def _progress(label: str):
-    if not sys.stderr.isatty():
-        return None
-    state = {"last": -1}
-
-    def report(done: int, total: int):
-        pct = int(100 * done / max(total, 1))
-        if pct != state["last"] and pct % 5 == 0:
-            state["last"] = pct
-            print(f"\r{label}: {pct:3d} %", end="" if pct < 100 else "\n", file=sys.stderr, flush=True)
-    return report
 
 
 def _matcher(names: list[str]):
@@ -96,14 +85,13 @@ class Bag:
     """A bag's topics and messages (only the topics asked for are kept in memory)."""
 
     def __init__(self, path: str | Path, topics: list[str] | None = None, *, salvage: bool = False,
-                 quiet: bool = False):
+                 progress=None):
         """topics: names to keep the messages of, each in any namespace ('joint_states' keeps /ns/joint_states);
-        None keeps all. /parameter_events is always kept."""
+        None keeps all. /parameter_events is always kept. progress(done, total): bytes read so far."""
         self.path = Path(path)
         self.file, self.metadata_yaml = mcap_path(path)
-        prog = None if quiet else _progress(f"reading {self.file.name}")
         wanted = None if topics is None else _matcher(list(topics) + ["/parameter_events"])
-        self.contents, msgs = scan(str(self.file), wanted, salvage=salvage, progress=prog)
+        self.contents, msgs = scan(str(self.file), wanted, salvage=salvage, progress=progress)
         c = self.contents
         if c.profile != "ros2":
             raise BagError(f"{self.file.name} is an MCAP file but not a ROS 2 bag (profile {c.profile!r})")
@@ -190,7 +178,6 @@ class Bag:
 
     def reports(self) -> list:
         """Every report on a diagnostics topic (wire/status.py), in log-time order."""
-        from ..wire import status
 
         out = []
         for name, t in self.topics.items():

@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 from xml.sax.saxutils import escape
 
+from .. import SOURCE_CONFIG
 from ..core.errors import BadInput
 from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT
 from ..wire.topics import CLOCK, DIAGNOSTICS, NODE_TOPICS, PARAMETER_EVENTS, TYPES
@@ -29,7 +30,7 @@ REQUIRED_FILES = ("identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca
                   "permissions.p7s")
 #: The nodes `run --secure` starts, each in its enclave (the live view with --live).
 SECURE_NODES = GRAPH + (MCAP_RECORDER, LIVE_VIEW, BRINGUP)
-POLICY = Path(__file__).resolve().parents[1] / "config" / "security" / "policy.xml"
+POLICY = SOURCE_CONFIG / "security" / "policy.xml"
 PARAMETER_SERVICES = ("describe_parameters", "get_parameter_types", "get_parameters", "list_parameters",
                       "set_parameters", "set_parameters_atomically")
 NO_SECURITY = "doesn't have the security libraries"

@@ -51,7 +51,7 @@ class BagPlayer(ParametrizedNode):
         if not path:
             raise BagError("parameter bag is empty: give the bag to play (-p bag:=DIR)")
         wanted = [t for t in self.param("topics") if t]
-        self.bag = Bag(path, wanted or None, quiet=True)
+        self.bag = Bag(path, wanted or None)
         names = [n for n, t in self.bag.topics.items() if t.count and (not wanted or n in wanted or
                                                                          any(n.endswith("/" + w) for w in wanted))]
         if wanted and not names:

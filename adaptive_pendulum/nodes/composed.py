@@ -10,15 +10,15 @@ from __future__ import annotations
 import sys
 
 from .process import run_node
+from .feedforward_controller import FeedforwardController
+from .mcap_recorder import McapRecorder
+from .pd_controller import PdController
+from .pendulum_plant import PendulumPlant
+from .trajectory_generator import TrajectoryGenerator
 
 
 def graph_nodes(record: bool, plant_waits: list[str]) -> list:
     """The graph's nodes; plant_waits: further nodes the plant alone waits for (the bring-up's report watcher)."""
-    from .feedforward_controller import FeedforwardController
-    from .mcap_recorder import McapRecorder
-    from .pd_controller import PdController
-    from .pendulum_plant import PendulumPlant
-    from .trajectory_generator import TrajectoryGenerator
 
     from rclpy.parameter import Parameter
 

@@ -13,6 +13,11 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from ..core.analysis import metrics
+from ..core.analysis.metrics import settling_time
+from ..core.params.scenario import Scenario
+from ..core.sim import tuner
+from ..core.sim.experiment import Experiment
 
 PAPER_SCENARIOS = ("paper_craig", "paper_gas_compact", "paper_gas_neural", "paper_delta", "paper_non_pe")
 CONVERGING = PAPER_SCENARIOS[:3]
@@ -54,9 +59,6 @@ def _fmt(settles: dict) -> str:
 
 def _of(name: str, **overrides):
     """An offline run of a paper scenario with overrides, and its metrics."""
-    from ..core.analysis import metrics
-    from ..core.sim.experiment import Experiment
-    from ..core.params.scenario import Scenario
 
     run = Experiment.from_scenario(Scenario.load(name, overrides or None)).run()
     return run, metrics.of_run(run)
@@ -64,7 +66,6 @@ def _of(name: str, **overrides):
 
 def _halving(run) -> dict:
     """Each weight's time to halve its initial error and stay below half (s; None: not within the run)."""
-    from ..core.analysis.metrics import settling_time
 
     ex = run.experiment
     e = np.abs(run.estimates - ex.law.true_estimates())
@@ -299,9 +300,6 @@ TUNED = {"gas_neural": "tuned_gas_neural", "delta": "tuned_delta"}
 
 def tuned_claims(mg: dict) -> list[Claim]:
     """(45)'s 'same fast rate' with Table II and with the tuner's gains (config/tuned_*.yaml, `tune`)."""
-    from ..core.sim import tuner
-    from ..core.sim.experiment import Experiment
-    from ..core.params.scenario import Scenario
 
     out = []
     t90 = {}

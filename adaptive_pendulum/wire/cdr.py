@@ -20,6 +20,7 @@ from .topics import CLOCK_TYPE as CLOCK
 from .topics import DIAGNOSTIC_TYPE as DIAGNOSTIC_ARRAY
 from .topics import JOINT_STATE_TYPE as JOINT_STATE
 from .topics import MULTI_ARRAY_TYPE as MULTI_ARRAY
+from .definitions import definition
 
 HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation
 
@@ -343,7 +344,6 @@ def sample_time_reader(type_name: str):
 def _codec(type_name: str, encode: bool):
     from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
-    from .definitions import definition
     table = (serialize_dynamic if encode else generate_dynamic)(type_name, definition(type_name))
     return table[type_name]
 

@@ -13,6 +13,8 @@ import numpy as np
 
 from . import cdr
 from .topics import ACCELERATION_LABELS, DESIRED_LABELS, JOINT_NAMES, dt_ns, sample_of
+from ..core.analysis.excitation import value_labels
+from ..core.analysis.lyapunov import LABELS
 
 
 class _Codec:
@@ -125,14 +127,12 @@ def estimates(dt: float, labels) -> Rows:
 
 def excitation(dt: float, labels) -> Rows:
     """feedforward/excitation: [t_k, min eigenvalue(s), least-excited direction in the law's `labels`]."""
-    from ..core.analysis.excitation import value_labels
 
     return Rows(dt, value_labels(labels))
 
 
 def lyapunov(dt: float) -> Rows:
     """feedforward/lyapunov: [t_k, V, X^T P X, Phi^T Gamma^-1 Phi] of (20)."""
-    from ..core.analysis.lyapunov import LABELS
 
     return Rows(dt, LABELS)
 

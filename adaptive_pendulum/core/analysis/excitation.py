@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from ..model.signals import DDTH_D, DTH, DTH_D, TH, TH_D
+from .windows import time_key
 
 DEFAULT_RHO = 2.0
 DEFAULT_RATE = 10.0
@@ -236,8 +237,6 @@ def _entry(s: Series, law, a: float, b: float) -> dict | None:
 def summary(law, t, desired, state, acceleration, windows, window: Window) -> dict:
     """metrics.json "excitation": {"rho_s", "windows": {WINDOW: {"min_eigenvalue", "least_excited"}}}; windows
     are (a, b) pairs, keyed like tracking_rms."""
-    from .metrics import time_key
-
     s = series(law, t, desired, state, acceleration, window)
     return {"rho_s": window.rho_s,
             "windows": {f"{time_key(a)}-{time_key(b)}": _entry(s, law, a, b) for a, b in windows}}

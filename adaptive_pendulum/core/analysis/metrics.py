@@ -14,13 +14,12 @@ import numpy as np
 
 from ..model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, weight_mappings, weights_to_compact
 from ..model.trajectory import first_sample_at
+from .monitors import summaries
+from .windows import excitation_windows, report_times, rms_windows, time_key
 
 BANDS = {"settle_2pct_s": 0.02, "settle_5pct_s": 0.05}
 
 
-def time_key(t: float) -> str:
-    """'4.0', '6.283', '12.0': the JSON keys of times and windows."""
-    return repr(float(round(t, 3)))
 
 
 def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> float | None:
@@ -77,22 +76,8 @@ def _entry(t, series, true, times, windows, t_end: float) -> dict:
     return out
 
 
-def report_times(duration: float, learning_stop_time: float) -> list[float]:
-    times = [x for x in (4.0, 8.0, 12.0) if x <= duration + 1e-9] + [duration]
-    if 0 <= learning_stop_time <= duration:
-        times.append(learning_stop_time)
-    return sorted({round(x, 9) for x in times})
 
 
-def rms_windows(duration: float, learning_stop_time: float, starts) -> list[tuple[float, float]]:
-    """The last 2 s, and (with a freeze or a switch) each span between freeze, switches and the end."""
-    windows = [(max(0.0, duration - 2.0), duration)]
-    marks = sorted({s for s in starts if 0 < s < duration}
-                   | ({learning_stop_time} if 0 < learning_stop_time < duration else set()))
-    for a, b in zip(marks, marks[1:] + [duration]):
-        if (a, b) not in windows:
-            windows.append((a, b))
-    return windows
 
 
 def tracking_rms(t, desired, state, a, b, last: bool) -> dict | None:
@@ -148,8 +133,6 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
                                                             if b <= t_end + 1e-9 else None)
                            for a, b, last in windows}
     if excitation_window is not None:
-        from .monitors import excitation_windows, summaries
-
         mon_windows = excitation_windows([(a, b) for a, b, _ in windows], learning_stop_time, duration)
         out.update(summaries(model, segments, t, desired, state, estimates, acceleration, mon_windows,
                              excitation_window))

@@ -24,12 +24,6 @@ def window_of(values: dict, dt: float) -> excitation.Window:
     return excitation.Window(dt, rate, float(values.get("excitation.rho", excitation.DEFAULT_RHO)))
 
 
-def excitation_windows(rms_windows, learning_stop_time: float, duration: float) -> list[tuple[float, float]]:
-    """The windows of tracking_rms, and with a learning stop the training window 0 .. stop (Fig. 8: 0.0-5.0)."""
-    out = list(rms_windows)
-    if 0 < learning_stop_time < duration and (0.0, learning_stop_time) not in out:
-        out.append((0.0, learning_stop_time))
-    return out
 
 
 def law_for(law: LearningLaw, gains: dict | None) -> LearningLaw:

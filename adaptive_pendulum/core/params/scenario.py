@@ -9,9 +9,11 @@ from pathlib import Path
 
 import yaml
 
+from ... import SOURCE_CONFIG
 from ...graph import GRAPH
 from ..errors import BadInput
 from .table import SEGMENT_PREFIX, SPECS, dependent_specs, spec_of, specs_for
+from . import build as config
 
 PACKAGE = "adaptive_pendulum"
 #: What a scenario may set: the parameters of the graph's nodes (templates: trajectory.segment<n>.*).
@@ -58,7 +60,7 @@ def config_dirs() -> list[Path]:
     """Where scenario files live: each ament prefix's share/adaptive_pendulum/config, then the source tree."""
     prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
     dirs = [Path(p) / "share" / PACKAGE / "config" for p in prefixes]
-    dirs.append(Path(__file__).resolve().parents[2] / "config")
+    dirs.append(SOURCE_CONFIG)
     return [d for d in dirs if d.is_dir()]
 
 
@@ -178,7 +180,6 @@ class Scenario:
     def _validate_trajectory(self, where: str) -> None:
         """Each segment parameter given belongs to a segment of that type, each one needed is set, and the
         trajectory builds (equal array lengths, a readable samples file that covers its segment)."""
-        from . import build as config
 
         for node in GRAPH:
             if "trajectory.types" not in {s.name for s in specs_for(node)}:

@@ -13,6 +13,7 @@ import math
 import time
 
 from ..errors import BadInput
+from . import sweep
 
 TASKS_PER_WORKER = 4
 
@@ -21,7 +22,6 @@ def _task(scenario, points: list[dict], memory_mb: float) -> tuple[list[dict], f
     """One task in a worker: the points' metrics flattened, and the task's compute time in s."""
     import numba
 
-    from . import sweep
 
     numba.set_num_threads(1)  # one thread per Dask worker thread: the workers share the cores
     t0 = time.perf_counter()

@@ -22,6 +22,8 @@ from ..laws import LearningLaw, law_class
 from ..analysis.monitors import Live
 from ..laws.kernels import adapt, control
 from ..model.trajectory import first_sample_at
+from ..laws import LAWS
+from ..model.pendulum import Pendulum
 
 NEVER = 1 << 62
 
@@ -212,8 +214,6 @@ class Feedforward:
 
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel a feedforward may run, for every law, before sample 0."""
-    from ..laws import LAWS
-    from ..model.pendulum import Pendulum
 
     d, x, acc, out = np.zeros(6), np.zeros(4), np.zeros(2), np.empty(2)
     lead_sample(d, d, 0.5, np.empty(6))

@@ -20,6 +20,10 @@ import yaml
 from ..analysis import metrics
 from ..errors import BadInput
 from .experiment import Experiment
+from ..laws import law_class
+from ..params.scenario import SCENARIO_PARAMETERS
+from ..params.table import BY_NAME
+from ..params.table import FF
 
 DEFAULT_MEMORY_MB = 256.0
 
@@ -108,7 +112,6 @@ def _split(text: str) -> list[str]:
 
 def parse_axis(text: str) -> Axis:
     """`NAME=V1,V2,...` or `NAME[i]=V1,...` (values typed by YAML), checked against the parameter table."""
-    from ..params.scenario import SCENARIO_PARAMETERS
 
     name, sep, raw = text.partition("=")
     name = name.strip()
@@ -146,7 +149,6 @@ def parse_axis(text: str) -> Axis:
 def grid_points(scenario, axes: Sequence[Axis]) -> list[dict]:
     """The cartesian product: per point the overrides on top of the scenario's (an element sets its array from
     the scenario's value), each checked like a -p."""
-    from ..params.table import BY_NAME
 
     labels = [a.label for a in axes]
     if len(set(labels)) != len(labels):
@@ -176,7 +178,6 @@ def grid_points(scenario, axes: Sequence[Axis]) -> list[dict]:
 
 
 def _value_of(scenario, name: str):
-    from ..params.table import BY_NAME
 
     return scenario.node_values(BY_NAME[name].nodes[0])[name]
 
@@ -188,8 +189,6 @@ def _with(scenario, overrides: dict):
 
 def _batch_key(scenario, over: dict) -> tuple:
     """Points that differ only in the law's gains and initial estimates share one experiment (one batch)."""
-    from ..laws import law_class
-    from ..params.table import FF
 
     cls = law_class(_with(scenario, over).node_values(FF)["learning_law"])
     gain = f"{cls.name}.{cls.gain_name}"
@@ -204,7 +203,6 @@ def evaluate(scenario, points: Sequence[dict], memory_mb: float = DEFAULT_MEMORY
     out: list[dict | None] = [None] * len(points)
     done = 0
     for idx in groups.values():
-        from ..params.table import FF
 
         ex = Experiment.from_scenario(_with(scenario, points[idx[0]]["overrides"]))
         values = [_with(scenario, points[i]["overrides"]).node_values(FF) for i in idx]

@@ -1,0 +1,38 @@
+"""`run`: a scenario through the distributed ROS 2 nodes (app/bringup.py): DIR/metrics.json, DIR/bag."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ...core.params.scenario import Scenario
+from ..bringup import Bringup
+from ..options import live_args, live_options, overrides, scenario_options
+from ..output import output_dir
+
+
+def add_arguments(p) -> None:
+    scenario_options(p)
+    p.add_argument("--no-record", action="store_true", help="do not start the MCAP recorder (no bag, no metrics)")
+    p.add_argument("--sync", choices=("lockstep", "realtime"),
+                   help="lockstep (default: the offline numbers) or realtime (the plant ticks on the wall clock)")
+    p.add_argument("--composed", action="store_true", help="all nodes in one process on one executor")
+    p.add_argument("--namespace", help="ROS namespace of this experiment (e.g. /exp2), for runs side by side")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--nodes", metavar="A,B,...",
+                   help="only these nodes on this host (graph nodes and mcap_recorder; default: all); the others run "
+                        "on another host (README: Across machines)")
+    p.add_argument("--secure", metavar="KEYSTORE",
+                   help="DDS Security (SROS2, Enforce): every node in its enclave /adaptive_pendulum/<node> of this "
+                        "keystore; refused where the middleware has no security (README: Integrity and secure mode)")
+    live_options(p)
+
+
+def main(args, out: Path | None = None) -> int:
+    sc = Scenario.load(args.scenario, overrides(args))
+    live = live_args(args)
+    nodes = [n for n in (args.nodes or "").split(",") if n] or None
+    secure = Path(args.secure) if getattr(args, "secure", None) else None
+    bringup = Bringup(sc, out, record=not args.no_record, composed=args.composed, namespace=args.namespace,
+                      quiet=args.quiet, nodes=nodes, live=live, secure=secure)  # bad input refused here, before --out
+    bringup.out = out or output_dir(args.out, sc.name, args.overwrite)
+    return bringup.run()

@@ -1,0 +1,60 @@
+"""`sweep`: the cartesian product of --grid axes: DIR/results.csv (grid values, every metric), DIR/sweep.png."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+import time
+
+from ...bag.plots import plot_sweep
+from ...core.errors import BadInput
+from ...core.params.scenario import Scenario
+from ...core.sim import cluster, sweep
+from ..options import overrides, scenario_options
+from ..output import output_dir
+from ..progress import bar
+
+
+def add_arguments(p) -> None:
+    scenario_options(p)
+    p.add_argument("--grid", action="append", required=True, metavar="NAME=V1,V2,...",
+                   help="a grid axis: a parameter (NAME[i]: one element of an array) and its values (repeatable)")
+    p.add_argument("--workers", type=int, help="run on a Dask LocalCluster of this many worker processes")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on the Dask cluster of this scheduler")
+
+
+def main(args) -> int:
+    if args.workers is not None and args.workers < 1:
+        raise BadInput("--workers must be at least 1")
+    if args.workers is not None and args.scheduler:
+        raise BadInput("give --workers (a local Dask cluster) or --scheduler (a running one), not both")
+    sc = Scenario.load(args.scenario, overrides(args))
+    axes = [sweep.parse_axis(g) for g in args.grid]
+    points = sweep.grid_points(sc, axes)
+    out = output_dir(args.out, f"sweep-{sc.name}", args.overwrite)
+    connection = cluster.connect(args.workers, args.scheduler) if args.workers or args.scheduler else None
+    engine = (f"Dask scheduler {args.scheduler}" if args.scheduler else
+              f"Dask LocalCluster of {args.workers} processes" if args.workers else "in-process, batched")
+    shape = " x ".join(f"{a.label} ({len(a.values)} values)" for a in axes)
+    print(f"sweep of {sc.name}: {len(points)} points, {shape}, {engine}", file=sys.stderr)
+    progress = bar("sweep", "points")
+    t0 = time.perf_counter()
+    if connection is not None:
+        flat, _ = cluster.evaluate(sc, points, progress=progress, connection=connection)
+    else:
+        flat = [sweep.flatten(m) for m in sweep.evaluate(sc, points, progress=progress)]
+    wall = time.perf_counter() - t0
+    rows = [{**p["grid"], **row} for p, row in zip(points, flat)]
+    names = sweep.columns(rows)
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=names, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: "" if r.get(k) is None else (json.dumps(r[k]) if isinstance(r[k], list) else r[k])
+                        for k in names})
+    fig = plot_sweep(rows, axes, out / "sweep.png")
+    diverged = sum(r.get("diverged_at_s") is not None for r in rows)
+    print(f"{len(points)} points in {wall:.2f} s wall ({len(points) / wall:.1f} points/s), {diverged} diverged; "
+          f"wrote {out / 'results.csv'}" + (f", {fig}" if fig else " (no figure for more than 2 grid axes)"))
+    return 0
