@@ -10,6 +10,8 @@ FEEDFORWARD_CONTROLLER = "feedforward_controller"
 MCAP_RECORDER = "mcap_recorder"
 BAG_PLAYER = "bag_player"
 LIVE_VIEW = "live_view"
+#: The node of `adaptive-pendulum run` itself (app/bringup.py): it watches the reports, in a process of its own.
+RUN_BRINGUP = "run_bringup"
 
 #: The experiment's nodes in start order: the plant, the clock master, last.
 GRAPH = (TRAJECTORY_GENERATOR, PD_CONTROLLER, FEEDFORWARD_CONTROLLER, PENDULUM_PLANT)

@@ -8,7 +8,7 @@ import pytest
 
 from adaptive_pendulum.core.sim import feedforward
 from adaptive_pendulum.core.sim.experiment import Experiment
-from adaptive_pendulum.core.params.table import FF
+from adaptive_pendulum.graph import FEEDFORWARD_CONTROLLER
 from adaptive_pendulum.core.model.pendulum import compact_to_weights
 from adaptive_pendulum.core.params.scenario import Scenario
 from adaptive_pendulum.wire import codecs
@@ -18,7 +18,7 @@ def stepped(scenario: str, overrides: dict):
     """The offline run, and the stepper fed the run's own samples as the node receives them (decoded messages)."""
     sc = Scenario.load(scenario, overrides)
     run = Experiment.from_scenario(sc).run()
-    ff = feedforward.Feedforward(sc.node_values(FF))
+    ff = feedforward.Feedforward(sc.node_values(FEEDFORWARD_CONTROLLER))
     dt = ff.dt
     des = codecs.Desired(dt)
     k0, rows = des.decode(des.encode(0, run.desired))  # the desired rows as the node holds them
@@ -58,7 +58,7 @@ def test_the_monitors_only_observe(scenario):
 
 def test_a_switch_applies_between_samples_through_37():
     sc = Scenario.load("paper_gas_compact", {"duration": 0.1})
-    values = sc.node_values(FF)
+    values = sc.node_values(FEEDFORWARD_CONTROLLER)
     ff = feedforward.Feedforward(values)
     d, x = np.array([0.1, 0.9, 0.2, -0.1, 0.0, 0.3]), np.array([0.0, 1.0, 0.0, 0.0])
     for k in range(5):

@@ -3,7 +3,8 @@
 import pytest
 
 from adaptive_pendulum.core.laws import LAWS
-from adaptive_pendulum.core.params.table import BY_NAME, FF, PD, PLANT, SPECS, TRAJ, defaults, specs_for
+from adaptive_pendulum.core.params.table import BY_NAME, SPECS, defaults, specs_for
+from adaptive_pendulum.graph import FEEDFORWARD_CONTROLLER, PD_CONTROLLER, PENDULUM_PLANT, TRAJECTORY_GENERATOR
 
 
 def test_every_default_passes_its_own_check():
@@ -78,11 +79,12 @@ def test_coerce_makes_yaml_ints_doubles():
 
 
 def test_owning_nodes():
-    names = {n: {s.name for s in specs_for(n)} for n in (TRAJ, PLANT, PD, FF)}
-    assert {"kp", "kd"} <= names[PD] and "learning_law" not in names[PD]
-    assert "learning_law" in names[FF] and "psi" in names[FF]
-    assert "dt" in names[TRAJ] and "dt" in names[PLANT] and "dt" in names[FF]
-    assert "pendulum.damping" in names[PLANT]
+    names = {n: {s.name for s in specs_for(n)}
+             for n in (TRAJECTORY_GENERATOR, PENDULUM_PLANT, PD_CONTROLLER, FEEDFORWARD_CONTROLLER)}
+    assert {"kp", "kd"} <= names[PD_CONTROLLER] and "learning_law" not in names[PD_CONTROLLER]
+    assert "learning_law" in names[FEEDFORWARD_CONTROLLER] and "psi" in names[FEEDFORWARD_CONTROLLER]
+    assert all("dt" in names[n] for n in (TRAJECTORY_GENERATOR, PENDULUM_PLANT, FEEDFORWARD_CONTROLLER))
+    assert "pendulum.damping" in names[PENDULUM_PLANT]
 
 
 def test_the_feedforward_reads_true_b_and_k_only_for_the_lyapunov_diagnostic():
@@ -96,7 +98,8 @@ def test_the_feedforward_reads_true_b_and_k_only_for_the_lyapunov_diagnostic():
     d, x = np.array([0.1, 1.0, 0.5, -0.2, 3.0, -1.0]), np.array([0.09, 1.01, 0.4, -0.1])
     outs = []
     for b in (1.0, 3.0):
-        values = {**{s.name: s.default for s in specs_for(FF)}, "pendulum.damping": b, "pendulum.stiffness": 2 * b,
+        values = {**{s.name: s.default for s in specs_for(FEEDFORWARD_CONTROLLER)}, "pendulum.damping": b,
+                  "pendulum.stiffness": 2 * b,
                   "learning_law": "gas_neural", "lyapunov.rate": 1e4}
         ff = Feedforward(values)
         u = [ff.step(k, d, x).copy() for k in range(3)]

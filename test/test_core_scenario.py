@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from adaptive_pendulum.core.sim.experiment import Experiment
-from adaptive_pendulum.core.params.table import FF, PD, PLANT, TRAJ
+from adaptive_pendulum.graph import FEEDFORWARD_CONTROLLER, PD_CONTROLLER, PENDULUM_PLANT, TRAJECTORY_GENERATOR
 from adaptive_pendulum.core.params.scenario import Scenario, ScenarioError, scenario_names
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
@@ -24,13 +24,14 @@ def test_every_config_file_loads(path):
     for sc in (Scenario.load(path.stem), Scenario.load(str(path))):
         assert sc.name == path.stem
         ex = Experiment.from_scenario(sc)
-        assert ex.law.name == sc.node_values(FF)["learning_law"]
-        assert ex.dt == sc.node_values(PLANT)["dt"] == sc.node_values(TRAJ)["dt"] == sc.node_values(FF)["dt"]
+        assert ex.law.name == sc.node_values(FEEDFORWARD_CONTROLLER)["learning_law"]
+        assert ex.dt == sc.node_values(PENDULUM_PLANT)["dt"] == sc.node_values(TRAJECTORY_GENERATOR)["dt"] \
+            == sc.node_values(FEEDFORWARD_CONTROLLER)["dt"]
 
 
 def test_paper_non_pe_is_fig_8():
     sc = Scenario.load("paper_non_pe")
-    ff, tr = sc.node_values(FF), sc.node_values(TRAJ)
+    ff, tr = sc.node_values(FEEDFORWARD_CONTROLLER), sc.node_values(TRAJECTORY_GENERATOR)
     assert ff["learning_law"] == "delta" and ff["learning_stop_time"] == 5.0
     assert tr["trajectory.types"] == ["non_pe", "paper_pe"]
     assert tr["trajectory.starts"] == pytest.approx([0.0, 2 * np.pi], abs=1e-12)
@@ -85,8 +86,9 @@ def test_bad_override_is_named():
 
 def test_int_values_become_doubles(tmp_path):
     sc = Scenario.load(write(tmp_path, "/**:\n  ros__parameters:\n    duration: 2\n    kp: [30, 30]\n"))
-    assert sc.node_values(PLANT)["duration"] == 2.0 and isinstance(sc.node_values(PLANT)["duration"], float)
-    assert sc.node_values(PD)["kp"] == [30.0, 30.0]
+    duration = sc.node_values(PENDULUM_PLANT)["duration"]
+    assert duration == 2.0 and isinstance(duration, float)
+    assert sc.node_values(PD_CONTROLLER)["kp"] == [30.0, 30.0]
 
 
 def test_section_precedence(tmp_path):
@@ -95,13 +97,13 @@ def test_section_precedence(tmp_path):
             "/pendulum/pd_controller:\n  ros__parameters:\n    kp: [40.0, 40.0]\n"
             "feedforward_controller:\n  ros__parameters:\n    learning_law: craig\n")
     sc = Scenario.load(write(tmp_path, text))
-    assert sc.node_values(PD)["kp"] == [40.0, 40.0]
-    assert sc.node_values(FF)["kp"] == [30.0, 30.0]
-    assert sc.node_values(FF)["learning_law"] == "craig"
-    assert sc.node_values(FF)["psi"] == [1.0, 1.0]  # default
-    assert "learning_law" not in sc.node_values(PD)  # only what the node declares
+    assert sc.node_values(PD_CONTROLLER)["kp"] == [40.0, 40.0]
+    assert sc.node_values(FEEDFORWARD_CONTROLLER)["kp"] == [30.0, 30.0]
+    assert sc.node_values(FEEDFORWARD_CONTROLLER)["learning_law"] == "craig"
+    assert sc.node_values(FEEDFORWARD_CONTROLLER)["psi"] == [1.0, 1.0]  # default
+    assert "learning_law" not in sc.node_values(PD_CONTROLLER)  # only what the node declares
     over = Scenario.load(write(tmp_path, text, "t.yaml"), {"kp": [50.0, 50.0]})
-    assert over.node_values(PD)["kp"] == [50.0, 50.0] and over.ros_overrides() == {"kp": [50.0, 50.0]}
+    assert over.node_values(PD_CONTROLLER)["kp"] == [50.0, 50.0] and over.ros_overrides() == {"kp": [50.0, 50.0]}
 
 
 # --- trajectory segments: every bad input is one line naming the parameter (doc/scenarios.md) ----------------------
@@ -177,11 +179,11 @@ def test_bad_samples_files_are_one_line(tmp_path, text, words):
 def test_segment_parameters_resolve_per_node_and_override(tmp_path):
     path = trajectory_file(tmp_path, "[sines]", SINES)
     sc = Scenario.load(path, {"trajectory.segment1.joint2.amplitudes": [0.5]})
-    for node in (TRAJ, PLANT):
+    for node in (TRAJECTORY_GENERATOR, PENDULUM_PLANT):
         v = sc.node_values(node)
         assert v["trajectory.segment1.joint1.frequencies"] == [3.0, 7.0]
         assert v["trajectory.segment1.joint2.amplitudes"] == [0.5]
         assert v["trajectory.segment1.offsets"] == [0.0, 0.0]
-    assert "trajectory.segment1.offsets" not in sc.node_values(FF)
+    assert "trajectory.segment1.offsets" not in sc.node_values(FEEDFORWARD_CONTROLLER)
     with pytest.raises(ScenarioError, match="trajectory.segment1.joint2.frequencies"):
         Scenario.load(path, {"trajectory.segment1.joint2.frequencies": [-1.0]})

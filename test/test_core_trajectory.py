@@ -95,10 +95,10 @@ def scenario_file(tmp_path, trajectory: str, extra: str = "", name: str = "s.yam
 
 def schedule_of(path: str, overrides=None) -> Schedule:
     from adaptive_pendulum.core.params import build as config
-    from adaptive_pendulum.core.params.table import TRAJ
+    from adaptive_pendulum.graph import TRAJECTORY_GENERATOR
     from adaptive_pendulum.core.params.scenario import Scenario
 
-    return config.schedule_from(Scenario.load(path, overrides).node_values(TRAJ))
+    return config.schedule_from(Scenario.load(path, overrides).node_values(TRAJECTORY_GENERATOR))
 
 
 HALF_PI = "1.5707963267948966"

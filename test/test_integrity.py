@@ -20,7 +20,7 @@ from adaptive_pendulum.bag.reader import Bag
 from adaptive_pendulum.core.errors import BadInput
 from adaptive_pendulum.core.sim.experiment import Experiment
 from adaptive_pendulum.core.params.scenario import Scenario
-from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER
+from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER, RUN_BRINGUP
 from adaptive_pendulum.nodes.integrity import Bell, Gate
 from adaptive_pendulum.wire import cdr, status
 from adaptive_pendulum.wire.topics import JOINT_STATE_TYPE, NODE_TOPICS, PD_EFFORT
@@ -143,7 +143,7 @@ def test_run_secure_checks_the_keystore_and_refuses_on_the_wheels_before_any_nod
                               str(tmp_path / "none"), "--out", str(tmp_path / "a")], env=ros_env, capture_output=True,
                              text=True, timeout=60)
     assert missing.returncode == 2 and "not a keystore" in missing.stderr and not (tmp_path / "a").exists()
-    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP))
+    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, RUN_BRINGUP))
     t0 = time.monotonic()
     run = RunProcess(["run", *FAST, "--duration", "1", "--secure", str(ks), "--out", str(tmp_path / "b")], ros_env)
     rc = run.wait(60)
@@ -159,7 +159,7 @@ def test_run_secure_checks_the_keystore_and_refuses_on_the_wheels_before_any_nod
 def test_the_bring_up_would_pass_each_node_its_enclave_in_enforce_mode(tmp_path, monkeypatch):
     from adaptive_pendulum.app import bringup
 
-    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP))
+    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, RUN_BRINGUP))
     monkeypatch.setattr(security, "probe", lambda keystore, env=None: None)  # the middleware of a real Jazzy install
     started = []
     monkeypatch.setattr(bringup.subprocess, "Popen", lambda cmd, **kw: started.append((cmd, kw["env"])) or object())

@@ -16,7 +16,7 @@ import numpy as np
 from adaptive_pendulum.core.analysis import metrics
 from adaptive_pendulum.core.analysis.excitation import excitation
 from adaptive_pendulum.core.sim.experiment import Experiment
-from adaptive_pendulum.core.params.table import TRAJ
+from adaptive_pendulum.graph import TRAJECTORY_GENERATOR
 from adaptive_pendulum.core.params.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,7 +87,7 @@ def test_excitation_command_and_the_papers_own_cases(ros_env):
 
 def test_train_then_test(tmp_path):
     (tmp_path / "t.yaml").write_text(NAMED["train_then_test.yaml"])
-    pe = Scenario.load("example_two_sines").node_values(TRAJ)
+    pe = Scenario.load("example_two_sines").node_values(TRAJECTORY_GENERATOR)
     trained_on_pe = {k: v for k, v in pe.items() if k.startswith("trajectory.segment1.")}
     trained_on_pe["trajectory.segment2.angles"] = [0.0, 0.5]
     rms = []

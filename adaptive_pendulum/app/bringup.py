@@ -22,13 +22,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.params import build as config
-from ..core.params.table import BY_NAME, PLANT, RECORDER
+from ..core.params.table import BY_NAME
 from ..core.errors import BadInput
 from ..core.params.scenario import Scenario
-from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, PENDULUM_PLANT, module
+from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT, RUN_BRINGUP, module
 from ..deploy.middleware import check_profiles
 from ..core.sync.timing import REALTIME_MIN_DT
-from ..deploy.security import BRINGUP
 from ..wire import status
 from ..bag import BagError
 from ..bag.analysis import metrics_from_bag
@@ -42,7 +41,7 @@ from .output import write_json
 from .report import table
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-WATCHER = BRINGUP  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
+WATCHER = RUN_BRINGUP  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
 STOP_S = 5.0  # every process gone within this after a signal
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
@@ -195,15 +194,16 @@ class Bringup:
         before any node starts."""
         self.sc = sc
         self.out = out
-        self.nodes = list(nodes) if nodes else list(GRAPH) + ([RECORDER] if record else [])
-        self.waits = [RECORDER] if record else [""]  # the graph waits for a recorder wherever it runs
-        unknown = [n for n in self.nodes if n not in GRAPH + (RECORDER,)]
+        self.nodes = list(nodes) if nodes else list(GRAPH) + ([MCAP_RECORDER] if record else [])
+        self.waits = [MCAP_RECORDER] if record else [""]  # the graph waits for a recorder wherever it runs
+        unknown = [n for n in self.nodes if n not in GRAPH + (MCAP_RECORDER,)]
         if unknown:
-            raise BadInput(f"--nodes {','.join(unknown)}: not a node of the graph ({', '.join(GRAPH + (RECORDER,))})")
+            raise BadInput(f"--nodes {','.join(unknown)}: not a node of the graph "
+                           f"({', '.join(GRAPH + (MCAP_RECORDER,))})")
         if composed and nodes:
             raise BadInput("--nodes and --composed do not go together (composed: every node in one process)")
-        self.record = RECORDER in self.nodes
-        pv = sc.node_values(PLANT)
+        self.record = MCAP_RECORDER in self.nodes
+        pv = sc.node_values(PENDULUM_PLANT)
         if pv["sync"] == "realtime" and pv["dt"] < REALTIME_MIN_DT:
             raise BadInput(f"sync realtime: dt = {pv['dt']:g} s is shorter than the wall clock can be ticked at here "
                            f"({REALTIME_MIN_DT:g} s at least)")
@@ -272,7 +272,7 @@ class Bringup:
                                    ["--record", "--wait-for", WATCHER] if self.record else ["--wait-for", WATCHER])
                 recorder = plant if self.record else None
             else:
-                recorder = self.start(RECORDER, module(RECORDER), rec_args) if self.record else None
+                recorder = self.start(MCAP_RECORDER, module(MCAP_RECORDER), rec_args) if self.record else None
                 plant = None
                 for name in (n for n in GRAPH if n in self.nodes):
                     p = self.start(name, module(name), plant_waits if name == PENDULUM_PLANT else
@@ -366,7 +366,7 @@ class Bringup:
                      and r.values.get("state") in status.FINAL), None)
 
     def finish(self, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
-        pv = self.sc.node_values(PLANT)
+        pv = self.sc.node_values(PENDULUM_PLANT)
         n = config.sample_count(pv["duration"], pv["dt"])
         final = watcher.final()
         if final is None and self.record:

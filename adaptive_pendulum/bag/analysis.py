@@ -18,7 +18,7 @@ import numpy as np
 from ..core.params import build as config
 from ..core.analysis import metrics, monitors
 from ..core.sim.feedforward import learning_mask
-from ..core.params.table import FF, PLANT, TRAJ
+from ..graph import FEEDFORWARD_CONTROLLER, PENDULUM_PLANT, TRAJECTORY_GENERATOR
 from ..core.model.pendulum import COMPACT_LABELS
 from ..core.errors import BadInput
 from ..core.model.trajectory import EQUATIONS, Sines
@@ -124,11 +124,12 @@ def _contiguous(k: np.ndarray, name: str, t: np.ndarray) -> int:
 def load(path, *, salvage: bool = False, progress=None) -> RunData:
     bag = Bag(path, list(READ), salvage=salvage, progress=progress)
     params = bag.initial_parameters() or bag.parameters()
-    plant = _need(params.get(node_key(params, PLANT) or ""), PLANT,
+    plant = _need(params.get(node_key(params, PENDULUM_PLANT) or ""), PENDULUM_PLANT,
                   ("dt", "duration", "pendulum.length", "pendulum.mass", "pendulum.inertia", "pendulum.gravity"),
                   bag.path)
-    ff = _need(params.get(node_key(params, FF) or ""), FF, ("learning_law",), bag.path)
-    traj = params.get(node_key(params, TRAJ) or "") or plant
+    ff = _need(params.get(node_key(params, FEEDFORWARD_CONTROLLER) or ""), FEEDFORWARD_CONTROLLER, ("learning_law",),
+               bag.path)
+    traj = params.get(node_key(params, TRAJECTORY_GENERATOR) or "") or plant
     dt, duration = float(plant["dt"]), float(plant["duration"])
     n = config.sample_count(duration, dt)
     t = np.arange(n) * dt
@@ -288,8 +289,8 @@ def setup_lines(r: RunData) -> list[str]:
     """How the run was made, from its recorded parameters and reports: segments with law and gains, period,
     pendulum, trajectory, parameter changes, events."""
     p = r.parameters
-    ff = p.get(node_key(p, FF) or "", {})
-    plant = p.get(node_key(p, PLANT) or "", {})
+    ff = p.get(node_key(p, FEEDFORWARD_CONTROLLER) or "", {})
+    plant = p.get(node_key(p, PENDULUM_PLANT) or "", {})
     lines = []
     for s in r.segments:
         gains = ", ".join(f"{k} = {v}" for k, v in s["gains"].items())

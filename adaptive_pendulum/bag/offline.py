@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.analysis import monitors
-from ..core.params.table import FF, PD, PLANT, TRAJ
+from ..graph import FEEDFORWARD_CONTROLLER, PD_CONTROLLER, PENDULUM_PLANT, TRAJECTORY_GENERATOR
 from ..graph import GRAPH
 from ..wire import cdr, codecs, qos, status
 from ..wire import topics as T
@@ -35,13 +35,13 @@ def _reports(run, n: int, period: int, clock_every: int) -> list[tuple[int, list
     """(stamp, reports) as the nodes would have published them."""
     ex = run.experiment
     jumps = ex.schedule.discontinuities()
-    out = [(0, [status.Report(TRAJ, status.TRAJECTORY, status.WARN if jumps else status.OK,
+    out = [(0, [status.Report(TRAJECTORY_GENERATOR, status.TRAJECTORY, status.WARN if jumps else status.OK,
                               "; ".join(jumps) or "continuous joins", status.trajectory_values(ex.schedule))]),
-           (0, [status.Report(PD, status.CONFIGURATION,
+           (0, [status.Report(PD_CONTROLLER, status.CONFIGURATION,
                               values={"sample": 0, "kp": ex.kp.tolist(), "kd": ex.kd.tolist()})])]
     for seg in ex.segments():
         if seg.start_k < n:
-            out.append((seg.start_k * period, [status.Report(FF, status.CONFIGURATION, values={
+            out.append((seg.start_k * period, [status.Report(FEEDFORWARD_CONTROLLER, status.CONFIGURATION, values={
                 "sample": seg.start_k, "law": seg.law, "learning": seg.learning, "gains": seg.gains,
                 "labels": list(ex.law.labels)})]))
     diverged = run.diverged_at is not None
@@ -53,7 +53,7 @@ def _reports(run, n: int, period: int, clock_every: int) -> list[tuple[int, list
                        T.PD_EFFORT: last, T.FF_EFFORT: last, T.ESTIMATES: last}}
     if diverged:
         values["diverged_at_s"] = run.diverged_at
-    out.append((last * period, [status.Report(PLANT, status.RUN, status.ERROR if diverged else status.OK,
+    out.append((last * period, [status.Report(PENDULUM_PLANT, status.RUN, status.ERROR if diverged else status.OK,
                                               values["reason"] or "run complete", values)]))
     return out
 
@@ -64,7 +64,7 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
     Block size, lookahead and the /clock period are the scenario's (trajectory_generator's block_size,
     pendulum_plant's clock_every), so the bag has the graph's message pattern."""
     ex = run.experiment
-    traj, plant = scenario.node_values(TRAJ), scenario.node_values(PLANT)
+    traj, plant = scenario.node_values(TRAJECTORY_GENERATOR), scenario.node_values(PENDULUM_PLANT)
     block, clock_every, lookahead = traj["block_size"], plant["clock_every"], traj["lookahead_blocks"]
     n = run.samples  # samples before a divergence
     k = np.arange(n, dtype=np.int64)
@@ -91,7 +91,7 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
         (T.ACCELERATION, lambda: codecs.accelerations(ex.dt).encode_many(k, acc)),
         (T.CLOCK, lambda: clock.encode_many(k[::clock_every])),
     ]
-    exc, lyap = monitors.published(ex.law, scenario.node_values(FF), ex.dt, d, x, est, acc)
+    exc, lyap = monitors.published(ex.law, scenario.node_values(FEEDFORWARD_CONTROLLER), ex.dt, d, x, est, acc)
     if exc is not None:
         parts.append((T.EXCITATION, lambda: codecs.excitation(ex.dt, ex.law.labels).encode_many(*exc)))
     if lyap is not None:

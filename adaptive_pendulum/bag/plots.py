@@ -14,6 +14,8 @@ import numpy as np
 from ..core.analysis.metrics import parameter_series
 from ..core.analysis import excitation, lyapunov, monitors
 from ..core.model.pendulum import WEIGHT_LABELS
+from ..graph import FEEDFORWARD_CONTROLLER, TRAJECTORY_GENERATOR
+from .params import node_key
 
 FIGURE = {"craig": "Fig. 5", "gas_compact": "Fig. 6(a)", "gas_neural": "Fig. 6(b)", "delta": "Fig. 7"}
 TITLE = {"craig": "Adaptive controller (41)", "gas_compact": "Neural controller, GAS law (44)",
@@ -39,8 +41,7 @@ def _errors(run) -> dict[str, np.ndarray]:
 
 def is_fig8(run) -> bool:
     """A non-PE training run (scenario paper_non_pe: trained on non_pe, then switched)."""
-    types = run.parameters.get(next((k for k in run.parameters if k.endswith("trajectory_generator")), ""), {}).get(
-        "trajectory.types", [])
+    types = run.parameters.get(node_key(run.parameters, TRAJECTORY_GENERATOR) or "", {}).get("trajectory.types", [])
     return run.scenario == "paper_non_pe" or (bool(types) and types[0] == "non_pe")
 
 
@@ -174,7 +175,7 @@ def monitor_series(run) -> dict:
             out[topic.split("/")[-1]] = (k * run.dt, values, labels)
     model = getattr(run, "model", None)
     if model is not None and len(out) < 2:
-        ff = next((v for k, v in run.parameters.items() if k.endswith("feedforward_controller")), {})
+        ff = run.parameters.get(node_key(run.parameters, FEEDFORWARD_CONTROLLER) or "", {})
         exc, lyap = monitors.published(model, ff, run.dt, run.desired, run.state, run.estimates, run.acceleration)
         if exc is not None and "excitation" not in out:
             out["excitation"] = (exc[0] * run.dt, exc[1], excitation.value_labels(model.labels))

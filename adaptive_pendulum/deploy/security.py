@@ -20,16 +20,15 @@ from xml.sax.saxutils import escape
 
 from .. import SOURCE_CONFIG
 from ..core.errors import BadInput
-from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT
+from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT, RUN_BRINGUP
 from ..wire.topics import CLOCK, DIAGNOSTICS, NODE_TOPICS, PARAMETER_EVENTS, TYPES
 
 ROOT = "/adaptive_pendulum"  # every enclave of the graph lives under it
-BRINGUP = "run_bringup"  # the bring-up's report watcher (bringup.py), a node of its own process
 #: What rmw_dds_common (security.cpp get_security_files) needs in an enclave directory (crl.pem is optional).
 REQUIRED_FILES = ("identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca.cert.pem", "governance.p7s",
                   "permissions.p7s")
 #: The nodes `run --secure` starts, each in its enclave (the live view with --live).
-SECURE_NODES = GRAPH + (MCAP_RECORDER, LIVE_VIEW, BRINGUP)
+SECURE_NODES = GRAPH + (MCAP_RECORDER, LIVE_VIEW, RUN_BRINGUP)
 POLICY = SOURCE_CONFIG / "security" / "policy.xml"
 PARAMETER_SERVICES = ("describe_parameters", "get_parameter_types", "get_parameters", "list_parameters",
                       "set_parameters", "set_parameters_atomically")
@@ -74,12 +73,12 @@ def permissions(node: str) -> dict[str, list[str]]:
     elif node == LIVE_VIEW:  # what a Foxglove client watches; the Parameters panel through the controllers' services
         sub = list(TYPES) + ["/rosout"]
         request = [f"{n}/{s}" for n in CONTROLLERS for s in PARAMETER_SERVICES]
-    elif node == BRINGUP:  # reads the reports, says it is ready; no parameter services of its own
+    elif node == RUN_BRINGUP:  # reads the reports, says it is ready; no parameter services of its own
         sub, reply = [DIAGNOSTICS], []
     else:
         raise BadInput(f"no permissions for {node!r}: not a node of the graph ({', '.join(SECURE_NODES)})")
     pub += [DIAGNOSTICS] if DIAGNOSTICS not in pub else []
-    pub += ["/rosout"] + ([PARAMETER_EVENTS] if node != BRINGUP else [])
+    pub += ["/rosout"] + ([PARAMETER_EVENTS] if node != RUN_BRINGUP else [])
     if node in (MCAP_RECORDER, LIVE_VIEW):
         sub.append(PARAMETER_EVENTS)
     return {"publish": pub, "subscribe": sub, "reply": reply, "request": request}

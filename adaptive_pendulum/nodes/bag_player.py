@@ -18,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..bag import BagError
 from ..bag.reader import Bag
-from ..core.params.table import PLAYER
+from ..graph import BAG_PLAYER
 from ..wire import cdr
 from .process import run_node
 from .messages import message_class
@@ -43,7 +43,7 @@ def player_qos(offered: list[dict]) -> QoSProfile:
 
 
 class BagPlayer(ParametrizedNode):
-    node_key = PLAYER
+    node_key = BAG_PLAYER
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -167,7 +167,7 @@ class BagPlayer(ParametrizedNode):
 def replay(bag: str, *, rate: float = 1.0, topics=None, start_offset: float = 0.0, loop: bool = False,
            wait_for_subscribers: int = 0, wait_for_topics=()) -> int:
     """`adaptive-pendulum replay`: the player node in this process."""
-    args = ["bag_player", "--ros-args", "-p", f"bag:={bag}", "-p", f"rate:={float(rate)}", "-p",
+    args = [BAG_PLAYER, "--ros-args", "-p", f"bag:={bag}", "-p", f"rate:={float(rate)}", "-p",
             f"start_offset:={float(start_offset)}", "-p", f"loop:={'true' if loop else 'false'}",
             "-p", f"wait_for_subscribers:={int(wait_for_subscribers)}"]
     if wait_for_topics:
@@ -178,7 +178,7 @@ def replay(bag: str, *, rate: float = 1.0, topics=None, start_offset: float = 0.
 
 
 def main(args=None) -> int:
-    return run_node(BagPlayer, args, prog=PLAYER)
+    return run_node(BagPlayer, args, prog=BAG_PLAYER)
 
 
 if __name__ == "__main__":

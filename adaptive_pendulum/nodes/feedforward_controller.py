@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ..core.sim import feedforward
-from ..core.params.table import FF
+from ..graph import FEEDFORWARD_CONTROLLER
 from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, ESTIMATES, EXCITATION, FF_EFFORT, LYAPUNOV
 from .controller import SampleController
@@ -27,7 +27,7 @@ from .process import run_node
 
 
 class FeedforwardController(SampleController):
-    node_key = FF
+    node_key = FEEDFORWARD_CONTROLLER
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -102,7 +102,7 @@ class FeedforwardController(SampleController):
 
 
 def main(args=None) -> int:
-    return run_node(FeedforwardController, args, prog=FF)
+    return run_node(FeedforwardController, args, prog=FEEDFORWARD_CONTROLLER)
 
 
 if __name__ == "__main__":

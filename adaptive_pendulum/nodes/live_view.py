@@ -40,7 +40,7 @@ from ..bag.params import python_value
 from ..core.params import build as config
 from ..core.errors import BadInput
 from ..core.analysis.live_series import Monitor
-from ..core.params.table import LIVE
+from ..graph import LIVE_VIEW
 from ..graph import CONTROLLERS, PENDULUM_PLANT
 from ..wire import cdr, qos
 from ..wire import topics as T
@@ -163,7 +163,7 @@ def _ros_parameter(name: str, value, ptype: int | None) -> Parameter:
 
 
 class LiveView(ParametrizedNode):
-    node_key = LIVE
+    node_key = LIVE_VIEW
 
     def __init__(self, **kwargs):
         # The node's clock is never needed (message times come from the messages, Foxglove time from /clock): no
@@ -288,7 +288,7 @@ class LiveView(ParametrizedNode):
             self._want(source, topic, bool(self.derived_clients[topic]))
         else:
             self._want(topic, client_id, on)
-        clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants) \
+        clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants)\
             or any(self.derived_clients.values())
         if clients and self.clock_topic not in self.streams:
             self._stream(self.clock_topic, T.CLOCK_TYPE)
@@ -538,7 +538,7 @@ def _take(sub, newest: bool):
 
 
 def main(args=None) -> int:
-    return run_node(LiveView, args, prog=LIVE)
+    return run_node(LiveView, args, prog=LIVE_VIEW)
 
 
 if __name__ == "__main__":

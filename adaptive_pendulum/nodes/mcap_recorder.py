@@ -25,7 +25,7 @@ from rclpy.qos import DurabilityPolicy
 from ..bag import BagError
 from ..bag.params import apply_event, parameter_event, python_value
 from ..bag.writer import BagWriter, qos_entry
-from ..core.params.table import RECORDER
+from ..graph import MCAP_RECORDER
 from ..graph import GRAPH
 from ..wire import cdr, qos, status
 from ..wire import topics as T
@@ -68,7 +68,7 @@ class _Stream:
 
 
 class McapRecorder(ParametrizedNode):
-    node_key = RECORDER
+    node_key = MCAP_RECORDER
 
     def __init__(self, **kwargs):
         # Log times come from the messages, never from the node's clock: no /clock TimeSource (its callback costs
@@ -110,7 +110,7 @@ class McapRecorder(ParametrizedNode):
         full = self.resolve_topic_name(name)
         offers = self.get_publishers_info_by_topic(full)
         latched_by_contract = full.endswith("/" + T.DESIRED) or full.endswith("/" + T.DIAGNOSTICS)
-        latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in offers) if offers \
+        latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in offers) if offers\
             else latched_by_contract
         profile = qos.profile({**qos.DATA, "durability": "transient_local" if latched else "volatile"})  # KEEP_ALL
         stream = _Stream(self, full, typ, clock_like=typ not in (T.PARAMETER_EVENT_TYPE, T.DIAGNOSTIC_TYPE)
@@ -304,7 +304,7 @@ class McapRecorder(ParametrizedNode):
         # after the end report: the topics it does not list (the monitors, at their own rates) may still have
         # messages in flight, so also until nothing arrived for QUIET_S
         quiet = now - self.last_rx[1] >= QUIET_S
-        if (not lacks and ((self.final is not None and quiet) or idle)) \
+        if (not lacks and ((self.final is not None and quiet) or idle))\
                 or now - self.stopping_since >= self.param("drain_max"):
             self.close(lacks)
             return False
@@ -341,7 +341,7 @@ class McapRecorder(ParametrizedNode):
 
 
 def main(args=None) -> int:
-    return run_node(McapRecorder, args, prog=RECORDER)
+    return run_node(McapRecorder, args, prog=MCAP_RECORDER)
 
 
 if __name__ == "__main__":

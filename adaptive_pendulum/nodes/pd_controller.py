@@ -11,7 +11,7 @@ import sys
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from ..core.params.table import PD
+from ..graph import PD_CONTROLLER
 from ..core.model.pd import pd_output
 from ..wire import qos, status
 from ..wire.topics import PD_EFFORT
@@ -20,7 +20,7 @@ from .process import run_node
 
 
 class PdController(SampleController):
-    node_key = PD
+    node_key = PD_CONTROLLER
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -46,7 +46,7 @@ class PdController(SampleController):
 
 
 def main(args=None) -> int:
-    return run_node(PdController, args, prog=PD)
+    return run_node(PdController, args, prog=PD_CONTROLLER)
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ..core.params import build as config
-from ..core.params.table import PLANT
+from ..graph import PENDULUM_PLANT
 from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, CLOCK, DESIRED, DIAGNOSTICS, EFFORT_TOPICS, ESTIMATES, JOINT_STATES
 from .integrity import Bell, Gate, Taker, expected_name, graph_publishers, wait_taken
@@ -48,7 +48,7 @@ UNKNOWN = "_NODE_NAME_UNKNOWN_"  # the graph's name of an endpoint whose node it
 
 
 class PendulumPlant(ParametrizedNode):
-    node_key = PLANT
+    node_key = PENDULUM_PLANT
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -471,7 +471,7 @@ class PendulumPlant(ParametrizedNode):
 
 
 def main(args=None) -> int:
-    return run_node(PendulumPlant, args, prog=PLANT)
+    return run_node(PendulumPlant, args, prog=PENDULUM_PLANT)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from ..core.params import build as config
-from ..core.params.table import TRAJ
+from ..graph import TRAJECTORY_GENERATOR
 from ..wire import codecs, qos, status
 from ..wire.topics import CLOCK, DESIRED
 from .process import run_node
@@ -22,7 +22,7 @@ from .params import ParametrizedNode, StartupError
 
 
 class TrajectoryGenerator(ParametrizedNode):
-    node_key = TRAJ
+    node_key = TRAJECTORY_GENERATOR
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -61,7 +61,7 @@ class TrajectoryGenerator(ParametrizedNode):
 
 
 def main(args=None) -> int:
-    return run_node(TrajectoryGenerator, args, prog=TRAJ)
+    return run_node(TrajectoryGenerator, args, prog=TRAJECTORY_GENERATOR)
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ import math
 import re
 from dataclasses import dataclass, replace
 
+# short names for the owner column of the table below (graph.py names the nodes; nothing imports these from here)
 from ...graph import BAG_PLAYER as PLAYER
 from ...graph import FEEDFORWARD_CONTROLLER as FF
 from ...graph import LIVE_VIEW as LIVE
@@ -28,8 +29,7 @@ from ..laws import LAWS
 from ..model.plant import INTEGRATORS
 from ..model.trajectory import TYPES
 
-__all__ = ["BY_NAME", "FF", "LIVE", "PD", "PLANT", "PLAYER", "RECORDER", "SPECS", "TRAJ", "Spec", "defaults",
-           "specs_for", "spec_of", "dependent_specs", "segment_name"]
+__all__ = ["BY_NAME", "SPECS", "Spec", "defaults", "specs_for", "spec_of", "dependent_specs", "segment_name"]
 
 SEGMENT_PREFIX = "trajectory.segment"
 

@@ -18,7 +18,7 @@ from ..params import build as config
 from ..analysis import excitation, monitors
 from .feedforward import Segment, after, lead_sample, learning_mask, output, segments_of
 from ..laws import LearningLaw
-from ..params.table import FF, PD, PLANT, TRAJ
+from ...graph import FEEDFORWARD_CONTROLLER, PD_CONTROLLER, PENDULUM_PLANT, TRAJECTORY_GENERATOR
 from ..model.pd import pd_output
 from ..model.pendulum import Pendulum
 from ..model.plant import Plant, acceleration, step
@@ -48,7 +48,8 @@ class Experiment:
 
     @classmethod
     def from_scenario(cls, sc: Scenario) -> "Experiment":
-        pv, tv, dv, fv = (sc.node_values(n) for n in (PLANT, TRAJ, PD, FF))
+        pv, tv, dv, fv = (sc.node_values(n)
+                          for n in (PENDULUM_PLANT, TRAJECTORY_GENERATOR, PD_CONTROLLER, FEEDFORWARD_CONTROLLER))
         dt = pv["dt"]
         n = config.sample_count(pv["duration"], dt)
         law = config.law_from(fv, config.pendulum_from({**pv, **{k: fv[k] for k in fv if k.startswith("pendulum.")}}))

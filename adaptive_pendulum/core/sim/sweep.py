@@ -23,7 +23,7 @@ from .experiment import Experiment
 from ..laws import law_class
 from ..params.scenario import SCENARIO_PARAMETERS
 from ..params.table import BY_NAME
-from ..params.table import FF
+from ...graph import FEEDFORWARD_CONTROLLER
 
 DEFAULT_MEMORY_MB = 256.0
 
@@ -190,7 +190,7 @@ def _with(scenario, overrides: dict):
 def _batch_key(scenario, over: dict) -> tuple:
     """Points that differ only in the law's gains and initial estimates share one experiment (one batch)."""
 
-    cls = law_class(_with(scenario, over).node_values(FF)["learning_law"])
+    cls = law_class(_with(scenario, over).node_values(FEEDFORWARD_CONTROLLER)["learning_law"])
     gain = f"{cls.name}.{cls.gain_name}"
     return tuple(sorted((k, repr(v)) for k, v in over.items() if k not in (gain, "initial_estimates")))
 
@@ -205,7 +205,7 @@ def evaluate(scenario, points: Sequence[dict], memory_mb: float = DEFAULT_MEMORY
     for idx in groups.values():
 
         ex = Experiment.from_scenario(_with(scenario, points[idx[0]]["overrides"]))
-        values = [_with(scenario, points[i]["overrides"]).node_values(FF) for i in idx]
+        values = [_with(scenario, points[i]["overrides"]).node_values(FEEDFORWARD_CONTROLLER) for i in idx]
         res = sweep(ex, gains=[v[ex.law.gain_parameter] for v in values],
                     initial_estimates=[v["initial_estimates"] for v in values], memory_mb=memory_mb)
         for i, m in zip(idx, res):
