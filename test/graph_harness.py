@@ -10,6 +10,7 @@ import threading
 import time
 
 import numpy as np
+from adaptive_pendulum.nodes.qos import profile
 
 NODES = ("trajectory_generator", "pd_controller", "feedforward_controller", "pendulum_plant")
 
@@ -57,7 +58,7 @@ class Watcher:
 
         from adaptive_pendulum.wire import qos
 
-        DATA_QOS = qos.profile(qos.DATA)
+        DATA_QOS = profile(qos.DATA)
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
@@ -96,11 +97,11 @@ class Watcher:
         from adaptive_pendulum.wire import status
 
         self.node.create_subscription(DiagnosticArray, "diagnostics",
-                                      lambda m: self.reports.extend(status.reports_of(m)), qos.profile(qos.STATUS))
+                                      lambda m: self.reports.extend(status.reports_of(m)), profile(qos.STATUS))
         self.matched_after = None
         from diagnostic_msgs.msg import DiagnosticArray as _DA
 
-        self._status_pub = self.node.create_publisher(_DA, "diagnostics", qos.profile(qos.STATUS))
+        self._status_pub = self.node.create_publisher(_DA, "diagnostics", profile(qos.STATUS))
         self._ready_sent = False
         self._t0 = time.monotonic()
         self.executor = SingleThreadedExecutor(context=self.context)

@@ -14,6 +14,7 @@ from adaptive_pendulum.core.model.trajectory import Schedule
 from adaptive_pendulum.core.params.scenario import Scenario, resolve
 from adaptive_pendulum.app.reference import NODE_TOPICS
 from graph_harness import NODES, Watcher, start_node, stop
+from adaptive_pendulum.nodes.qos import profile
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -190,7 +191,7 @@ def test_malformed_message_stops_the_node_with_one_error_line(ros_env):
 
     from adaptive_pendulum.wire import qos
 
-    DATA_QOS = qos.profile(qos.DATA)
+    DATA_QOS = profile(qos.DATA)
 
     w = Watcher(ros_env, 1e-4)
     p = start_node("pd_controller", resolve("paper_gas_compact"), ros_env)

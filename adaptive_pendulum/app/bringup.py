@@ -14,7 +14,9 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
+import uuid
 import sys
 import threading
 import time
@@ -39,12 +41,21 @@ from ..wire import qos
 from ..wire.topics import DIAGNOSTICS
 from .output import write_json
 from .report import table
+from ..nodes.qos import profile
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 WATCHER = RUN_BRINGUP  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
 STOP_S = 5.0  # every process gone within this after a signal
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
+CLAIM_WAIT_S = 0.5  # before any process: how long discovery may take to show another run's claim or graph nodes
+
+
+def claim_line(c: dict, namespace: str | None) -> str:
+    started = time.strftime("%H:%M:%S", time.localtime(int(c.get("started_ns", 0)) / 1e9))
+    return (f"another experiment is running in namespace {namespace or '/'}: run {c.get('run')} (adaptive-pendulum "
+            f"run, pid {c.get('pid')} on {c.get('host')}, started {started}); give --namespace, or another "
+            "ROS_DOMAIN_ID")
 
 @dataclass
 class Proc:
@@ -109,9 +120,13 @@ def _reap(proc: Proc, timeout: float) -> None:
 
 
 class ReportWatcher:
-    """An rclpy node in this process reading the graph's reports on diagnostics (TRANSIENT_LOCAL: none is missed)."""
+    """An rclpy node in this process reading the graph's reports on diagnostics (TRANSIENT_LOCAL: none is missed).
 
-    def __init__(self, namespace: str | None, ros_args: list[str] | None = None):
+    Only this run's reports count (their `run` id); another run's are counted by node and dropped. At once it
+    claims the namespace (a `claim` report: run id, pid, host, start time), so that a second `run` there refuses to
+    start, naming this one (#19)."""
+
+    def __init__(self, namespace: str | None, run_id: str, ros_args: list[str] | None = None):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
@@ -125,23 +140,57 @@ class ReportWatcher:
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(WATCHER, namespace=namespace or "/", context=self.context,
                          enable_rosout=False, start_parameter_services=False)
+        self.run_id = run_id
+        self.started_ns = time.time_ns()
         self.reports: list[status.Report] = []
         self.new: list[status.Report] = []
+        self.claims: dict[str, dict] = {}  # run id -> the claim of another run in this namespace
+        self.foreign: dict[str, int] = {}  # node -> reports of other runs, dropped
         self.lock = threading.Lock()
-        self.sub = self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, qos.profile(qos.STATUS))
-        self.pub = self.node.create_publisher(DiagnosticArray, DIAGNOSTICS, qos.profile(qos.STATUS))
+        self.sub = self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, profile(qos.STATUS))
+        self.pub = self.node.create_publisher(DiagnosticArray, DIAGNOSTICS, profile(qos.STATUS))
         self.ready_sent = False
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._stop = False
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+        self._publish(status.CLAIM, "claim", {"run": run_id, "pid": os.getpid(), "host": socket.gethostname(),
+                                              "started_ns": self.started_ns})
+
+    def _publish(self, kind: str, message: str, values: dict) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        r = status.Report(WATCHER, kind, status.OK, message, values)
+        self.pub.publish(DiagnosticArray(status=[DiagnosticStatus(
+            name=f"{self.node.get_fully_qualified_name()}: {kind}", message=message,
+            values=[KeyValue(key=kv["key"], value=kv["value"]) for kv in r.key_values()])]))
 
     def _on(self, msg) -> None:
         got = status.reports_of(msg)
         with self.lock:
-            self.reports += got
-            self.new += got
+            for r in got:
+                run = r.values.get("run")
+                if r.kind == status.CLAIM and run != self.run_id:
+                    self.claims[str(run)] = r.values
+                elif run is not None and run != self.run_id:
+                    self.foreign[r.node] = self.foreign.get(r.node, 0) + 1
+                else:
+                    self.reports.append(r)
+                    self.new.append(r)
+
+    def rival(self) -> dict | None:
+        """The claim of an older run in this namespace (this one must give way), or None."""
+        with self.lock:
+            older = [c for run, c in self.claims.items()
+                     if (int(c.get("started_ns", 0)), run) < (self.started_ns, self.run_id)]
+        return min(older, key=lambda c: int(c.get("started_ns", 0))) if older else None
+
+    def running_nodes(self) -> list[str]:
+        """Graph nodes already up in this namespace (started by hand, or by a run that does not claim)."""
+        ns = self.node.get_namespace().rstrip("/")
+        return sorted(f"{ns}/{n}" for n, n_ns in self.node.get_node_names_and_namespaces()
+                      if n_ns.rstrip("/") == ns and n in GRAPH)
 
     def _spin(self) -> None:
         while not self._stop and self.context.ok():
@@ -152,13 +201,10 @@ class ReportWatcher:
     def _ready(self) -> None:
         """Ready (status.READY) once every report writer the graph shows, the plant's among them, is matched: the
         plant (wait_for_nodes) starts only then, so no report of even the shortest run is missed."""
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-
         writers = self.node.get_publishers_info_by_topic(self.sub.topic_name)
         if any(i.node_name == PENDULUM_PLANT for i in writers) and self.sub.get_publisher_count() >= len(writers):
             self.ready_sent = True
-            name = f"{self.node.get_fully_qualified_name()}: {status.READY}"
-            self.pub.publish(DiagnosticArray(status=[DiagnosticStatus(name=name, message="ready")]))
+            self._publish(status.READY, "ready", {"run": self.run_id})
 
     def take(self) -> list[status.Report]:
         with self.lock:
@@ -227,6 +273,7 @@ class Bringup:
         self.signum: int | None = None
         self.signals = 0
         self.stop_reason: str | None = None
+        self.run_id = uuid.uuid4().hex[:12]  # this experiment: every node's reports carry it
 
     # --- processes -----------------------------------------------------------------------------------------
     def echo(self, name: str, line: str) -> None:
@@ -236,7 +283,6 @@ class Bringup:
 
     def start(self, name: str, mod: str, extra: list[str], pre: list[str] | None = None) -> Proc:
         if self.secure is not None:
-
             extra = extra + enclave_args(name)
         cmd = [sys.executable, "-m", mod] + (pre or []) + ros_args(self.sc, self.namespace, extra)
         # each node asks the kernel for a SIGTERM when this process dies (nodes/lifecycle.py: stop_with_parent)
@@ -257,14 +303,17 @@ class Bringup:
         wait_args = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
         plant_waits = ["-p", f"wait_for_nodes:={json.dumps([w for w in self.waits if w] + [WATCHER])}"]
         rec_args = ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"]
+        run_arg = ["-p", f"run_id:={self.run_id}"]
+        wait_args, plant_waits, rec_args = wait_args + run_arg, plant_waits + run_arg, rec_args + run_arg
         old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
         t0 = time.monotonic()
         watcher = None
         try:
             if self.secure is not None:  # the watcher is a participant of this process: in its enclave too
-
                 os.environ.update(environment(self.secure))
-            watcher = ReportWatcher(self.namespace, enclave_args(WATCHER) if self.secure is not None else None)
+            watcher = ReportWatcher(self.namespace, self.run_id,
+                                    enclave_args(WATCHER) if self.secure is not None else None)
+            self._claim(watcher)
             if self.live is not None:  # its own process in either case, off the critical path; it stops with the nodes
                 self.start(LIVE_VIEW, module(LIVE_VIEW), self.live)
             if self.composed:
@@ -276,7 +325,7 @@ class Bringup:
                 plant = None
                 for name in (n for n in GRAPH if n in self.nodes):
                     p = self.start(name, module(name), plant_waits if name == PENDULUM_PLANT else
-                                   wait_args if name in CONTROLLERS else [])
+                                   wait_args if name in CONTROLLERS else run_arg)
                     plant = p if name == PENDULUM_PLANT else plant
             for p in self.procs:
                 threading.Thread(target=_pump, args=(p, self.echo), daemon=True).start()
@@ -294,6 +343,20 @@ class Bringup:
             for s, h in old.items():
                 signal.signal(s, h)
 
+    def _claim(self, watcher: ReportWatcher) -> None:
+        """Before any process: refuse to start beside another experiment in this namespace (an older run's claim, or
+        graph nodes already running), in one line naming it (#19)."""
+        time.sleep(CLAIM_WAIT_S)
+        rival = watcher.rival()
+        if rival is not None:
+            raise BadInput(claim_line(rival, self.namespace))
+        running = watcher.running_nodes()
+        if running and not (self.nodes and PENDULUM_PLANT not in self.nodes):  # --nodes: the others run elsewhere
+            mine = [n for n in running if n.rsplit("/", 1)[-1] in self.nodes]
+            if mine:
+                raise BadInput(f"graph nodes are already running in namespace {self.namespace or '/'}: "
+                               f"{', '.join(mine)} (a by-hand graph or another run); stop them, or give --namespace")
+
     def _watch(self, plant: Proc | None, recorder: Proc | None, watcher: ReportWatcher) -> None:
         """Until the plant ends (here, or its end is reported from another host), a signal arrives or a node dies;
         progress from the plant's run reports."""
@@ -307,6 +370,11 @@ class Bringup:
                               file=sys.stderr, flush=True)
                     else:
                         print(f"[{PENDULUM_PLANT}] {r.message}", file=sys.stderr, flush=True)
+            rival = watcher.rival()
+            if rival is not None:  # discovery showed an older run only now: this one gives way
+                self.stop_reason = claim_line(rival, self.namespace)
+                print(f"{self.stop_reason}: stopping this run", file=sys.stderr, flush=True)
+                return
             if self.signum is not None:
                 self.stop_reason = f"{signal.Signals(self.signum).name} to adaptive-pendulum run"
                 print(f"{self.stop_reason}: stopping every node", file=sys.stderr, flush=True)
@@ -357,12 +425,12 @@ class Bringup:
         plant; the recorder waits for it before it closes the bag."""
         if not self.record or not (self.out / "bag" / "metadata.yaml").is_file():
             return None
-
         try:
             reports = Bag(self.out / "bag", ["diagnostics"]).reports()
         except (BagError, OSError):
             return None
         return next((r for r in reversed(reports) if r.kind == status.RUN and r.node == PENDULUM_PLANT
+                     and r.values.get("run") in (None, self.run_id)
                      and r.values.get("state") in status.FINAL), None)
 
     def finish(self, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
@@ -383,7 +451,6 @@ class Bringup:
             print(f"{p.name} failed ({p.how()}): {last}", file=sys.stderr)
         m = None
         if self.record:
-
             try:
                 m = metrics_from_bag(self.out / "bag")
             except BagError as exc:
@@ -401,11 +468,12 @@ class Bringup:
                  "held": final.get("held") or {}, "held_first_s": final.get("held_first_s") or {},
                  "intruders": final.get("intruders") or {}, "intruders_first_s": final.get("intruders_first_s") or {},
                  "timing": final.get("timing"),
-                 "refused_parameters": watcher.refused(),
+                 "refused_parameters": watcher.refused(), "run_id": self.run_id,
+                 "other_runs_reports": dict(watcher.foreign),
+                 "stalls": final.get("stalls"), "overload": final.get("overload"),
                  "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
                                for p in self.procs}}
         stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in self.procs) / pv["duration"]
-
         write_json(self.out / "run_stats.json", stats)
         if m is not None:
             if stopped is not None and m.get("diverged_at_s") is None:

@@ -21,7 +21,7 @@ from xml.sax.saxutils import escape
 from .. import SOURCE_CONFIG
 from ..core.errors import BadInput
 from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT, RUN_BRINGUP
-from ..wire.topics import CLOCK, DIAGNOSTICS, NODE_TOPICS, PARAMETER_EVENTS, TYPES
+from ..wire.topics import CLOCK, DIAGNOSTICS, NODE_TOPICS, PARAMETER_EVENTS, RECORDER_PUBLISHES, TYPES
 
 ROOT = "/adaptive_pendulum"  # every enclave of the graph lives under it
 #: What rmw_dds_common (security.cpp get_security_files) needs in an enclave directory (crl.pem is optional).
@@ -68,7 +68,7 @@ def permissions(node: str) -> dict[str, list[str]]:
         pub, sub = list(NODE_TOPICS[node][0]), list(NODE_TOPICS[node][1])
         sub += [CLOCK] if CLOCK not in pub + sub else []  # use_sim_time: every node reads the plant's clock
     elif node == MCAP_RECORDER:  # every topic of the contract; the parameters of the graph's nodes at start
-        sub = list(TYPES)
+        pub, sub = list(RECORDER_PUBLISHES), [t for t in TYPES if t not in RECORDER_PUBLISHES]
         request = [f"{n}/{s}" for n in GRAPH for s in ("list_parameters", "get_parameters")]
     elif node == LIVE_VIEW:  # what a Foxglove client watches; the Parameters panel through the controllers' services
         sub = list(TYPES) + ["/rosout"]

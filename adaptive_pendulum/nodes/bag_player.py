@@ -18,15 +18,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..bag import BagError
 from ..bag.reader import Bag
-from ..graph import BAG_PLAYER
+from ..graph import BAG_PLAYER, GRAPH
 from ..wire import cdr
 from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode
 
 CLOCK = "/clock"
-
-
+DISCOVERY_S = 0.5  # before the first message: how long discovery may take to show a live graph
 
 
 def player_qos(offered: list[dict]) -> QoSProfile:
@@ -120,7 +119,26 @@ class BagPlayer(ParametrizedNode):
                 return
             yield
 
+    def _live_graph(self) -> list[str]:
+        """The experiment nodes (not recorders or viewers) that read a topic this player would publish: a replay
+        into them would feed a live run another run's samples (#19)."""
+        found = set()
+        for name in list(self.pubs) + ([CLOCK] if self.clock_pub is not None else []):
+            for i in self.get_subscriptions_info_by_topic(name):
+                if i.node_name in GRAPH:
+                    found.add(f"{i.node_namespace.rstrip('/')}/{i.node_name} ({name})")
+        return sorted(found)
+
     def _play(self):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < DISCOVERY_S:  # let discovery show a live graph before the first message
+            yield
+        live = self._live_graph()
+        if live:
+            self.fail(f"a live experiment reads these topics: {', '.join(live)}; replaying into it would feed it "
+                      "another run's samples: replay into another namespace (--ros-args -r __ns:=/replay) or "
+                      "ROS_DOMAIN_ID", code=2)
+            return
         yield from self._wait_for_subscribers()
         rate = self.param("rate")
         offset_ns = int(round(self.param("start_offset") * 1e9))

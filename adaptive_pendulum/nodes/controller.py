@@ -16,9 +16,13 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from ..core.sync.gate import expected_name
+from ..graph import PENDULUM_PLANT, TRAJECTORY_GENERATOR
 from ..wire import codecs, qos, status
 from ..wire.topics import DESIRED, JOINT_STATES
+from .inputs import Input
 from .params import ParametrizedNode
+from .qos import profile
 
 
 class DesiredBuffer:
@@ -54,10 +58,18 @@ class SampleController(ParametrizedNode):
         self.started = False
         self.wait_for = [n for n in self.param("wait_for_nodes") if n]
         self.warm_up()
-        self.inputs = [
-            self.create_subscription(Float64MultiArray, DESIRED, self.on_desired, qos.profile(qos.DESIRED_READER),
-                                     raw=True),
-            self.create_subscription(JointState, JOINT_STATES, self.on_state, qos.profile(qos.DATA), raw=True)]
+        self.inputs = [self.input(Float64MultiArray, DESIRED, self.on_desired, TRAJECTORY_GENERATOR,
+                                  qos.DESIRED_READER),
+                       self.input(JointState, JOINT_STATES, self.on_state, PENDULUM_PLANT)]
+
+    def input(self, msg_type, topic: str, handler, publisher: str, q: dict = qos.MEMBER) -> Input:
+        """A subscription accepting only `publisher`'s messages (nodes/inputs.py); another writer stops the node."""
+        return Input(self, msg_type, topic, profile(q), handler, expected_name(publisher, self.get_namespace()),
+                     self.refuse)
+
+    def refuse(self, line: str) -> None:
+        self.report(status.INPUT, status.ERROR, line, {"line": line})
+        self.fail(f"{line}; stopping (another experiment or a replay in this namespace?)")
 
     def warm_up(self) -> None:
         """Compile (or load) every kernel this node may run, so that no sample waits on a compiler."""
@@ -86,9 +98,13 @@ class SampleController(ParametrizedNode):
         return True
 
     def poll(self) -> None:
-        if not self.started and all(s.get_publisher_count() >= 1 for s in self.inputs) and self._publishers_matched():
-            self.started = True
-            self.report(status.READY, status.OK, "ready", {"inputs": [s.topic_name for s in self.inputs]})
+        if not self.started and not any(i.not_ready() for i in self.inputs) and self._publishers_matched():
+            for i in self.inputs:
+                for line in i.accept():
+                    self.refuse(line)
+            self.started = self.error is None
+            if self.started:
+                self.report(status.READY, status.OK, "ready", {"inputs": [i.topic for i in self.inputs]})
         if self.waiting:
             self.drain()
 

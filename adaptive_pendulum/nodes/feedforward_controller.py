@@ -19,11 +19,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ..core.sim import feedforward
-from ..graph import FEEDFORWARD_CONTROLLER
+from ..graph import FEEDFORWARD_CONTROLLER, PENDULUM_PLANT
 from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, ESTIMATES, EXCITATION, FF_EFFORT, LYAPUNOV
 from .controller import SampleController
 from .process import run_node
+from .qos import profile
 
 
 class FeedforwardController(SampleController):
@@ -32,14 +33,13 @@ class FeedforwardController(SampleController):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.ff = feedforward.Feedforward(self.values())
-        self.effort_pub = self.create_publisher(JointState, FF_EFFORT, qos.profile(qos.DATA))
-        self.estimates_pub = self.create_publisher(Float64MultiArray, ESTIMATES, qos.profile(qos.DATA))
-        self.excitation_pub = self.create_publisher(Float64MultiArray, EXCITATION, qos.profile(qos.DATA))
-        self.lyapunov_pub = self.create_publisher(Float64MultiArray, LYAPUNOV, qos.profile(qos.DATA))
+        self.effort_pub = self.create_publisher(JointState, FF_EFFORT, profile(qos.DATA))
+        self.estimates_pub = self.create_publisher(Float64MultiArray, ESTIMATES, profile(qos.DATA))
+        self.excitation_pub = self.create_publisher(Float64MultiArray, EXCITATION, profile(qos.DATA))
+        self.lyapunov_pub = self.create_publisher(Float64MultiArray, LYAPUNOV, profile(qos.DATA))
         self.lyapunov_out = codecs.lyapunov(self.dt)
         self.accelerations_in = codecs.accelerations(self.dt)
-        self.inputs.append(self.create_subscription(Float64MultiArray, ACCELERATION, self.on_acceleration,
-                                                    qos.profile(qos.DATA), raw=True))
+        self.inputs.append(self.input(Float64MultiArray, ACCELERATION, self.on_acceleration, PENDULUM_PLANT))
         self.accelerations: deque[tuple[int, np.ndarray]] = deque()
         self._codec_for(self.ff.law)
         self.get_logger().info(f"learning law {self.ff.law.name}")

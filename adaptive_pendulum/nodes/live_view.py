@@ -48,6 +48,7 @@ from ..wire.definitions import definition
 from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode, StartupError
+from .qos import profile
 
 try:
     import foxglove
@@ -262,8 +263,8 @@ class LiveView(ParametrizedNode):
     def _tap(self, s: _Stream) -> None:
         """Subscribe (raw) while anyone wants the topic, not otherwise."""
         if s.wants and s.tap is None:
-            profile = qos.profile(qos.TAP_EVENTS if s.event else qos.TAP)
-            s.tap = self.taps.create_subscription(message_class(s.type), s.name, _never, profile, raw=True)
+            tap_qos = profile(qos.TAP_EVENTS if s.event else qos.TAP)
+            s.tap = self.taps.create_subscription(message_class(s.type), s.name, _never, tap_qos, raw=True)
         elif not s.wants and s.tap is not None:
             self.taps.destroy_subscription(s.tap)
             s.tap = None

@@ -14,6 +14,7 @@ SIGTERM or SIGHUP it drains the same way, at most drain_max s, closes, and says 
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from datetime import datetime
@@ -21,19 +22,21 @@ from datetime import datetime
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
+from std_msgs.msg import Float64MultiArray
 
 from ..bag import BagError
 from ..bag.params import apply_event, parameter_event, python_value
 from ..bag.writer import BagWriter, qos_entry
-from ..graph import MCAP_RECORDER
-from ..graph import GRAPH
-from ..wire import cdr, qos, status
+from ..graph import GRAPH, MCAP_RECORDER, PENDULUM_PLANT
+from ..wire import cdr, codecs, qos, status
 from ..wire import topics as T
 from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode, StartupError
+from .qos import profile
 
 QUIET_S = 0.1  # after the end report, wall s without a message before closing (the monitors' last rows)
+PROGRESS_EVERY = 250  # per-sample messages between two progress reports (about 50 samples)
 SNAPSHOT_TIMEOUT_S = 2.0  # a parameter service call not answered within this is asked again
 
 
@@ -99,6 +102,10 @@ class McapRecorder(ParametrizedNode):
         self.stopping_since: float | None = None
         self.ready_reported = False
         self.closed_summary: str | None = None
+        self.progress_pub = self.create_publisher(Float64MultiArray, T.PROGRESS, profile(qos.DATA))
+        self.progress_out = codecs.Progress(self.get_name())
+        self.progress_count, self.progress_sent = 0, -1
+        self.foreign: dict[str, int] = {}  # node -> reports of another run, not recorded
         self.create_timer(0.25, self._housekeeping)
         self.get_logger().info(f"recording {len(self.subs)} topics to {self.writer.dir}"
                                + (f" (waiting for the types of {', '.join(self.pending_types)})"
@@ -106,17 +113,18 @@ class McapRecorder(ParametrizedNode):
 
     # --- subscriptions -----------------------------------------------------------------------------------
     def _subscribe(self, name: str, typ: str) -> None:
-        """RELIABLE, KEEP_ALL; TRANSIENT_LOCAL where every publisher up now offers it (or the contract latches)."""
+        """A member's reader (RELIABLE, KEEP_ALL); TRANSIENT_LOCAL where every publisher up now offers it (or the
+        contract latches)."""
         full = self.resolve_topic_name(name)
         offers = self.get_publishers_info_by_topic(full)
         latched_by_contract = full.endswith("/" + T.DESIRED) or full.endswith("/" + T.DIAGNOSTICS)
         latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in offers) if offers\
             else latched_by_contract
-        profile = qos.profile({**qos.DATA, "durability": "transient_local" if latched else "volatile"})  # KEEP_ALL
+        member = profile({**qos.MEMBER, "durability": "transient_local" if latched else "volatile"})
         stream = _Stream(self, full, typ, clock_like=typ not in (T.PARAMETER_EVENT_TYPE, T.DIAGNOSTIC_TYPE)
                          and not full.endswith("/" + T.DESIRED))
         self.subs[full] = stream
-        self.create_subscription(message_class(typ), full, stream.callback, profile, raw=True)
+        self.create_subscription(message_class(typ), full, stream.callback, member, raw=True)
 
     def stream_callback(self, s: _Stream):
         """The callback writing one topic's raw messages; log time = the sample time each carries (or the latest).
@@ -125,6 +133,7 @@ class McapRecorder(ParametrizedNode):
         (when its publishers' QoS is known)."""
         events = s.type == T.PARAMETER_EVENT_TYPE
         reports = s.type == T.DIAGNOSTIC_TYPE
+        per_sample = any(s.name.endswith("/" + t) for t in T.PER_SAMPLE)
         time_of = cdr.sample_time_reader(s.type)
         wall_ns = time.time_ns
         put = None
@@ -138,12 +147,30 @@ class McapRecorder(ParametrizedNode):
                 put = self.writer.mcap.appender(s.cid)
             if events and self.seen_while_asking:
                 self._note_event(data)
-            if reports:
-                self._note_reports(data)
+            if reports and not self._note_reports(data):
+                return
             t = time_of(data)
             put(self.latest_time() if t is None else t, data, wall_ns())
+            if per_sample:
+                self.progress_count += 1
+                if self.progress_count >= PROGRESS_EVERY:
+                    self.report_progress()
 
         return callback
+
+    def report_progress(self) -> None:
+        """recorder/progress: every per-sample topic recorded through the oldest of their last samples (the plant
+        runs at most wire/qos.py MEMBER_WINDOW samples ahead of it)."""
+        self.progress_count = 0
+        mcap = self.writer.mcap
+        lasts = [None if s.cid is None else mcap.last_time(s.cid) for s in self.subs.values()
+                 if any(s.name.endswith("/" + t) for t in T.PER_SAMPLE)]
+        if not lasts or any(t is None for t in lasts):
+            return
+        through = min(lasts)
+        if through > self.progress_sent:
+            self.progress_sent = through
+            self.progress_pub.publish(self.progress_out.encode(through))
 
     def latest_time(self) -> int:
         """The newest sample time of the clock-like streams: the log time of messages that carry none."""
@@ -159,12 +186,20 @@ class McapRecorder(ParametrizedNode):
         if event.node in self.seen_while_asking:
             apply_event(self.seen_while_asking, event)
 
-    def _note_reports(self, data: bytes) -> None:
-        """The plant's end-of-run report: what the bag must hold before it closes."""
-        for r in status.decode(data):
-            if r.kind == status.RUN and r.values.get("state") in status.FINAL:
+    def _note_reports(self, data: bytes) -> bool:
+        """Whether to record a diagnostics message: never another run's (its `run` id, #19; counted by node). The
+        plant's end-of-run report says what the bag must hold before it closes."""
+        got = status.decode(data)
+        foreign = [r for r in got if self.run_id and r.values.get("run") not in (None, self.run_id)]
+        if foreign:
+            for r in foreign:
+                self.foreign[r.node] = self.foreign.get(r.node, 0) + 1
+            return False
+        for r in got:
+            if r.kind == status.RUN and r.values.get("state") in status.FINAL and r.node == PENDULUM_PLANT:
                 self.final = r.values
                 self.get_logger().info(f"the run ended ({r.values['state']}); closing once every last sample is in")
+        return True
 
     def _channel(self, full: str, typ: str) -> int:
         offered = [_qos_of(i.qos_profile) for i in self.get_publishers_info_by_topic(full)]
@@ -193,6 +228,7 @@ class McapRecorder(ParametrizedNode):
                     self._subscribe(name, known[full][0])
         if self.to_snapshot:
             self._snapshot(now)
+        self.report_progress()
         self._report_ready()
         if self.final is not None and self.param("stop_at_end") and self.stopping_since is None and not self.lacks():
             self.request_stop("the run ended")
@@ -207,7 +243,7 @@ class McapRecorder(ParametrizedNode):
         subs = {sub.topic_name: sub for sub in self.subscriptions}
         if streams and all(subs[s.name].get_publisher_count() >= 1 for s in streams if s.name in subs):
             self.ready_reported = True
-            self.report(status.READY, status.OK, "ready", {"topics": [s.name for s in streams]})
+            self.report(status.READY, status.OK, "ready", {"topics": [s.name for s in streams], "progress": True})
 
     def _snapshot(self, now: float) -> None:
         ns = self.get_namespace().rstrip("/")
@@ -321,6 +357,9 @@ class McapRecorder(ParametrizedNode):
         if self.writer.closed:
             return self.writer.metadata()
         lacks = self.lacks() if lacks is None else lacks
+        if self.foreign:
+            self.writer.custom_data["other_runs_reports"] = json.dumps(self.foreign)
+            self.get_logger().warning(f"did not record the reports of another run: {self.foreign}")
         if lacks:
             self.writer.custom_data["lacks"] = "; ".join(lacks)
             self.get_logger().warning(f"closing the bag without {'; '.join(lacks)}")

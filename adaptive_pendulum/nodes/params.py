@@ -18,6 +18,7 @@ from ..core.errors import BadInput
 from ..core.params.table import Spec, dependent_specs, specs_for
 from ..wire import qos, status
 from ..wire.topics import DIAGNOSTICS
+from .qos import profile
 
 
 SEND_LIMIT_S = 10.0
@@ -73,8 +74,9 @@ class ParametrizedNode(Node):
         self.rejected: list[dict] = []
         self.error: str | None = None
         self.exit_code = 0
-        self.status_pub = self.create_publisher(status_message_type(), DIAGNOSTICS, qos.profile(qos.STATUS))
+        self.status_pub = self.create_publisher(status_message_type(), DIAGNOSTICS, profile(qos.STATUS))
         self.report_stamp_ns = 0  # the simulated time reports are stamped with (the node's latest sample)
+        self.run_id = self.param("run_id") if "run_id" in self._specs else ""  # every report carries it
         self.flush_until: float | None = None
 
     # --- parameters ------------------------------------------------------------------------------------------
@@ -128,25 +130,34 @@ class ParametrizedNode(Node):
 
     # --- publishing --------------------------------------------------------------------------------------------
     def send(self, pub, data) -> None:
-        """Publish. A reliable reader that does not keep up fills a KEEP_ALL writer's history, and the middleware
-        then gives a publish up after its blocking time (Fast DDS: 100 ms): retry, so that the graph waits for the
-        reader instead of losing the sample; give up (and fail, naming the topic) after SEND_LIMIT_S."""
+        """Publish. The graph's writers are KEEP_LAST (wire/qos.py): no reader holds them back. Should the middleware
+        still refuse a sample (a KEEP_ALL writer of a user's own profile whose history is full: Fast DDS gives up
+        after its blocking time, 100 ms), retry and say which readers the topic has; give up (and fail, naming
+        them) after SEND_LIMIT_S."""
         try:
             pub.publish(data)
         except RCLError:
             self._send_waiting(pub, data)
 
+    def readers_of(self, topic: str) -> str:
+        """The nodes reading `topic`, by name (who may be holding a writer back)."""
+        names = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                        for i in self.get_subscriptions_info_by_topic(topic)})
+        return ", ".join(names) or "none"
+
     def _send_waiting(self, pub, data) -> None:
         t0 = time.monotonic()
-        self.get_logger().warning(f"publishing on {pub.topic_name} waits for a reader that does not keep up")
+        self.get_logger().warning(f"publishing on {pub.topic_name} waits for a reader that does not keep up "
+                                  f"(readers: {self.readers_of(pub.topic_name)})")
         while True:
             try:
                 pub.publish(data)
                 return
             except RCLError as exc:
                 if time.monotonic() - t0 > SEND_LIMIT_S:
-                    raise RuntimeError(f"publishing on {pub.topic_name}: no reader took the sample "
-                                       f"for {SEND_LIMIT_S:g} s ({str(exc).split(', at /')[0]})") from None
+                    raise RuntimeError(f"publishing on {pub.topic_name}: no reader took the sample for "
+                                       f"{SEND_LIMIT_S:g} s (readers: {self.readers_of(pub.topic_name)}; "
+                                       f"{str(exc).split(', at /')[0]})") from None
 
     # --- reports ---------------------------------------------------------------------------------------------
     def report(self, kind: str, level: int, message: str, values: dict, stamp_ns: int | None = None) -> None:
@@ -154,7 +165,8 @@ class ParametrizedNode(Node):
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
         ns = self.report_stamp_ns if stamp_ns is None else stamp_ns
-        r = status.Report(self.get_name(), kind, level, message, values)
+        r = status.Report(self.get_name(), kind, level, message, {**values, "run": self.run_id} if self.run_id
+                          else values)
         msg = DiagnosticArray()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
         msg.status = [DiagnosticStatus(level=bytes([level]), name=f"{self.get_fully_qualified_name()}: {kind}",
@@ -186,6 +198,12 @@ class ParametrizedNode(Node):
 
     def poll(self) -> None:
         """Runs between spins (timeouts, start-up checks, ticks)."""
+
+    def realtime_request(self) -> tuple[int, list[int], bool] | None:
+        """(SCHED_FIFO priority, CPUs, lock memory) this node asks of its process in sync realtime, or None."""
+        if "realtime_priority" not in self._specs or self.param("sync") != "realtime":
+            return None
+        return self.param("realtime_priority"), list(self.param("cpu_affinity")), self.param("lock_memory")
 
     def next_deadline(self) -> float | None:
         """The monotonic time poll() must run at (the spin wakes up for it), or None."""

@@ -17,6 +17,7 @@ from ..wire import qos, status
 from ..wire.topics import PD_EFFORT
 from .controller import SampleController
 from .process import run_node
+from .qos import profile
 
 
 class PdController(SampleController):
@@ -24,7 +25,7 @@ class PdController(SampleController):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.pub = self.create_publisher(JointState, PD_EFFORT, qos.profile(qos.DATA))
+        self.pub = self.create_publisher(JointState, PD_EFFORT, profile(qos.DATA))
         self.u = np.empty(2)
         self.configure(0)
 

@@ -19,6 +19,7 @@ from ..wire import codecs, qos, status
 from ..wire.topics import CLOCK, DESIRED
 from .process import run_node
 from .params import ParametrizedNode, StartupError
+from .qos import profile
 
 
 class TrajectoryGenerator(ParametrizedNode):
@@ -43,8 +44,8 @@ class TrajectoryGenerator(ParametrizedNode):
         self.lookahead = self.param("lookahead_blocks")
         self.next_k = 0
         self.trajectory.samples(0, 1, self.dt)  # compile (or load) the kernel before anyone waits on it
-        self.pub = self.create_publisher(Float64MultiArray, DESIRED, qos.profile(qos.desired(self.lookahead)))
-        self.create_subscription(Clock, CLOCK, self.on_clock, qos.profile(qos.DATA), raw=True)
+        self.pub = self.create_publisher(Float64MultiArray, DESIRED, profile(qos.desired(self.lookahead)))
+        self.create_subscription(Clock, CLOCK, self.on_clock, profile(qos.MEMBER), raw=True)
         self.publish_until(0)
         self.get_logger().info(f"{self.n} samples of {'+'.join(self.trajectory.types)} at dt {self.dt:g} s, "
                                f"{self.block} per block")

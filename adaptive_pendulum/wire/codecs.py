@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import cdr
-from .topics import ACCELERATION_LABELS, DESIRED_LABELS, JOINT_NAMES, dt_ns, sample_of
+from .topics import ACCELERATION_LABELS, DESIRED_LABELS, JOINT_NAMES, MULTI_ARRAY_TYPE, dt_ns, sample_of
 from ..core.analysis.excitation import value_labels
 from ..core.analysis.lyapunov import LABELS
 
@@ -140,6 +140,28 @@ def lyapunov(dt: float) -> Rows:
 def accelerations(dt: float) -> Rows:
     """joint_accelerations: [t_k, ddth1, ddth2], (27) at the start of sample k under u_k."""
     return Rows(dt, ACCELERATION_LABELS[1:])
+
+
+class Progress:
+    """recorder/progress: a member's progress, [t] of the last sample it holds of every per-sample topic; the
+    layout's label names the member ("t@mcap_recorder"). A few messages a second: decoded the plain way."""
+
+    def __init__(self, node: str = ""):
+        self._pack = cdr.multi_array_packer([(f"t@{node}", 1, 1)], 1)
+        self._row = np.empty(1)
+
+    def encode(self, t_ns: int) -> bytes:
+        self._row[0] = t_ns * 1e-9
+        return self._pack(self._row)
+
+    @staticmethod
+    def decode(data, period_ns: int) -> tuple[str, int]:
+        """(member, k); a message that is not a progress row is an error."""
+        msg = cdr.decode(MULTI_ARRAY_TYPE, data)
+        dims = msg.layout.dim
+        if len(msg.data) != 1 or not dims or not dims[0].label.startswith("t@"):
+            raise cdr.CdrError("a recorder/progress message is one row [t] labelled 't@<node>'")
+        return dims[0].label[2:], sample_of(int(round(msg.data[0] * 1e9)), period_ns)
 
 
 @dataclass

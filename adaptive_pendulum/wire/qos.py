@@ -1,14 +1,26 @@
-"""The graph's QoS, stated once: what its publishers offer and its subscribers (the recorder too) ask for.
+"""The graph's QoS, stated once: what its publishers offer and its members' subscribers ask for (#19).
 
-Plain data here (no ROS import); `profile()` makes the rclpy QoSProfile, bag/writer.py the rosbag2 metadata entry.
+Writers never wait for a reader: the data topics are RELIABLE with KEEP_LAST history (DATA). A reader that falls
+more than `depth` samples behind, stops spinning or is frozen simply misses samples; the writer overwrites them
+and goes on. The graph's own members (the controllers, the plant, the recorder) read KEEP_ALL (MEMBER) and never
+fall that far behind: the controllers and the plant run in lockstep, and the plant holds the next sample while
+the recorder is more than core/sync/loop.py's window behind (it reports its progress on recorder/progress).
+An observer (`ros2 topic echo`, a logger, a slow second host) gets every sample it keeps up with, in order, and
+loses the oldest ones when it does not: "the newest samples, reliably delivered while it keeps up".
+
+Plain data here (no ROS import); nodes/qos.py makes the rclpy QoSProfile, bag/writer.py the rosbag2 metadata entry.
 """
 
 from __future__ import annotations
 
 from . import topics as T
 
-#: Data topics: RELIABLE and KEEP_ALL. In lockstep only a few samples are in flight, and nothing may be dropped.
-DATA = {"reliability": "reliable", "history": "keep_all", "depth": 1000, "durability": "volatile"}
+#: Data topics as the graph's writers offer them: RELIABLE, KEEP_LAST `depth` (never blocks on a reader).
+DATA = {"reliability": "reliable", "history": "keep_last", "depth": 1000, "durability": "volatile"}
+#: Data topics as the graph's members read them: KEEP_ALL, so that no history of the reader's own drops a sample.
+MEMBER = {"reliability": "reliable", "history": "keep_all", "depth": 1000, "durability": "volatile"}
+#: How far (samples) the plant may run ahead of a member's reported progress: well inside DATA's depth.
+MEMBER_WINDOW = DATA["depth"] // 2
 #: Status (diagnostics): latched for late joiners (the bring-up, the recorder), a long history.
 STATUS = {"reliability": "reliable", "history": "keep_last", "depth": 1000, "durability": "transient_local"}
 #: /parameter_events as rclpy publishes it.
@@ -43,12 +55,3 @@ def offered(topic: str, lookahead_blocks: int = 50) -> dict:
     if topic == T.PARAMETER_EVENTS:
         return PARAMETER_EVENTS
     return DATA
-
-
-def profile(q: dict):
-    """The rclpy QoSProfile of a plain QoS dict."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(reliability=ReliabilityPolicy[q["reliability"].upper()],
-                      history=HistoryPolicy[q["history"].upper()], depth=int(q["depth"]),
-                      durability=DurabilityPolicy[q["durability"].upper()])

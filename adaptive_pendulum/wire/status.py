@@ -12,6 +12,9 @@ Reports (DiagnosticStatus name "<node>: <kind>"):
   parameters     any node: a parameter set it refused, with the reason
   trajectory     trajectory_generator at start: its segments' types and starts, and a warning for each join
                  that is discontinuous in angle or velocity
+  input          a controller that refused an input's messages (another writer than the expected node's)
+  claim          the bring-up (`adaptive-pendulum run`), at once: this run's id, process and start, so that a second
+                 run in the same namespace refuses to start (app/bringup.py)
 Values are strings (DiagnosticStatus KeyValue); lists and dicts are JSON.
 """
 
@@ -20,15 +23,13 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 
+from ..core.sync.loop import COMPLETE, DIVERGED, FAILED, FINAL, RUNNING, STOPPED, WAITING  # noqa: F401 (the run states)
 from . import cdr
 from .topics import DIAGNOSTIC_TYPE
 
 OK, WARN, ERROR = 0, 1, 2
-RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY = (
-    "run", "ready", "configuration", "parameters", "timing", "trajectory")
-#: The plant's run states; the last four end a run.
-RUNNING, COMPLETE, STOPPED, DIVERGED, FAILED = "running", "complete", "stopped", "diverged", "failed"
-FINAL = (COMPLETE, STOPPED, DIVERGED, FAILED)
+RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY, INPUT, CLAIM = (
+    "run", "ready", "configuration", "parameters", "timing", "trajectory", "input", "claim")
 
 
 @dataclass

@@ -28,6 +28,9 @@ EXCITATION = "feedforward/excitation"
 LYAPUNOV = "feedforward/lyapunov"
 CLOCK = "clock"  # rosgraph_msgs/Clock every `clock_every` samples ("/clock" in the root namespace)
 DIAGNOSTICS = "diagnostics"  # diagnostic_msgs/DiagnosticArray, header stamp t_k: run status and events (status.py)
+#: Float64MultiArray [t_k] labelled "t@<node>", a few times a second: the recorder holds every sample of every
+#: per-sample topic through t_k (the plant holds the lockstep within wire/qos.py MEMBER_WINDOW of it). Not recorded.
+PROGRESS = "recorder/progress"
 PARAMETER_EVENTS = "/parameter_events"  # rcl_interfaces/ParameterEvent, every node's parameter changes
 EFFORT_TOPICS = (PD_EFFORT, FF_EFFORT)  # what the plant sums, in this order
 #: Topics with one message per sample k = 0 .. N-1.
@@ -50,15 +53,18 @@ TYPES = {
     LYAPUNOV: MULTI_ARRAY_TYPE,
     CLOCK: CLOCK_TYPE,
     DIAGNOSTICS: DIAGNOSTIC_TYPE,
+    PROGRESS: MULTI_ARRAY_TYPE,
 }
 
 #: node -> (publishes, subscribes); every node also publishes DIAGNOSTICS.
 NODE_TOPICS = {
     TRAJECTORY_GENERATOR: ((DESIRED,), (CLOCK,)),
-    PENDULUM_PLANT: ((JOINT_STATES, ACCELERATION, CLOCK), (PD_EFFORT, FF_EFFORT, DIAGNOSTICS)),
+    PENDULUM_PLANT: ((JOINT_STATES, ACCELERATION, CLOCK), (PD_EFFORT, FF_EFFORT, DIAGNOSTICS, PROGRESS)),
     PD_CONTROLLER: ((PD_EFFORT,), (DESIRED, JOINT_STATES)),
     FEEDFORWARD_CONTROLLER: ((FF_EFFORT, ESTIMATES, EXCITATION, LYAPUNOV), (DESIRED, JOINT_STATES, ACCELERATION)),
 }
+#: What the recorder publishes besides its reports (it reads every recorded topic).
+RECORDER_PUBLISHES = (PROGRESS,)
 
 
 def type_of(name: str) -> str | None:
@@ -70,7 +76,7 @@ def type_of(name: str) -> str | None:
 
 def recorded() -> list[str]:
     """What the recorder takes by default: every contract topic (/clock absolute) and /parameter_events."""
-    return [("/" + t if t == CLOCK else t) for t in TYPES] + [PARAMETER_EVENTS]
+    return [("/" + t if t == CLOCK else t) for t in TYPES if t != PROGRESS] + [PARAMETER_EVENTS]
 
 
 def dt_ns(dt: float) -> int:

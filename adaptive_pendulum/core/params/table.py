@@ -184,7 +184,8 @@ SPECS: tuple[Spec, ...] = (
          "before; a link cut of a few seconds pauses the run)", (PLANT,), 0.0, 3600.0, low_open=True),
     Spec("sync", "lockstep", "lockstep: each sample waits for every contribution (the offline numbers exactly); "
          "realtime: ticks every dt of wall time on absolute deadlines, applies the newest contributions (zero-order "
-         "hold), counts late ones, never waits", (PLANT,), choices=("lockstep", "realtime"), read_only=True),
+         "hold), counts late ones, never waits (the controllers read it for realtime_priority)", (PLANT, PD, FF),
+         choices=("lockstep", "realtime"), read_only=True),
     Spec("on_timeout", "stop", "On a missing contribution: stop the run, or hold the last torque and count the miss",
          (PLANT,), choices=("stop", "hold")),
     Spec("contribution_publishers", [PD, FF], "The one node allowed to publish each contribution (pd/effort, "
@@ -193,6 +194,21 @@ SPECS: tuple[Spec, ...] = (
     Spec("unexpected_publishers", "stop", "Another publisher on a contribution topic (another node, or a second "
          "instance of the expected one): stop the run naming it, or ignore its messages and count them; either way "
          "no message of it enters the sum", (PLANT,), choices=("stop", "ignore")),
+    Spec("on_overload", "stop", "sync realtime: when more than overload_fraction of one second's contributions came "
+         "late or not at all, stop the run as failed (a result under overload is not a result) or warn once and go "
+         "on; either way metrics.json and analyze record it", (PLANT,), choices=("stop", "warn")),
+    Spec("overload_fraction", 0.2, "sync realtime: the fraction of late or missed contributions over one second "
+         "that counts as overload", (PLANT,), 0.0, 1.0, low_open=True),
+    Spec("realtime_priority", 50, "sync realtime: the SCHED_FIFO priority of this process's threads (as "
+         "ros2_control's controller manager runs its loop); 0 = normal scheduling; where the OS refuses, one "
+         "warning line and normal scheduling", (PLANT, PD, FF), 0, 99, read_only=True),
+    Spec("cpu_affinity", [-1], "sync realtime: the CPU numbers this process may run on ([-1]: any)", (PLANT, PD, FF),
+         -1, 4095, read_only=True),
+    Spec("lock_memory", True, "sync realtime: lock this process's memory (mlockall) where permitted, so that no page "
+         "fault delays a tick", (PLANT, PD, FF), read_only=True),
+    Spec("run_id", "", "The experiment this node belongs to (`adaptive-pendulum run` sets it): every report carries "
+         "it, and the bring-up and the recorder take reports of their own run only", (TRAJ, PLANT, PD, FF, RECORDER),
+         read_only=True),
     Spec("kp", [25.0, 25.0],
          "Proportional gains Kp of (8) (doc/paper-notes.md#8: omega_n = 5 rad/s); Craig's servo gains in (2)",
          (PD, FF), 0.0, 1e9, length=2),
