@@ -7,7 +7,7 @@ critical path); a plant that is the clock master (per sample rosgraph_msgs/Clock
 once sample k+1); pd (replies JointState `pd/effort`); feedforward (also subscribed to the accelerations; replies
 JointState `feedforward/effort`, then publishes Float64MultiArray `feedforward/estimates`); and a passive logger
 with raw subscriptions on every topic. Critical path: plant -> {pd, ff} -> plant, two hops. Data topics are
-RELIABLE, KEEP_ALL, VOLATILE.
+RELIABLE, VOLATILE; writers KEEP_LAST 1000, readers KEEP_ALL (as the graph, #19).
 
     python bench/floor.py --layout separate --executor events --samples 20000
 """
@@ -38,11 +38,19 @@ HERE = Path(__file__).resolve()
 def qos_profiles():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+    # as the graph (wire/qos.py, #19): readers KEEP_ALL, writers KEEP_LAST 1000 (no reader holds a writer back)
     stream = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL,
                         durability=DurabilityPolicy.VOLATILE, depth=1)
     latched = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL, depth=4 * LOOKAHEAD + 4)
     return stream, latched
+
+
+def writer_qos():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                      durability=DurabilityPolicy.VOLATILE, depth=1000)
 
 
 def _stamp_ns(stamp) -> int:
@@ -95,8 +103,9 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
     class Replier(Node):
         def __init__(self, name, effort_topic, estimates: bool):
             super().__init__(name)
-            self.pub = self.create_publisher(JointState, effort_topic, stream)
-            self.est = self.create_publisher(Float64MultiArray, "feedforward/estimates", stream) if estimates else None
+            self.pub = self.create_publisher(JointState, effort_topic, writer_qos())
+            self.est = (self.create_publisher(Float64MultiArray, "feedforward/estimates", writer_qos()) if estimates
+                        else None)
             self.create_subscription(JointState, "joint_states", self.on_state, stream)
             self.create_subscription(Float64MultiArray, "desired", self.on_desired, latched)
             if estimates:  # the feedforward node also reads the plant's accelerations (Craig's W (42))
@@ -144,9 +153,9 @@ def make_nodes(role: str, samples: int, warmup: int, on_done):
     class Plant(Node):
         def __init__(self):
             super().__init__("pendulum_plant")
-            self.js = self.create_publisher(JointState, "joint_states", stream)
-            self.acc = self.create_publisher(Float64MultiArray, "joint_accelerations", stream)
-            self.clock = self.create_publisher(Clock, "/clock", stream)
+            self.js = self.create_publisher(JointState, "joint_states", writer_qos())
+            self.acc = self.create_publisher(Float64MultiArray, "joint_accelerations", writer_qos())
+            self.clock = self.create_publisher(Clock, "/clock", writer_qos())
             self.subs = [self.create_subscription(JointState, t, self._reply(i), stream)
                          for i, t in enumerate(("pd/effort", "feedforward/effort"))]
             self.k = -1

@@ -1,4 +1,9 @@
-"""Start the graph's nodes as separate processes and watch their topics from the test process."""
+"""Start the graph's nodes as separate processes, record them with the real recorder, and watch their topics from
+the test process.
+
+The watcher is an observer like any other (#19): the graph never waits for it, and when it falls behind it misses
+samples. Whatever a test needs sample by sample comes from the recorder's bag (a member: the plant stays within a
+window of its progress), read with rosbags; the watcher serves the live side (services, reports, progress)."""
 
 from __future__ import annotations
 
@@ -26,6 +31,42 @@ def start_node(name: str, scenario_file, env: dict, params: dict | None = None,
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+def start_recorder(bag, scenario_file, env: dict, namespace: str = "") -> subprocess.Popen:
+    """The real mcap_recorder, writing `bag`: a member the plant waits for (wait_for_nodes: RECORDER)."""
+    return start_node("mcap_recorder", scenario_file, env, {"output": str(bag)}, namespace)
+
+
+RECORDER = {"wait_for_nodes": ["mcap_recorder"]}
+
+
+def bag_samples(bag) -> tuple[dict, dict, list]:
+    """From a bag, read with rosbags: estimates {k: (label, values)}, states {k: [th, dth]} and the reports."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    from adaptive_pendulum.wire import status
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    estimates, states, reports, dt = {}, {}, [], None
+    with Reader(bag) as r:
+        for conn, _, raw in r.messages():
+            msg = ts.deserialize_cdr(raw, conn.msgtype)
+            if conn.topic.endswith("/feedforward/estimates"):
+                estimates[msg.data[0]] = (msg.layout.dim[-1].label, np.array(msg.data[1:]))
+            elif conn.topic.endswith("/joint_states"):
+                states[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = np.concatenate(
+                    [msg.position, msg.velocity])
+            elif conn.topic.endswith("/diagnostics"):
+                reports += status.reports_of(msg)
+    for rep in reports:
+        if rep.kind == "run" and "dt" in rep.values:
+            dt = float(rep.values["dt"])
+    assert dt, "no run report with dt in the bag"
+    est = {int(round(t / dt)): v for t, v in estimates.items()}
+    st = {int(round(ns * 1e-9 / dt)): v for ns, v in states.items()}
+    return est, st, reports
+
+
 def stop(procs, timeout: float = 10.0) -> dict[str, str]:
     """SIGINT every process still running; return each one's output."""
     out = {}
@@ -44,9 +85,12 @@ def stop(procs, timeout: float = 10.0) -> dict[str, str]:
 class Watcher:
     """An rclpy node in the test process collecting feedforward/estimates and joint_states by sample."""
 
-    def __init__(self, env: dict, dt: float, namespace: str = "", data: str = "estimates"):
+    def __init__(self, env: dict, dt: float, namespace: str = "", data: str = "estimates", ready: bool = True):
         """data: what to collect besides the reports: "estimates" (estimates and joint_states), "all" (also the
-        efforts and accelerations), "none". A watcher that cannot keep up throttles the graph (RELIABLE, KEEP_ALL)."""
+        efforts and accelerations), "none". It reads RELIABLE, KEEP_ALL like a member, but the graph does not wait
+        for it: what it cannot keep up with, it misses (its dicts have gaps). ready: report `ready` once
+        subscribed (a plant with test_watcher in wait_for_nodes then starts), or only when the test calls
+        send_ready()."""
         import os
 
         os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
@@ -58,7 +102,7 @@ class Watcher:
 
         from adaptive_pendulum.wire import qos
 
-        DATA_QOS = profile(qos.DATA)
+        DATA_QOS = profile(qos.MEMBER)
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
@@ -102,7 +146,7 @@ class Watcher:
         from diagnostic_msgs.msg import DiagnosticArray as _DA
 
         self._status_pub = self.node.create_publisher(_DA, "diagnostics", profile(qos.STATUS))
-        self._ready_sent = False
+        self._ready_sent = not ready
         self._t0 = time.monotonic()
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -129,6 +173,10 @@ class Watcher:
 
     def _on_est(self, msg):
         self.estimates[self._k(msg.data[0])] = (msg.layout.dim[-1].label, np.array(msg.data[1:]))
+
+    def send_ready(self) -> None:
+        self._ready_sent = True
+        self._send_ready()
 
     def _send_ready(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus

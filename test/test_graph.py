@@ -13,7 +13,7 @@ from adaptive_pendulum.core.model.pendulum import Pendulum, compact_to_weights
 from adaptive_pendulum.core.model.trajectory import Schedule
 from adaptive_pendulum.core.params.scenario import Scenario, resolve
 from adaptive_pendulum.app.reference import NODE_TOPICS
-from graph_harness import NODES, Watcher, start_node, stop
+from graph_harness import NODES, RECORDER, Watcher, bag_samples, start_node, start_recorder, stop
 from adaptive_pendulum.nodes.qos import profile
 
 pytestmark = pytest.mark.timeout(180)
@@ -23,27 +23,31 @@ def offline(scenario: str, overrides: dict) -> np.ndarray:
     return Experiment.from_scenario(Scenario.load(scenario, overrides)).run().estimates
 
 
-WAIT_WATCHER = {"wait_for_nodes": ["test_watcher"]}
+def start_graph(f, env, overrides: dict, plant_params: dict | None = None, namespace: str = "",
+                bag=None) -> dict:
+    """The four nodes, and with `bag` the real recorder (a member: the plant and the controllers wait for it)."""
+    waits = RECORDER if bag is not None else {}
+    plant = {**waits, **(plant_params or {})}
+    own = {n: plant if n == "pendulum_plant" else {} if n == "trajectory_generator" else waits for n in NODES}
+    procs = {"mcap_recorder": start_recorder(bag, f, env, namespace)} if bag is not None else {}
+    return {**procs, **{n: start_node(n, f, env, {**overrides, **own[n]}, namespace) for n in NODES}}
 
 
-def start_graph(f, env, overrides: dict, plant_params: dict | None = None, namespace: str = "") -> dict:
-    # the watcher is a logger like the recorder: the plant and the controllers wait for it (wait_for_nodes)
-    plant = {**WAIT_WATCHER, **(plant_params or {})}
-    own = {n: plant if n == "pendulum_plant" else {} if n == "trajectory_generator" else WAIT_WATCHER for n in NODES}
-    return {n: start_node(n, f, env, {**overrides, **own[n]}, namespace) for n in NODES}
+def finish(procs, timeout: float = 120.0) -> dict[str, str]:
+    """Wait for the plant's end and the recorder's bag (it closes by itself once every last sample is in)."""
+    procs["pendulum_plant"].wait(timeout=timeout)
+    if "mcap_recorder" in procs:
+        procs["mcap_recorder"].wait(timeout=30)
+    return stop(procs)
 
 
-def run_graph(scenario: str, overrides: dict, env: dict, watcher_dt: float):
-    f = resolve(scenario)
-    w = Watcher(env, watcher_dt)
-    procs = start_graph(f, env, overrides)
+def run_graph(scenario: str, overrides: dict, env: dict, bag):
+    procs = start_graph(resolve(scenario), env, overrides, bag=bag)
     try:
-        procs["pendulum_plant"].wait(timeout=120)
-        w.wait_for(lambda: False, 0.3)
+        out = finish(procs)
     finally:
-        out = stop(procs)
-        w.close()
-    return procs, out, w
+        stop(procs)
+    return procs, out, bag_samples(bag)
 
 
 @pytest.mark.parametrize("scenario,overrides", [
@@ -56,25 +60,35 @@ def run_graph(scenario: str, overrides: dict, env: dict, watcher_dt: float):
     ("paper_craig", {"duration": 0.5, "dt": 0.001}),
     ("paper_gas_compact", {"duration": 0.5, "dt": 0.001, "ff_lead": 0.5}),  # the hold-delay compensation (#17)
 ])
-def test_graph_equals_offline_core(scenario, overrides, ros_env):
-    procs, out, w = run_graph(scenario, overrides, ros_env, overrides.get("dt", 1e-4))
+def test_graph_equals_offline_core(scenario, overrides, ros_env, tmp_path):
+    procs, out, (estimates, states, _) = run_graph(scenario, overrides, ros_env, tmp_path / "bag")
     assert procs["pendulum_plant"].returncode == 0, out
     assert "run complete" in out["pendulum_plant"]
     ref = offline(scenario, overrides)
-    assert sorted(w.estimates) == list(range(len(ref))), (
-        f"every sample's estimates arrive once ({len(w.states)} states, {w.failure}, "
-        f"estimates matched after {w.matched_after} s)")
-    got = np.array([w.estimates[k][1] for k in range(len(ref))])
+    assert sorted(estimates) == list(range(len(ref))), f"every sample's estimates in the bag ({len(states)} states)"
+    got = np.array([estimates[k][1] for k in range(len(ref))])
     assert np.max(np.abs(got - ref)) <= 1e-9
     assert np.any(np.abs(got[-1] - got[0]) > 1e-6) or "non_pe" in scenario, "the estimates moved"
 
 
-def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
+def test_live_law_switch_learning_off_and_rejected_sets(ros_env, tmp_path):
+    """Sets through the feedforward's services while the graph runs; each takes effect at the sample its
+    configuration report names, which the bag shows exactly (the watcher only tells how far the graph is at least)."""
     f = resolve("paper_gas_compact")
     w = Watcher(ros_env, 1e-3)
-    procs = start_graph(f, ros_env, {"duration": 30.0, "dt": 0.001})
+    procs = start_graph(f, ros_env, {"duration": 30.0, "dt": 0.001}, bag=tmp_path / "bag")
+
+    def segment(**want) -> int | None:
+        """The first sample of the newest segment the feedforward reported with these values."""
+        got = [r.values["sample"] for r in list(w.reports) if r.kind == "configuration"
+               and r.node == "feedforward_controller" and all(r.values.get(k) == v for k, v in want.items())]
+        return got[-1] if got else None
+
+    def past(k: int, timeout: float = 60) -> None:  # the watcher saw sample k: the graph is at least there
+        assert w.wait_for(lambda: max(w.estimates, default=-1) > k, timeout), f"the graph stalled before {k}"
+
     try:
-        assert w.wait_for(lambda: len(w.estimates) > 200, 60), "graph did not start"
+        past(200)
         # the live graph has exactly the documented topics of each node
         assert w.wait_for(lambda: set(NODE_TOPICS) <= set(w.node.get_node_names()), 30), w.node.get_node_names()
         for node, (pubs, subs) in NODE_TOPICS.items():
@@ -93,56 +107,53 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env):
         # live switch: compact -> 8 weights through (37)
         res = w.set_parameters("feedforward_controller", {"learning_law": "gas_neural"})
         assert res[0].successful, res[0].reason
-        assert w.wait_for(lambda: any(lab.startswith("t,w11") for lab, _ in list(w.estimates.values())), 20)
-        ks = sorted(w.estimates)
-        first = next(k for k in ks if w.estimates[k][0].startswith("t,w11"))
-        before = w.estimates[first - 1]
-        assert before[0] == "t,I1,I2,b,k"
-        # the first 8-weight sample is (37) of the last compact estimates, adapted once with that sample's signal
-        law = GasNeural(Pendulum(), 0.001)
-        law.estimates[:] = compact_to_weights(before[1], 1.0, 9.81)
-        law.adapt(Schedule().samples(first, 1, 0.001)[0], w.states[first])
-        assert np.max(np.abs(w.estimates[first][1] - law.estimates)) < 1e-9
-        # learning off: estimates frozen
-        res = w.set_parameters("feedforward_controller", {"learning_enabled": False})
-        assert res[0].successful
-        n0 = max(w.estimates)
-        assert w.wait_for(lambda: max(w.estimates) > n0 + 600, 30)
-        ks = [k for k in sorted(w.estimates) if k > n0 - 100]
-        moved = [b for a, b in zip(ks, ks[1:]) if not np.array_equal(w.estimates[a][1], w.estimates[b][1])]
-        assert moved and moved[0] <= n0  # learning was on up to the set
-        # then frozen for good (the watcher may lag the graph, so the set lands a little after n0)
-        assert ks[-1] - moved[-1] >= 300, (n0, moved[-1], ks[-1])
-        # learning on again: they move
+        assert w.wait_for(lambda: segment(law="gas_neural") is not None, 30), "no report of the switch"
+        switch = segment(law="gas_neural")
+        past(switch + 10)
+        # learning off, for at least 600 samples; then on again
+        assert w.set_parameters("feedforward_controller", {"learning_enabled": False})[0].successful
+        assert w.wait_for(lambda: segment(learning=False) is not None, 30), "no report of learning off"
+        off = segment(learning=False)
+        past(off + 600)
         assert w.set_parameters("feedforward_controller", {"learning_enabled": True})[0].successful
-        n1 = max(w.estimates)
-        assert w.wait_for(lambda: max(w.estimates) > n1 + 300, 30)
-        assert not np.array_equal(w.estimates[max(w.estimates)][1], w.estimates[n1][1])
+        assert w.wait_for(lambda: (segment(learning=True) or 0) > off, 30), "no report of learning on"
+        on = segment(learning=True)
+        past(on + 300)
     finally:
-        stop(procs)
+        out = stop(procs)  # the plant stops; the recorder drains to its last sample and closes the bag
         w.close()
+    assert "Traceback" not in "".join(out.values())
+    est, states, _ = bag_samples(tmp_path / "bag")
+    assert est[switch - 1][0] == "t,I1,I2,b,k" and est[switch][0].startswith("t,w11")
+    # the first 8-weight sample is (37) of the last compact estimates, adapted once with that sample's signal
+    law = GasNeural(Pendulum(), 0.001)
+    law.estimates[:] = compact_to_weights(est[switch - 1][1], 1.0, 9.81)
+    law.adapt(Schedule().samples(switch, 1, 0.001)[0], states[switch])
+    assert np.max(np.abs(est[switch][1] - law.estimates)) < 1e-9
+    # frozen from the segment's first sample to the one before learning came back on, moving on both sides
+    assert on - off >= 600
+    assert all(np.array_equal(est[k][1], est[off][1]) for k in range(off, on)), "the estimates moved, learning off"
+    assert not np.array_equal(est[off - 2][1], est[off - 1][1]), "learning was on up to the set"
+    assert not np.array_equal(est[on][1], est[on - 1][1]), "learning on again: they move"
 
 
-def test_two_namespaced_experiments_in_one_domain(ros_env):
+def test_two_namespaced_experiments_in_one_domain(ros_env, tmp_path):
     """-r __ns:=/exp1 and /exp2 side by side: each equals its own offline run (no cross-talk)."""
     runs = {"/exp1": ("paper_gas_neural", {"duration": 0.3, "dt": 0.001}),
             "/exp2": ("paper_craig", {"duration": 0.3, "dt": 0.001})}
-    watchers = {ns: Watcher(ros_env, 0.001, namespace=ns) for ns in runs}
-    procs = {ns: start_graph(resolve(sc), ros_env, ov, namespace=ns) for ns, (sc, ov) in runs.items()}
+    procs = {ns: start_graph(resolve(sc), ros_env, ov, namespace=ns, bag=tmp_path / ns.strip("/"))
+             for ns, (sc, ov) in runs.items()}
     try:
-        for ns in runs:
-            procs[ns]["pendulum_plant"].wait(timeout=120)
-        time.sleep(0.3)
+        outs = {ns: finish(p) for ns, p in procs.items()}
     finally:
-        outs = {ns: stop(p) for ns, p in procs.items()}
-        for w in watchers.values():
-            w.close()
+        for p in procs.values():
+            stop(p)
     for ns, (sc, ov) in runs.items():
         assert procs[ns]["pendulum_plant"].returncode == 0, outs[ns]
         ref = offline(sc, ov)
-        w = watchers[ns]
-        assert sorted(w.estimates) == list(range(len(ref)))
-        assert np.max(np.abs(np.array([w.estimates[k][1] for k in range(len(ref))]) - ref)) <= 1e-9
+        est, _, _ = bag_samples(tmp_path / ns.strip("/"))
+        assert sorted(est) == list(range(len(ref)))
+        assert np.max(np.abs(np.array([est[k][1] for k in range(len(ref))]) - ref)) <= 1e-9
 
 
 def test_killed_controller_detected_within_timeout(ros_env):

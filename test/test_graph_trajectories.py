@@ -13,7 +13,7 @@ import pytest
 
 from adaptive_pendulum.core.sim.experiment import Experiment
 from adaptive_pendulum.core.params.scenario import Scenario
-from graph_harness import NODES, Watcher, start_node, stop
+from graph_harness import NODES, RECORDER, Watcher, bag_samples, start_node, start_recorder, stop
 
 pytestmark = pytest.mark.timeout(240)
 DT = 1e-3
@@ -53,9 +53,11 @@ def mixed_scenario(tmp_path, duration: float = 0.6) -> str:
 
 def test_separate_processes_equal_simulate_and_serve_the_segment_parameters(ros_env, tmp_path):
     f = mixed_scenario(tmp_path)
-    w = Watcher(ros_env, DT)
-    procs = {n: start_node(n, f, ros_env, {"wait_for_nodes": ["test_watcher"]} if n == "pendulum_plant" else {})
-             for n in NODES}
+    w = Watcher(ros_env, DT, data="none", ready=False)  # the plant starts once the questions below are asked
+    procs = {"mcap_recorder": start_recorder(tmp_path / "bag", f, ros_env)}
+    procs.update({n: start_node(n, f, ros_env, {"wait_for_nodes": ["mcap_recorder", "test_watcher"]}
+                                if n == "pendulum_plant" else RECORDER if n != "trajectory_generator" else {})
+                  for n in NODES})
     try:
         # the generator declared the segment parameters from the table (descriptors) with the file's values
         got = w.get_params("trajectory_generator", ["trajectory.segment1.joint1.frequencies",
@@ -69,15 +71,17 @@ def test_separate_processes_equal_simulate_and_serve_the_segment_parameters(ros_
         assert desc[1].read_only and "CSV" in desc[1].description
         res = w.set_params("trajectory_generator", {"trajectory.segment2.angles": [0.0, 0.0]})
         assert not res[0].successful and "read-only" in res[0].reason
+        w.send_ready()
         procs["pendulum_plant"].wait(timeout=120)
-        w.wait_for(lambda: False, 0.3)
+        procs["mcap_recorder"].wait(timeout=30)
     finally:
         out = stop(procs)
         w.close()
     assert procs["pendulum_plant"].returncode == 0, out
     ref = Experiment.from_scenario(Scenario.load(f)).run().estimates
-    assert sorted(w.estimates) == list(range(len(ref)))
-    est = np.array([w.estimates[k][1] for k in range(len(ref))])
+    estimates, _, _ = bag_samples(tmp_path / "bag")
+    assert sorted(estimates) == list(range(len(ref)))
+    est = np.array([estimates[k][1] for k in range(len(ref))])
     assert np.max(np.abs(est - ref)) <= 1e-9 and np.any(np.abs(est[-1] - est[0]) > 1e-6)
     # the generator warned about both joins (sines -> hold at 0.2 s, hold -> file at 0.4 s), the plant did not
     warned = [line for line in out["trajectory_generator"].splitlines() if "trajectory join" in line]

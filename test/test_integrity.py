@@ -21,7 +21,8 @@ from adaptive_pendulum.core.errors import BadInput
 from adaptive_pendulum.core.sim.experiment import Experiment
 from adaptive_pendulum.core.params.scenario import Scenario
 from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER, RUN_BRINGUP
-from adaptive_pendulum.nodes.integrity import Bell, Gate
+from adaptive_pendulum.core.sync.gate import Gate
+from adaptive_pendulum.nodes.integrity import Bell
 from adaptive_pendulum.wire import cdr, status
 from adaptive_pendulum.wire.topics import JOINT_STATE_TYPE, NODE_TOPICS, PD_EFFORT
 from run_harness import RunProcess, alive

@@ -36,7 +36,8 @@ ARRAYS = {  # every live array parameter, with a valid new value, its length and
 
 @pytest.fixture(scope="module")
 def graph(tmp_path_factory):
-    """The graph at dt = 1 ms for two minutes of simulated time; the test's watcher hears every sample."""
+    """The graph at dt = 1 ms for two minutes of simulated time. The test's watcher is an observer: the graph does
+    not wait for it, and the checks below use only the samples it has (it may miss some, #19)."""
     import os
 
     from conftest import _domains
@@ -69,17 +70,22 @@ def wait_samples(w: Watcher, n: int) -> int:
 
 
 def effect_window(w: Watcher, store: dict, ok_new, k0: int, settle: int = 200) -> list[int]:
-    """The samples from k0 - settle on, once the new value has held for the last `settle` samples the watcher has
-    (the watcher may lag the graph: the set lands at a sample it has not seen yet)."""
+    """The samples from k0 - settle on whose check can be computed (the watcher has what it needs: it may miss
+    samples), once the new value has held for the last `settle` of them (the watcher may lag the graph: the set
+    lands at a sample it has not seen yet)."""
+    def known():
+        return [k for k in sorted(list(store)) if k >= k0 - settle and ok_new(k) is not None]
+
     def settled():
-        ks = sorted(k for k in list(store) if k >= k0 - settle and k in w.states)
+        ks = known()
         return len(ks) > 2 * settle and all(ok_new(k) for k in ks[-settle:])
     assert w.wait_for(settled, 60), "the new value never took effect"
-    return sorted(k for k in list(store) if k >= k0 - settle and k in w.states)
+    return known()
 
 
 def switch_point(ok_old, ok_new, ks: list[int]) -> int:
-    """The one sample from which ok_new holds for every later k and ok_old for every earlier one."""
+    """The one sample from which ok_new holds for every later k and ok_old for every earlier one (of the samples
+    whose checks can be computed)."""
     first = next((k for k in ks if ok_new(k) and all(ok_new(j) for j in ks if j >= k)), None)
     assert first is not None, "the new value never took effect"
     assert first > ks[0], "the new value held before it was set"
@@ -90,6 +96,8 @@ def switch_point(ok_old, ok_new, ks: list[int]) -> int:
 
 def pd_ok(w, kp, kd):
     def ok(k):
+        if k not in w.states or k not in w.efforts["pd/effort"]:
+            return None  # the watcher missed this sample
         d, x = desired(k), w.states[k]
         want = np.asarray(kp) * (d[0:2] - x[0:2]) + np.asarray(kd) * (d[2:4] - x[2:4])
         return np.allclose(w.efforts["pd/effort"][k], want, rtol=1e-12, atol=1e-12)
@@ -102,11 +110,13 @@ def law_ok(w, law: str, **settings):
 
     def ok(k):
         prev, cur = w.estimates.get(k - 1), w.estimates.get(k)
-        if prev is None or cur is None or prev[0] != cur[0] or len(cur[1]) != len(cls.labels):
+        j = k if cls.adapt_first else k - 1
+        if prev is None or cur is None or j not in w.states or (cls.needs_acceleration and j not in w.accelerations):
+            return None  # the watcher missed one of the samples the check needs
+        if prev[0] != cur[0] or len(cur[1]) != len(cls.labels):
             return False
         m = cls(Pendulum(), DT, **settings)
         m.estimates[:] = prev[1]
-        j = k - 1 if not m.adapt_first else k
         m.adapt(desired(j), w.states[j], w.accelerations.get(j))
         return np.allclose(m.estimates, cur[1], rtol=1e-10, atol=1e-12)
     return ok

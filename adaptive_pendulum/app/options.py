@@ -65,3 +65,20 @@ def live_args(args) -> list[str] | None:
           "(Foxglove or Lichtblick: open a Foxglove WebSocket connection; layout config/foxglove_layout.json)",
           file=sys.stderr, flush=True)
     return ["-p", f"port:={args.live_port}", "-p", f"max_hz:={float(args.live_max_hz)}"]
+
+
+def topic_option(p) -> None:
+    p.add_argument("--topic", action="append", metavar="NAME:=RECORDED",
+                   help="a contract topic recorded under another name (remapped: joint_states:=/measured); the "
+                        "recorder stores its run's remaps itself (repeatable)")
+
+
+def remaps(args) -> dict[str, str]:
+    """--topic NAME:=RECORDED options as {contract name: recorded name}."""
+    out = {}
+    for item in getattr(args, "topic", None) or []:
+        name, sep, recorded = item.partition(":=")
+        if not sep or not name.strip() or not recorded.strip():
+            raise BadInput(f"--topic {item}: expected NAME:=RECORDED_NAME (e.g. joint_states:=/measured)")
+        out[name.strip().lstrip("/")] = recorded.strip()
+    return out

@@ -17,8 +17,9 @@ def _s(v) -> str:
 
 def table(m: dict) -> str:
     times = list(next(iter(m["parameters"].values()))["rel_error"])
-    head = f"{'parameter':<12}{'true':>9}{'final':>11}" + "".join(f"{'err@' + t + 's %':>12}" for t in times)
-    head += f"{'2% at s':>9}{'5% at s':>9}"
+    # every column starts with a space: a large value widens its column, it never runs into the next one
+    head = f"{'parameter':<12} {'true':>9} {'final':>11}" + "".join(f" {'err@' + t + 's %':>11}" for t in times)
+    head += f" {'2% at s':>8} {'5% at s':>8}"
     lines = [f"scenario {m['scenario']}  law {m['law']}  dt {m['dt']:g} s  duration {m['duration']:g} s  "
              f"samples {m.get('samples', '?')}"]
     if m.get("diverged_at_s") is not None:
@@ -30,9 +31,9 @@ def table(m: dict) -> str:
         if group == "weights" and group in m:
             lines.append("weights (each against its own true value (37)):")
         for name, e in m.get(group, {}).items():
-            row = (f"{name:<12}{e['true']:>9.4f}{_f(e['final'], '.5f'):>11}"
-                   + "".join(f"{_pct(e['rel_error'][t]):>12}" for t in times))
-            lines.append(row + f"{_s(e['settle_2pct_s']):>9}{_s(e['settle_5pct_s']):>9}")
+            row = (f"{name:<12} {e['true']:>9.4f} {_f(e['final'], '.5f'):>11}"
+                   + "".join(f" {_pct(e['rel_error'][t]):>11}" for t in times))
+            lines.append(row + f" {_s(e['settle_2pct_s']):>8} {_s(e['settle_5pct_s']):>8}")
     lines.append("RMS tracking error (rad):")
     for w, r in m["tracking_rms"].items():
         lines.append(f"  [{w}] s   " + ("not covered by the run" if r is None else
@@ -50,6 +51,7 @@ def table(m: dict) -> str:
     if lv:
         lines.append(f"Lyapunov V (20), a simulation diagnostic (true parameters): rises at {lv['increases']} steps "
                      f"of the sampled run, by at most {lv['max_increase']:.3g}")
+    lines += timing_lines(m)
     segs = m.get("segments") or []
     if len(segs) > 1:
         lines.append("segments:")
@@ -58,3 +60,33 @@ def table(m: dict) -> str:
             lines.append(f"  {s['start_s']:8.4f} - {s['end_s']:8.4f} s  {s['law']:<12} learning "
                          f"{'on ' if s['learning_enabled'] else 'off'}  error at its end: {end}")
     return "\n".join(lines)
+
+
+def _ms(v) -> str:
+    return "-" if v is None else f"{1e3 * v:.3f}"
+
+
+def timing_lines(m: dict) -> list[str]:
+    """How a graph run ran (metrics.json "timing" and "events"): late and missed contributions, latency, jitter,
+    overload, stalls, intruders; nothing for an offline run."""
+    t, ev, out = m.get("timing"), m.get("events") or {}, []
+    if t:
+        lat, jit = t.get("latency_s") or {}, t.get("jitter_s") or {}
+        out.append(f"timing ({t['sync']}): {t['ticks']} ticks; late " + ", ".join(f"{k} {v}" for k, v in
+                   t["late"].items()) + "; missed " + ", ".join(f"{k} {v}" for k, v in t["missed"].items()))
+        out.append(f"  loop latency p50 {_ms(lat.get('p50'))} ms, p99 {_ms(lat.get('p99'))} ms, max "
+                   f"{_ms(lat.get('max'))} ms" + (f"; release jitter p99 {_ms(jit.get('p99'))} ms" if jit else ""))
+    o = ev.get("overload")
+    if o:
+        out.append(f"OVERLOAD: {o['seconds']} s with more late or missed contributions than allowed, first at t = "
+                   f"{o['first']['at_s']:.3f} s ({100 * o['first']['late_fraction']:.0f} %), worst "
+                   f"{100 * o['worst_late_fraction']:.0f} %: a result under overload is not the law's")
+    st = ev.get("stalls")
+    if st:
+        who = sorted({w for s in st["stalls"] for w in s["waiting_for"]})
+        out.append(f"stalls: {st['count']} waits over 0.25 s, {st['total_s']:.2f} s in all, for {', '.join(who)}")
+    for key, label in (("intruders", "unexpected publishers (not summed)"), ("refused_inputs", "refused inputs"),
+                       ("other_runs_reports", "another run's reports (not recorded)")):
+        if ev.get(key):
+            out.append(f"{label}: {ev[key] if key != 'intruders' else ev[key]['messages']}")
+    return out

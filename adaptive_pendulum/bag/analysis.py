@@ -11,6 +11,8 @@ Samples missing in the middle are lost messages: an error, never filled in.
 
 from __future__ import annotations
 
+import json
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -121,8 +123,10 @@ def _contiguous(k: np.ndarray, name: str, t: np.ndarray) -> int:
     return last
 
 
-def load(path, *, salvage: bool = False, progress=None) -> RunData:
-    bag = Bag(path, list(READ), salvage=salvage, progress=progress)
+def load(path, *, salvage: bool = False, progress=None, remap: dict[str, str] | None = None) -> RunData:
+    """A run from its bag; remap: contract topic -> recorded name, for a bag whose topics were remapped (on top of
+    the remaps the recorder stored)."""
+    bag = Bag(path, list(READ), salvage=salvage, progress=progress, remap=remap)
     params = bag.initial_parameters() or bag.parameters()
     plant = _need(params.get(node_key(params, PENDULUM_PLANT) or ""), PENDULUM_PLANT,
                   ("dt", "duration", "pendulum.length", "pendulum.mass", "pendulum.inertia", "pendulum.gravity"),
@@ -136,7 +140,8 @@ def load(path, *, salvage: bool = False, progress=None) -> RunData:
     names = {s: bag.find(s) for s in READ}
     for s in NEEDED:
         if names[s] is None:
-            raise BagError(f"{bag.path}: the bag has no {s} topic (needed: {', '.join(NEEDED)})")
+            raise BagError(f"{bag.path}: the bag has no {s} topic (needed: {', '.join(NEEDED)}; a remapped topic: "
+                           f"--topic {s}:=RECORDED_NAME; recorded: {', '.join(sorted(bag.types))})")
     js_codec = codecs.JointStates(dt)
     js = bag.topic(names[T.JOINT_STATES], T.JOINT_STATE_TYPE)
     ks, xs = zip(*(js_codec.decode_many(sizes, blob, js.name) for _, sizes, blob in _by_size(js)))
@@ -177,6 +182,9 @@ def load(path, *, salvage: bool = False, progress=None) -> RunData:
     diverged = (float(final.values["diverged_at_s"])
                 if final is not None and final.values.get("state") == status.DIVERGED else None)
     notes, stopped = [], None
+    remapped = {c: names[c] for c in READ if c in bag.remap and names[c] is not None}
+    if remapped:
+        notes.append("topics used: " + ", ".join(f"{c} = {n}" for c, n in remapped.items()))
     if last < n - 1:
         short = sorted(name for name, e in ends.items() if e == last)
         who = ("every topic stops" if len(short) == len(ends)
@@ -266,13 +274,26 @@ def _segments(reports, ff: dict, groups, last: int, dt: float) -> list[dict]:
 
 
 def _events(final, reports, bag) -> dict:
-    """The abnormal events of a run: held torques, unexpected publishers, refused parameter sets, what the recorder
-    lacked."""
+    """The abnormal events of a run: held torques, unexpected publishers, stalls, overload, refused inputs and
+    parameter sets, other runs' reports the recorder did not keep, what it lacked."""
     out = {}
     if final is not None and final.values.get("held"):
         out["held"] = {"samples": final.values["held"], "first_s": final.values.get("held_first_s", {})}
     if final is not None and final.values.get("intruders"):  # #12: messages of unexpected publishers, not summed
         out["intruders"] = {"messages": final.values["intruders"], "first_s": final.values.get("intruders_first_s", {})}
+    stalls = (final.values.get("stalls") or {}) if final is not None else {}
+    if stalls.get("count"):  # #19: the plant waited longer than core/sync/loop.py STALL_S: when, how long, for whom
+        out["stalls"] = stalls
+    overload = (final.values.get("overload") or {}) if final is not None else {}
+    if overload.get("seconds"):  # #19: realtime seconds with more late or missed contributions than allowed
+        out["overload"] = overload
+    inputs = [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), "line": r.message}
+              for r in reports if r.kind == status.INPUT]
+    if inputs:  # #19: a controller refused the messages of another writer than the expected one
+        out["refused_inputs"] = inputs
+    other = ((bag.metadata or {}).get("custom_data") or {}).get("other_runs_reports")
+    if other:
+        out["other_runs_reports"] = json.loads(other) if isinstance(other, str) else other
     refused = [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), **{k: r.values.get(k) for k in ("name", "reason")}}
                for r in reports if r.kind == status.PARAMETERS and r.level >= status.WARN]
     if refused:

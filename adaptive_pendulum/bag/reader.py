@@ -6,6 +6,8 @@ used. Errors name the problem in one line (BagError, the CLI exits 2).
 
 from __future__ import annotations
 
+import json
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +46,16 @@ def _matcher(names: list[str]):
     exact = {n for n in names if n.startswith("/")}
     tails = tuple("/" + n for n in names if not n.startswith("/"))
     return lambda topic: topic in exact or topic.endswith(tails)
+
+
+def recorded_remaps(metadata: dict | None) -> dict[str, str]:
+    """The remaps of the recorded run, as the recorder stored them (custom_data "topics": JSON {contract: name})."""
+    raw = ((metadata or {}).get("custom_data") or {}).get("topics")
+    try:
+        got = json.loads(raw) if isinstance(raw, str) else (raw or {})
+    except ValueError:
+        return {}
+    return {str(k): str(v) for k, v in got.items()} if isinstance(got, dict) else {}
 
 
 def mcap_path(path: str | Path) -> tuple[Path, dict | None]:
@@ -85,11 +97,16 @@ class Bag:
     """A bag's topics and messages (only the topics asked for are kept in memory)."""
 
     def __init__(self, path: str | Path, topics: list[str] | None = None, *, salvage: bool = False,
-                 progress=None):
+                 progress=None, remap: dict[str, str] | None = None):
         """topics: names to keep the messages of, each in any namespace ('joint_states' keeps /ns/joint_states);
-        None keeps all. /parameter_events is always kept. progress(done, total): bytes read so far."""
+        None keeps all. /parameter_events is always kept. progress(done, total): bytes read so far.
+        remap: contract name -> the name it was recorded under (`joint_states` -> `/measured`), on top of what the
+        recorder stored (custom_data "topics", the remaps of the run it recorded)."""
         self.path = Path(path)
         self.file, self.metadata_yaml = mcap_path(path)
+        self.remap = {**recorded_remaps(self.metadata_yaml), **(remap or {})}
+        if topics is not None:
+            topics = [self.remap.get(t, t) for t in topics]
         wanted = None if topics is None else _matcher(list(topics) + ["/parameter_events"])
         self.contents, msgs = scan(str(self.file), wanted, salvage=salvage, progress=progress)
         c = self.contents
@@ -154,7 +171,12 @@ class Bag:
         return []
 
     def find(self, suffix: str) -> str | None:
-        """The recorded topic named `suffix` in any namespace ('/x' + suffix), shortest first."""
+        """The recorded topic of contract name `suffix`: its remap (`self.remap`), else the topic named `suffix` in
+        any namespace ('/x' + suffix), shortest first."""
+        if suffix in self.remap:
+            name = self.remap[suffix]
+            name = name if name.startswith("/") else "/" + name
+            return name if name in self.types else None
         names = sorted((n for n in self.types if n == "/" + suffix or n.endswith("/" + suffix)), key=len)
         return names[0] if names else None
 

@@ -63,10 +63,11 @@ def _qos_of(profile) -> dict:
 class _Stream:
     """One recorded topic: its name, type and channel, and the subscription callback that writes it."""
 
-    __slots__ = ("name", "type", "cid", "clock_like", "callback")
+    __slots__ = ("name", "type", "cid", "clock_like", "per_sample", "callback")
 
-    def __init__(self, recorder: "McapRecorder", name: str, typ: str, clock_like: bool):
+    def __init__(self, recorder: "McapRecorder", name: str, typ: str, clock_like: bool, contract: str = ""):
         self.name, self.type, self.cid, self.clock_like = name, typ, None, clock_like
+        self.per_sample = contract.lstrip("/") in T.PER_SAMPLE  # one message per sample (by contract name)
         self.callback = recorder.stream_callback(self)
 
 
@@ -89,12 +90,18 @@ class McapRecorder(ParametrizedNode):
         self.chunk_opened: tuple[float, int] | None = None  # (wall time, chunks written) when housekeeping saw data
         self.subs: dict[str, _Stream] = {}
         self.pending_types: dict[str, None] = {}
+        remapped = {}
         for name in [t for t in self.param("topics") if t] or T.recorded():
+            full = self.resolve_topic_name(name)
+            if full != self.resolve_topic_name(name, only_expand=True):
+                remapped[name.lstrip("/")] = full  # recorded under its remapped name; analyze reads it back so
             typ = T.type_of(name)
             if typ is None:
                 self.pending_types[name] = None  # subscribed once the graph shows its type
             else:
                 self._subscribe(name, typ)
+        if remapped:
+            self.writer.custom_data["topics"] = json.dumps(remapped)
         self.to_snapshot = {n for n in self.param("nodes") if n} or set(GRAPH)
         self.snapshots: dict[str, tuple[str, float]] = {}  # node fqn -> (state, since)
         self.seen_while_asking: dict[str, dict] = {}  # node fqn -> parameters set while its snapshot is pending
@@ -121,7 +128,8 @@ class McapRecorder(ParametrizedNode):
         latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in offers) if offers\
             else latched_by_contract
         member = profile({**qos.MEMBER, "durability": "transient_local" if latched else "volatile"})
-        stream = _Stream(self, full, typ, clock_like=typ not in (T.PARAMETER_EVENT_TYPE, T.DIAGNOSTIC_TYPE)
+        stream = _Stream(self, full, typ, contract=name, clock_like=typ not in (T.PARAMETER_EVENT_TYPE,
+                                                                                  T.DIAGNOSTIC_TYPE)
                          and not full.endswith("/" + T.DESIRED))
         self.subs[full] = stream
         self.create_subscription(message_class(typ), full, stream.callback, member, raw=True)
@@ -133,7 +141,7 @@ class McapRecorder(ParametrizedNode):
         (when its publishers' QoS is known)."""
         events = s.type == T.PARAMETER_EVENT_TYPE
         reports = s.type == T.DIAGNOSTIC_TYPE
-        per_sample = any(s.name.endswith("/" + t) for t in T.PER_SAMPLE)
+        per_sample = s.per_sample
         time_of = cdr.sample_time_reader(s.type)
         wall_ns = time.time_ns
         put = None
@@ -164,7 +172,7 @@ class McapRecorder(ParametrizedNode):
         self.progress_count = 0
         mcap = self.writer.mcap
         lasts = [None if s.cid is None else mcap.last_time(s.cid) for s in self.subs.values()
-                 if any(s.name.endswith("/" + t) for t in T.PER_SAMPLE)]
+                 if s.per_sample]
         if not lasts or any(t is None for t in lasts):
             return
         through = min(lasts)
@@ -239,7 +247,7 @@ class McapRecorder(ParametrizedNode):
         never gets it, and a service call may take many tries across a lossy link)."""
         if self.ready_reported or self.to_snapshot:
             return
-        streams = [s for s in self.subs.values() if any(s.name.endswith("/" + t) for t in T.PER_SAMPLE)]
+        streams = [s for s in self.subs.values() if s.per_sample]
         subs = {sub.topic_name: sub for sub in self.subscriptions}
         if streams and all(subs[s.name].get_publisher_count() >= 1 for s in streams if s.name in subs):
             self.ready_reported = True
@@ -311,8 +319,8 @@ class McapRecorder(ParametrizedNode):
         for topic, k in (self.final.get("last") or {}).items():
             if k < 0:
                 continue
-            stream = next((s for name, s in self.subs.items() if name == "/" + topic or name.endswith("/" + topic)),
-                          None)
+            stream = self.subs.get(self.resolve_topic_name(topic)) or next(  # its remapped name, or by contract name
+                (s for name, s in self.subs.items() if name == "/" + topic or name.endswith("/" + topic)), None)
             if stream is None:
                 continue  # not recorded
             last = None if stream.cid is None else self.writer.mcap.last_time(stream.cid)

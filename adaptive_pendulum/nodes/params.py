@@ -13,6 +13,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from ..core.errors import BadInput
 from ..core.params.table import Spec, dependent_specs, specs_for
@@ -104,10 +105,15 @@ class ParametrizedNode(Node):
             return None  # use_sim_time and other ROS parameters: rclpy's own checks
         if spec.read_only:
             return f"{p.name} is read-only (set it at start-up)"
+        if p.type_ == Parameter.Type.NOT_SET:  # `ros2 param delete`: rclpy's own reason for a static parameter
+            return "Static parameter cannot be undeclared"
         return spec.check(spec.coerce(p.value))
 
     def _before_set(self, params):
-        """Runs before rclpy's own checks (read-only, ranges): every refusal is recorded, whoever refuses it."""
+        """Runs before rclpy's own checks (read-only, ranges): a double (or double array) given as integers (as people
+        type `[30, 30]`) becomes doubles, so the declared type never drifts; every refusal is recorded, whoever
+        refuses it."""
+        params = [self._as_declared(p) for p in params]
         for p in params:
             reason = self.refusal(p)
             if reason:
@@ -116,6 +122,16 @@ class ParametrizedNode(Node):
                             {"name": p.name, "reason": reason, "refused": len(self.rejected)})
                 self.get_logger().warning(f"refused a set of {p.name}: {reason}")
         return params
+
+    def _as_declared(self, p):
+        spec = self._specs.get(p.name)
+        if spec is None or spec.kind is not float:
+            return p
+        if p.type_ == Parameter.Type.INTEGER:
+            return Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+        if p.type_ == Parameter.Type.INTEGER_ARRAY:
+            return Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
+        return p
 
     def _on_set(self, params) -> SetParametersResult:
         values = {}
