@@ -75,7 +75,7 @@ def run_graph(scenario: str, duration: float, record: bool, composed: bool, doma
 
 def profile_composed(scenario: str, duration: float, domain: int, top: int = 25) -> dict:
     """The composed graph (no recorder) under cProfile: functions by own time, and the run's samples/s."""
-    from adaptive_pendulum.app.bringup import ros_args
+    from adaptive_pendulum.app.processes import ros_args
     from adaptive_pendulum.core.params.scenario import Scenario
 
     sc = Scenario.load(scenario, {"duration": duration})

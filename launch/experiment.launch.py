@@ -2,7 +2,7 @@
 
     ros2 launch adaptive_pendulum experiment.launch.py scenario:=paper_gas_compact [duration:=2.0]
         [record:=true] [out:=runs/try1] [overwrite:=false] [namespace:=exp1] [sync:=realtime] [live:=true]
-        [live_port:=8765] [keystore:=KEYSTORE]
+        [live_port:=8765] [keystore:=KEYSTORE] [dt:=0.001] [params:="dt:=0.001 craig.gamma:=[2.0, 2.0, 4.0, 30.0]"]
 
 `scenario` is a name in share/adaptive_pendulum/config (without .yaml) or a path to a parameter file, resolved
 and checked as `adaptive-pendulum run` does (core/scenario.py); every node gets it as --params-file, with
@@ -14,6 +14,8 @@ stops every node cleanly: the plant first reports where the run stopped, the rec
 `keystore:=KS` runs every node under DDS Security (#12, security.py): each in its enclave /adaptive_pendulum/<node>
 (--enclave), ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce, ROS_SECURITY_KEYSTORE=KS; a missing enclave
 file is one line before any process starts.
+`dt:=` and `params:=` (any parameters, `NAME:=VALUE` separated by spaces: the same as `adaptive-pendulum run -p`, and
+checked the same way before any process starts) go to every node on top of the scenario.
 """
 
 from __future__ import annotations
@@ -29,10 +31,11 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from adaptive_pendulum.core.params.scenario import Scenario
+from adaptive_pendulum.core.params.scenario import Scenario, parse_overrides, split_overrides
 from adaptive_pendulum.deploy import security
 from adaptive_pendulum.core.errors import BadInput
 from adaptive_pendulum.graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT
+from adaptive_pendulum.wire import status
 
 PACKAGE = "adaptive_pendulum"
 
@@ -49,15 +52,17 @@ def _graph(context):
         duration = float(arg("duration")) if arg("duration") else None
     except ValueError:
         raise RuntimeError(f"duration:={arg('duration')} is not a number of seconds") from None
-    overrides = {**({"duration": duration} if duration is not None else {}),
+    try:
+        extra = parse_overrides(split_overrides(arg("params")) + ([f"dt:={arg('dt')}"] if arg("dt") else []))
+    except BadInput as exc:
+        raise RuntimeError(str(exc)) from None
+    overrides = {**extra, **({"duration": duration} if duration is not None else {}),
                  **({"sync": arg("sync")} if arg("sync") else {})}
     sc = Scenario.load(arg("scenario"), overrides)  # a bad scenario is one line, before any process starts
     params = str(sc.path.resolve())
     record = arg("record") == "true"
     out = arg("out") or os.path.join("runs", f"{sc.name}-{datetime.now():%Y%m%d-%H%M%S}")
-    common = {"use_sim_time": True, **({"duration": duration} if duration is not None else {})}
-    if arg("sync"):
-        common["sync"] = arg("sync")
+    common = {"use_sim_time": True, **sc.ros_overrides(), "run_id": status.new_run_id()}
     keystore = arg("keystore")
     node = lambda exe, extra=None: Node(  # noqa: E731
         package=PACKAGE, executable=exe, name=exe, namespace=arg("namespace"), output="screen",
@@ -119,6 +124,11 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("live", default_value="false", choices=["true", "false"],
                               description="serve the topics to Foxglove / Lichtblick (live_view, Foxglove WebSocket)"),
         DeclareLaunchArgument("live_port", default_value="8765", description="the live view's TCP port"),
+        DeclareLaunchArgument("dt", default_value="", description="control period in s (empty: the scenario's)"),
+        DeclareLaunchArgument("params", default_value="",
+                              description="parameters on top of the scenario, NAME:=VALUE separated by spaces, as "
+                                          "`adaptive-pendulum run -p` (e.g. \"dt:=0.001 craig.gamma:=[2.0, 2.0, 4.0, "
+                                          "30.0]\")"),
         DeclareLaunchArgument("keystore", default_value="",
                               description="SROS2 keystore: every node in its enclave /adaptive_pendulum/<node>, "
                                           "Enforce (empty: no DDS Security)"),

@@ -62,7 +62,8 @@ def test_bad_scenario_is_one_line_error(ros_env, tmp_path):
 def test_a_final_report_the_watcher_missed_is_read_from_the_bag(ros_env, tmp_path):
     """A short composed run can end before the bring-up's watcher has matched the plant's diagnostics: the run's end
     then comes from the plant's report in the bag (the recorder waits for it), not 'stopped early'."""
-    from adaptive_pendulum.app.bringup import Bringup, Proc
+    from adaptive_pendulum.app.bringup import Bringup
+    from adaptive_pendulum.app.processes import Proc
     from adaptive_pendulum.core.params.scenario import Scenario
 
     sc = Scenario.load("paper_gas_compact", {"duration": 0.05, "dt": 0.001})

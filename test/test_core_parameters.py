@@ -18,10 +18,18 @@ def test_every_default_passes_its_own_check():
 
 
 def test_law_gain_parameters_match_the_laws():
+    """The table is the one home of every default (#21): the laws take their gains from it, the monitors their
+    rates, and the table names exactly the laws there are."""
+    from adaptive_pendulum.core.analysis import excitation, lyapunov
+    from adaptive_pendulum.core.params.table import LAW_NAMES
+
+    assert tuple(LAWS) == LAW_NAMES and BY_NAME["learning_law"].choices == LAW_NAMES
     for cls in LAWS.values():
         spec = BY_NAME[f"{cls.name}.{cls.gain_name}"]
         assert spec.default == list(cls.default_gains)
         assert spec.length == len(cls.default_gains)
+    assert (excitation.DEFAULT_RHO, excitation.DEFAULT_RATE, lyapunov.DEFAULT_RATE) == (
+        BY_NAME["excitation.rho"].default, BY_NAME["excitation.rate"].default, BY_NAME["lyapunov.rate"].default)
 
 
 def test_paper_defaults():
@@ -108,3 +116,22 @@ def test_the_feedforward_reads_true_b_and_k_only_for_the_lyapunov_diagnostic():
     assert np.array_equal(outs[0][1], outs[1][1])
     assert outs[0][2] != outs[1][2]
     assert set(defaults()) >= {"excitation.rho", "excitation.rate", "lyapunov.rate"}
+
+
+def test_each_node_has_a_typed_view_of_its_parameters():
+    """core/params/views.py (#21): one frozen dataclass per node, a field per parameter, values coerced."""
+    import dataclasses
+
+    from adaptive_pendulum.core.params.views import view
+    from adaptive_pendulum.graph import NODES
+
+    for node in NODES:
+        specs = [s for s in specs_for(node) if not s.template]
+        v = view(node, {s.name: s.default for s in specs})
+        assert {f.name for f in dataclasses.fields(v)} == {s.name.replace(".", "_") for s in specs}, node
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(v, dataclasses.fields(v)[0].name, None)
+    v = view(PENDULUM_PLANT, {**{s.name: s.default for s in specs_for(PENDULUM_PLANT) if not s.template},
+                              "duration": 2})
+    assert v.duration == 2.0 and isinstance(v.duration, float)
+    assert v.pendulum_length == BY_NAME["pendulum.length"].default

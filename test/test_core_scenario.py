@@ -93,17 +93,27 @@ def test_int_values_become_doubles(tmp_path):
 
 def test_section_precedence(tmp_path):
     """Defaults, then /**, then the node's own section (any namespace), then overrides."""
-    text = ("/**:\n  ros__parameters:\n    kp: [30.0, 30.0]\n    learning_law: delta\n"
-            "/pendulum/pd_controller:\n  ros__parameters:\n    kp: [40.0, 40.0]\n"
+    text = ("/**:\n  ros__parameters:\n    wait_for_nodes: [a]\n    learning_law: delta\n"
+            "/pendulum/pd_controller:\n  ros__parameters:\n    wait_for_nodes: [b]\n"
             "feedforward_controller:\n  ros__parameters:\n    learning_law: craig\n")
     sc = Scenario.load(write(tmp_path, text))
-    assert sc.node_values(PD_CONTROLLER)["kp"] == [40.0, 40.0]
-    assert sc.node_values(FEEDFORWARD_CONTROLLER)["kp"] == [30.0, 30.0]
+    assert sc.node_values(PD_CONTROLLER)["wait_for_nodes"] == ["b"]
+    assert sc.node_values(FEEDFORWARD_CONTROLLER)["wait_for_nodes"] == ["a"]
     assert sc.node_values(FEEDFORWARD_CONTROLLER)["learning_law"] == "craig"
     assert sc.node_values(FEEDFORWARD_CONTROLLER)["psi"] == [1.0, 1.0]  # default
     assert "learning_law" not in sc.node_values(PD_CONTROLLER)  # only what the node declares
     over = Scenario.load(write(tmp_path, text, "t.yaml"), {"kp": [50.0, 50.0]})
     assert over.node_values(PD_CONTROLLER)["kp"] == [50.0, 50.0] and over.ros_overrides() == {"kp": [50.0, 50.0]}
+    assert over.node_values(FEEDFORWARD_CONTROLLER)["kp"] == [50.0, 50.0]
+
+
+def test_pd_gains_have_one_owner(tmp_path):
+    """A file that gives the feedforward other PD gains than pd_controller's is refused in one line (#20)."""
+    text = ("/**:\n  ros__parameters:\n    kp: [30.0, 30.0]\n"
+            "/pendulum/pd_controller:\n  ros__parameters:\n    kp: [40.0, 40.0]\n")
+    with pytest.raises(ScenarioError, match=r"kp of feedforward_controller \(\[30.0, 30.0\]\) differs from "
+                       r"pd_controller's \(\[40.0, 40.0\]\)"):
+        Scenario.load(write(tmp_path, text))
 
 
 # --- trajectory segments: every bad input is one line naming the parameter (doc/scenarios.md) ----------------------

@@ -195,7 +195,7 @@ def test_an_intruder_on_pd_effort_stops_the_run_in_one_line_and_none_of_its_torq
     assert "unexpected publisher /intruder on pd/effort" in run.text, run.text[-3000:]
     assert "Traceback" not in run.text
     assert not alive(children), "orphans"
-    assert "intruder: first sent" in sent
+    assert "intruder: sent" in sent  # the plant stops once the intruder's writer is matched, before or after its first
     m = json.loads((out / "metrics.json").read_text())
     assert m["stopped_early"] and "unexpected publisher /intruder on pd/effort" in m["stopped_early"]["reason"]
     assert m["events"]["intruders"]["messages"]["pd/effort"]["/intruder"] >= 1
@@ -237,12 +237,26 @@ def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_e
 
 
 def test_a_second_pd_controller_stops_the_run_naming_it(ros_env, tmp_path):
+    """Up before the run: the bring-up refuses to start beside it (#19); appearing mid-run: the plant stops."""
     out = tmp_path / "run"
     run, rc, _ = run_beside_intruder([*FAST, "--duration", "30", "--out", str(out)], ros_env,
                                      name="pd_controller")  # same node name and namespace as the graph's
+    assert rc == 2, run.text[-3000:]
+    assert "graph nodes are already running in namespace /: /pd_controller" in run.text, run.text[-3000:]
+    assert not (out / "bag").exists(), "no process of the refused run started"
+    out = tmp_path / "run2"
+    run = RunProcess(["run", *FAST, "--duration", "30", "--out", str(out)], ros_env)
+    intr = None
+    try:
+        assert run.wait_for("progress t =", 90), run.text[-3000:]
+        intr = intruder(ros_env, name="pd_controller")
+        rc = run.wait(60)
+    finally:
+        if run.popen.poll() is None:
+            run.popen.kill()
+        if intr:
+            stop_intruder(intr)
     assert rc == 1, run.text[-3000:]
     assert "a second pd_controller publishes on pd/effort" in run.text, run.text[-3000:]
-    m = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").exists() else None
     stats = json.loads((out / "run_stats.json").read_text())
     assert "a second pd_controller publishes on pd/effort" in stats["stopped_early"]["reason"]
-    assert m is None or "pd/effort" in m["events"].get("intruders", {}).get("messages", {})

@@ -24,8 +24,6 @@ DT = 1e-3
 ARRAYS = {  # every live array parameter, with a valid new value, its length and its upper bound
     ("pd_controller", "kp"): [30.0, 28.0],
     ("pd_controller", "kd"): [11.0, 9.0],
-    ("feedforward_controller", "kp"): [27.0, 26.0],
-    ("feedforward_controller", "kd"): [12.0, 10.5],
     ("feedforward_controller", "psi"): [1.5, 0.5],
     ("feedforward_controller", "gas_compact.gamma"): [4.0, 4.0, 8.0, 40.0],
     ("feedforward_controller", "gas_neural.gamma"): [2.0, 5.0, 100.0, 50.0, 2.0, 5.0, 50.0, 100.0],
@@ -140,6 +138,10 @@ def test_bad_arrays_are_refused_with_the_parameter_and_the_bound(graph):
             assert not res.successful, (node, name, make(good))
             assert name in res.reason and all(x in res.reason for x in words), (node, name, res.reason)
         assert w.get_params(node, [name])[name] == before, "a refused set changed the value"
+    # one owner per gain (#20): the feedforward's kp and kd follow pd_controller's, a set there is refused
+    for name in ("kp", "kd"):
+        (res,) = w.set_params("feedforward_controller", {name: [20.0, 20.0]})
+        assert not res.successful and "belongs to pd_controller" in res.reason, res.reason
     # scalars through rclpy's own range checks and ours; read-only parameters
     for node, name, value, words in [("pendulum_plant", "state_bound", math.nan, ("state_bound",)),
                                      ("pendulum_plant", "step_timeout", -1.0, ("step_timeout",)),
@@ -156,23 +158,31 @@ def test_bad_arrays_are_refused_with_the_parameter_and_the_bound(graph):
 
 def test_valid_arrays_are_accepted_read_back_equal_and_take_effect_at_the_next_sample(graph):
     w, _ = graph
-    # the PD torques: kp, then kd
+    # the PD torques: kp, then kd, each from the sample pd_controller announces; the feedforward follows (#20)
     kp, kd = [25.0, 25.0], [10.0, 10.0]
     for name in ("kp", "kd"):
         new = ARRAYS[("pd_controller", name)]
         (res,) = w.set_params("pd_controller", {name: new})
         assert res.successful, res.reason
         assert w.get_params("pd_controller", [name])[name] == new
+        announced = lambda: [r.values["sample"] for r in list(w.reports) if r.kind == "configuration"  # noqa: E731
+                             and r.node == "pd_controller" and r.values.get(name) == new]
+        assert w.wait_for(announced, 30), f"pd_controller did not announce {name}"
         k0 = max(w.efforts["pd/effort"])
         old_kp, old_kd = kp, kd
         kp, kd = (new, kd) if name == "kp" else (kp, new)
         ks = effect_window(w, w.efforts["pd/effort"], pd_ok(w, kp, kd), k0)
-        switch_point(pd_ok(w, old_kp, old_kd), pd_ok(w, kp, kd), ks)
+        assert switch_point(pd_ok(w, old_kp, old_kd), pd_ok(w, kp, kd), ks) == announced()[0]
+        assert w.wait_for(lambda: w.get_params("feedforward_controller", [name])[name] == new, 30), \
+            "the feedforward did not follow pd_controller's gain"
+        ff_seg = lambda: [r.values["sample"] for r in list(w.reports) if r.kind == "configuration"  # noqa: E731
+                          and r.node == "feedforward_controller" and r.values.get("gains", {}).get(name) == new]
+        assert w.wait_for(ff_seg, 30) and ff_seg()[0] == announced()[0], "the feedforward's segment starts elsewhere"
     # the feedforward: each law's gains, kp, kd and psi, each seen in the estimates' update
-    ff = {"kp": [25.0, 25.0], "kd": [10.0, 10.0], "psi": [1.0, 1.0]}
+    ff = {"kp": kp, "kd": kd, "psi": [1.0, 1.0]}  # the feedforward follows pd_controller's gains
     gains = {law: list(cls.default_gains) for law, cls in LAWS.items()}
     for law, names in [("gas_compact", ("gas_compact.gamma", "psi")), ("gas_neural", ("gas_neural.gamma",)),
-                       ("delta", ("delta.eta", "kp", "kd")), ("craig", ("craig.gamma",))]:
+                       ("delta", ("delta.eta",)), ("craig", ("craig.gamma",))]:
         if law == "delta":  # Table II's eta diverges at dt = 1 ms (doc/paper-notes.md#17): a smaller one first
             gains["delta"] = [0.01] * 8
             assert w.set_params("feedforward_controller", {"delta.eta": gains["delta"]})[0].successful
@@ -207,7 +217,7 @@ def test_ros2_param_load_sets_every_live_parameter_and_refuses_only_read_only_on
     w, _ = graph
     files = {
         "pd_controller": {"kp": [24.0, 24.0], "kd": [9.5, 9.5]},
-        "feedforward_controller": {"kp": [25.0, 25.0], "kd": [10.0, 10.0], "psi": [1.0, 1.0],
+        "feedforward_controller": {"psi": [1.0, 1.0],
                                    "learning_law": "gas_neural", "learning_enabled": True, "learning_stop_time": -1.0,
                                    "lump_inertia": False, "craig.inertia_min": 0.05,
                                    "craig.gamma": [1.0, 1.0, 2.0, 15.0], "gas_compact.gamma": [2.0, 2.0, 4.0, 20.0],
@@ -224,11 +234,12 @@ def test_ros2_param_load_sets_every_live_parameter_and_refuses_only_read_only_on
         assert len(results) == len(values) and all(r.successful for r in results), [r.reason for r in results]
         assert w.get_params(node, list(values)) == values
     # a dump of every parameter: the live ones load, each read-only one is refused as such
-    dump = {"dt": DT, "kp": [25.0, 25.0], "initial_estimates": [1.0, 1.0, 0.8, 0.8]}
+    dump = {"dt": DT, "psi": [1.0, 1.0], "kp": [25.0, 25.0], "initial_estimates": [1.0, 1.0, 0.8, 0.8]}
     path = tmp_path / "dump.yaml"
     path.write_text(yaml.safe_dump({"/feedforward_controller": {"ros__parameters": dump}}, sort_keys=False))
     results = dict(zip(dump, w.load_params("feedforward_controller", path)))
-    assert results["kp"].successful
+    assert results["psi"].successful
+    assert not results["kp"].successful and "belongs to pd_controller" in results["kp"].reason
     assert not results["dt"].successful and "read-only" in results["dt"].reason
     assert not results["initial_estimates"].successful and "read-only" in results["initial_estimates"].reason
     time.sleep(0.1)

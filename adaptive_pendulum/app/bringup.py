@@ -14,219 +14,31 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
-import uuid
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..core.params import build as config
 from ..core.params.table import BY_NAME
 from ..core.errors import BadInput
 from ..core.params.scenario import Scenario
-from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT, RUN_BRINGUP, module
+from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT, module
 from ..deploy.middleware import check_profiles
 from ..core.sync.timing import REALTIME_MIN_DT
 from ..wire import status
-from ..bag import BagError
-from ..bag.analysis import metrics_from_bag
-from ..bag.reader import Bag
 from ..deploy import security
 from ..deploy.security import enclave_args
 from ..deploy.security import environment
-from ..wire import qos
-from ..wire.topics import DIAGNOSTICS
-from .output import write_json
-from .report import table
-from ..nodes.qos import profile
+from .results import finish
+from .processes import Proc, pump, reap, ros_args
+from .watcher import WATCHER, ReportWatcher, claim_line
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-WATCHER = RUN_BRINGUP  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
 STOP_S = 5.0  # every process gone within this after a signal
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
 CLAIM_WAIT_S = 0.5  # before any process: how long discovery may take to show another run's claim or graph nodes
-
-
-def claim_line(c: dict, namespace: str | None) -> str:
-    started = time.strftime("%H:%M:%S", time.localtime(int(c.get("started_ns", 0)) / 1e9))
-    return (f"another experiment is running in namespace {namespace or '/'}: run {c.get('run')} (adaptive-pendulum "
-            f"run, pid {c.get('pid')} on {c.get('host')}, started {started}); give --namespace, or another "
-            "ROS_DOMAIN_ID")
-
-@dataclass
-class Proc:
-    name: str
-    popen: subprocess.Popen
-    returncode: int | None = None
-    cpu_s: float = 0.0
-    peak_rss_mb: float = 0.0
-    lines: list[str] = field(default_factory=list)
-
-    @property
-    def alive(self) -> bool:
-        return self.returncode is None
-
-    def how(self) -> str:
-        c = self.returncode
-        return f"killed by {signal.Signals(-c).name}" if c is not None and c < 0 else f"exit code {c}"
-
-    def signal(self, sig: int) -> None:
-        if self.alive:
-            try:
-                self.popen.send_signal(sig)
-            except ProcessLookupError:
-                pass
-
-
-def ros_args(sc: Scenario, namespace: str | None, extra: list[str] | None = None) -> list[str]:
-    args = ["--ros-args", "--params-file", str(sc.path), "-p", "use_sim_time:=true"]
-    for k, v in sc.ros_overrides().items():
-        args += ["-p", f"{k}:={json.dumps(v) if isinstance(v, list) else v}"]
-    if namespace:
-        args += ["-r", f"__ns:={namespace}", "-r", "/clock:=clock"]
-    return args + (extra or [])
-
-
-def _pump(proc: Proc, echo) -> None:
-    for raw in proc.popen.stdout:
-        line = raw.rstrip("\n")
-        proc.lines.append(line)
-        del proc.lines[:-200]
-        echo(proc.name, line)
-
-
-def _reap(proc: Proc, timeout: float) -> None:
-    """Wait for one child with wait4, so its own CPU time and peak RSS are known."""
-    deadline = time.monotonic() + timeout
-    while proc.returncode is None:
-        try:
-            pid, wstatus, ru = os.wait4(proc.popen.pid, os.WNOHANG)
-        except ChildProcessError:
-            proc.returncode = proc.popen.returncode if proc.popen.returncode is not None else -9
-            return
-        if pid:
-            proc.returncode = os.waitstatus_to_exitcode(wstatus)
-            proc.popen.returncode = proc.returncode
-            proc.cpu_s = ru.ru_utime + ru.ru_stime
-            proc.peak_rss_mb = ru.ru_maxrss / 1024.0
-            return
-        if time.monotonic() > deadline:
-            return
-        time.sleep(0.02)
-
-
-class ReportWatcher:
-    """An rclpy node in this process reading the graph's reports on diagnostics (TRANSIENT_LOCAL: none is missed).
-
-    Only this run's reports count (their `run` id); another run's are counted by node and dropped. At once it
-    claims the namespace (a `claim` report: run id, pid, host, start time), so that a second `run` there refuses to
-    start, naming this one (#19)."""
-
-    def __init__(self, namespace: str | None, run_id: str, ros_args: list[str] | None = None):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from rclpy.signals import SignalHandlerOptions
-
-
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(args=["--ros-args", *ros_args] if ros_args else None, context=self.context,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node(WATCHER, namespace=namespace or "/", context=self.context,
-                         enable_rosout=False, start_parameter_services=False)
-        self.run_id = run_id
-        self.started_ns = time.time_ns()
-        self.reports: list[status.Report] = []
-        self.new: list[status.Report] = []
-        self.claims: dict[str, dict] = {}  # run id -> the claim of another run in this namespace
-        self.foreign: dict[str, int] = {}  # node -> reports of other runs, dropped
-        self.lock = threading.Lock()
-        self.sub = self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, profile(qos.STATUS))
-        self.pub = self.node.create_publisher(DiagnosticArray, DIAGNOSTICS, profile(qos.STATUS))
-        self.ready_sent = False
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = False
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-        self._publish(status.CLAIM, "claim", {"run": run_id, "pid": os.getpid(), "host": socket.gethostname(),
-                                              "started_ns": self.started_ns})
-
-    def _publish(self, kind: str, message: str, values: dict) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
-        r = status.Report(WATCHER, kind, status.OK, message, values)
-        self.pub.publish(DiagnosticArray(status=[DiagnosticStatus(
-            name=f"{self.node.get_fully_qualified_name()}: {kind}", message=message,
-            values=[KeyValue(key=kv["key"], value=kv["value"]) for kv in r.key_values()])]))
-
-    def _on(self, msg) -> None:
-        got = status.reports_of(msg)
-        with self.lock:
-            for r in got:
-                run = r.values.get("run")
-                if r.kind == status.CLAIM and run != self.run_id:
-                    self.claims[str(run)] = r.values
-                elif run is not None and run != self.run_id:
-                    self.foreign[r.node] = self.foreign.get(r.node, 0) + 1
-                else:
-                    self.reports.append(r)
-                    self.new.append(r)
-
-    def rival(self) -> dict | None:
-        """The claim of an older run in this namespace (this one must give way), or None."""
-        with self.lock:
-            older = [c for run, c in self.claims.items()
-                     if (int(c.get("started_ns", 0)), run) < (self.started_ns, self.run_id)]
-        return min(older, key=lambda c: int(c.get("started_ns", 0))) if older else None
-
-    def running_nodes(self) -> list[str]:
-        """Graph nodes already up in this namespace (started by hand, or by a run that does not claim)."""
-        ns = self.node.get_namespace().rstrip("/")
-        return sorted(f"{ns}/{n}" for n, n_ns in self.node.get_node_names_and_namespaces()
-                      if n_ns.rstrip("/") == ns and n in GRAPH)
-
-    def _spin(self) -> None:
-        while not self._stop and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
-            if not self.ready_sent:
-                self._ready()
-
-    def _ready(self) -> None:
-        """Ready (status.READY) once every report writer the graph shows, the plant's among them, is matched: the
-        plant (wait_for_nodes) starts only then, so no report of even the shortest run is missed."""
-        writers = self.node.get_publishers_info_by_topic(self.sub.topic_name)
-        if any(i.node_name == PENDULUM_PLANT for i in writers) and self.sub.get_publisher_count() >= len(writers):
-            self.ready_sent = True
-            self._publish(status.READY, "ready", {"run": self.run_id})
-
-    def take(self) -> list[status.Report]:
-        with self.lock:
-            new, self.new = self.new, []
-        return new
-
-    def final(self) -> dict | None:
-        with self.lock:
-            return next((r.values for r in reversed(self.reports) if r.kind == status.RUN
-                         and r.values.get("state") in status.FINAL), None)
-
-    def refused(self) -> list[dict]:
-        with self.lock:
-            return [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), "name": r.values.get("name"),
-                     "reason": r.values.get("reason")} for r in self.reports if r.kind == status.PARAMETERS]
-
-    def close(self) -> None:
-        self._stop = True
-        self.thread.join(timeout=2)
-        self.executor.shutdown(timeout_sec=0.1)
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
 
 
 class Bringup:
@@ -273,7 +85,7 @@ class Bringup:
         self.signum: int | None = None
         self.signals = 0
         self.stop_reason: str | None = None
-        self.run_id = uuid.uuid4().hex[:12]  # this experiment: every node's reports carry it
+        self.run_id = status.new_run_id()  # this experiment: every node's reports carry it
 
     # --- processes -----------------------------------------------------------------------------------------
     def echo(self, name: str, line: str) -> None:
@@ -328,16 +140,16 @@ class Bringup:
                                    wait_args if name in CONTROLLERS else run_arg)
                     plant = p if name == PENDULUM_PLANT else plant
             for p in self.procs:
-                threading.Thread(target=_pump, args=(p, self.echo), daemon=True).start()
+                threading.Thread(target=pump, args=(p, self.echo), daemon=True).start()
             self._watch(plant, recorder, watcher)
             self._stop(plant, recorder)
             wall = time.monotonic() - t0
-            return self.finish(plant, watcher, wall)
+            return finish(self, plant, watcher, wall)
         finally:
             for p in self.procs:  # never leave one behind
                 if p.alive:
                     p.signal(signal.SIGKILL)
-                    _reap(p, 2.0)
+                    reap(p, 2.0)
             if watcher is not None:
                 watcher.close()
             for s, h in old.items():
@@ -380,11 +192,11 @@ class Bringup:
                 print(f"{self.stop_reason}: stopping every node", file=sys.stderr, flush=True)
                 return
             for p in self.procs:
-                _reap(p, 0.0)
+                reap(p, 0.0)
             if (plant is not None and not plant.alive) or (plant is None and watcher.final() is not None):
                 return
             dead = next((p for p in self.procs if not p.alive and p is not plant and p.name != LIVE_VIEW
-                         and not (p is recorder and watcher.final() is not None)), None)
+                         and not (watcher.final() is not None and p.returncode == 0)), None)  # ended with the run
             if dead is not None:
                 self.stop_reason = f"{dead.name} died ({dead.how()})"
                 print(f"[{dead.name}] {dead.how()} while the run was going on: stopping the run", file=sys.stderr,
@@ -403,90 +215,17 @@ class Bringup:
         if plant is not None:
             plant.signal(signal.SIGINT)  # no sample after this one; the plant reports where it stopped
             if not stopped:  # the plant ends by itself once its readers have acknowledged every sample
-                _reap(plant, max(0.0, min(ACK_WAIT_S, deadline - time.monotonic())))
+                reap(plant, max(0.0, min(ACK_WAIT_S, deadline - time.monotonic())))
         for p in self.procs:  # each delivers what is in flight, then leaves
             if p is not recorder and p is not plant:
                 p.signal(signal.SIGINT)
         if recorder is not None and recorder is not plant:
-            _reap(recorder, drain)  # after a normal end it closes by itself once every last sample is in
+            reap(recorder, drain)  # after a normal end it closes by itself once every last sample is in
             recorder.signal(signal.SIGINT)
         for p in self.procs:
-            _reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
+            reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
         for p in self.procs:
             if p.alive:
                 print(f"[{p.name}] did not stop within {STOP_S:g} s: killed", file=sys.stderr)
                 p.signal(signal.SIGKILL)
-                _reap(p, 2.0)
-
-    # --- results -------------------------------------------------------------------------------------------
-    def _final_in_bag(self) -> status.Report | None:
-        """The plant's end-of-run report as the recorder stored it: a short run (a composed one especially) can
-        end before this process's watcher has matched the plant's diagnostics, and the report is gone with the
-        plant; the recorder waits for it before it closes the bag."""
-        if not self.record or not (self.out / "bag" / "metadata.yaml").is_file():
-            return None
-        try:
-            reports = Bag(self.out / "bag", ["diagnostics"]).reports()
-        except (BagError, OSError):
-            return None
-        return next((r for r in reversed(reports) if r.kind == status.RUN and r.node == PENDULUM_PLANT
-                     and r.values.get("run") in (None, self.run_id)
-                     and r.values.get("state") in status.FINAL), None)
-
-    def finish(self, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
-        pv = self.sc.node_values(PENDULUM_PLANT)
-        n = config.sample_count(pv["duration"], pv["dt"])
-        final = watcher.final()
-        if final is None and self.record:
-            stored = self._final_in_bag()
-            if stored is not None:
-                final = stored.values
-                if not self.quiet:
-                    print(f"[{PENDULUM_PLANT}] {stored.message} (from the bag)", file=sys.stderr, flush=True)
-        final = final or {}
-        completed = final.get("state") == status.COMPLETE and self.stop_reason is None
-        failed = [p for p in self.procs if p.returncode not in (0, None)]
-        for p in failed:
-            last = next((line for line in reversed(p.lines) if line.strip()), "")
-            print(f"{p.name} failed ({p.how()}): {last}", file=sys.stderr)
-        m = None
-        if self.record:
-            try:
-                m = metrics_from_bag(self.out / "bag")
-            except BagError as exc:
-                print(f"no metrics.json: {exc}", file=sys.stderr)
-        stopped = None
-        if not completed:
-            at = (m or {}).get("stopped_early", {}) or {}
-            reason = self.stop_reason or final.get("reason") or (f"{PENDULUM_PLANT} {plant.how()}" if plant else
-                                                                 f"no end-of-run report from {PENDULUM_PLANT}")
-            stopped = {"at_s": at.get("at_s", round((final.get("completed", 1) - 1) * pv["dt"], 9)), "reason": reason}
-        stats = {"scenario": self.sc.name, "samples": n, "dt": pv["dt"], "duration": pv["duration"], "wall_s": wall,
-                 "composed": self.composed, "recorded": self.record, "completed": completed, "nodes": self.nodes,
-                 "state": final.get("state"), "stopped_early": stopped, "diverged_at_s": final.get("diverged_at_s"),
-                 "samples_per_s": final.get("samples_per_s"), "real_time_factor": final.get("real_time_factor"),
-                 "held": final.get("held") or {}, "held_first_s": final.get("held_first_s") or {},
-                 "intruders": final.get("intruders") or {}, "intruders_first_s": final.get("intruders_first_s") or {},
-                 "timing": final.get("timing"),
-                 "refused_parameters": watcher.refused(), "run_id": self.run_id,
-                 "other_runs_reports": dict(watcher.foreign),
-                 "stalls": final.get("stalls"), "overload": final.get("overload"),
-                 "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
-                               for p in self.procs}}
-        stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in self.procs) / pv["duration"]
-        write_json(self.out / "run_stats.json", stats)
-        if m is not None:
-            if stopped is not None and m.get("diverged_at_s") is None:
-                m["stopped_early"] = stopped
-            write_json(self.out / "metrics.json", m)
-            if not self.quiet:
-                print(table(m))
-            print(f"wrote {self.out / 'metrics.json'} and {self.out / 'bag'}", file=sys.stderr)
-        elif not self.record and completed:
-            print("not recorded (--no-record): no metrics.json", file=sys.stderr)
-        rate = final.get("samples_per_s")
-        print(f"run_stats: {self.out / 'run_stats.json'}" + (f"; {rate:.0f} samples/s" if rate else ""),
-              file=sys.stderr)
-        if self.signum is not None:
-            return 128 + self.signum
-        return 0 if completed and not failed else 1
+                reap(p, 2.0)

@@ -68,7 +68,7 @@ def _ms(v) -> str:
 
 def timing_lines(m: dict) -> list[str]:
     """How a graph run ran (metrics.json "timing" and "events"): late and missed contributions, latency, jitter,
-    overload, stalls, intruders; nothing for an offline run."""
+    overload, stalls; nothing for an offline run."""
     t, ev, out = m.get("timing"), m.get("events") or {}, []
     if t:
         lat, jit = t.get("latency_s") or {}, t.get("jitter_s") or {}
@@ -85,8 +85,4 @@ def timing_lines(m: dict) -> list[str]:
     if st:
         who = sorted({w for s in st["stalls"] for w in s["waiting_for"]})
         out.append(f"stalls: {st['count']} waits over 0.25 s, {st['total_s']:.2f} s in all, for {', '.join(who)}")
-    for key, label in (("intruders", "unexpected publishers (not summed)"), ("refused_inputs", "refused inputs"),
-                       ("other_runs_reports", "another run's reports (not recorded)")):
-        if ev.get(key):
-            out.append(f"{label}: {ev[key] if key != 'intruders' else ev[key]['messages']}")
-    return out
+    return out  # the other events: analyze's "event ..." lines

@@ -59,6 +59,19 @@ class BagWriter:
         self.topics: dict[str, tuple[int, str, list[dict]]] = {}  # name -> (channel id, type, offered qos)
         self.custom_data = dict(custom_data or {})
         self.closed = False
+        self._opened: tuple[float, int] | None = None  # (when, chunks written) the open chunk was first seen
+
+    def flush_stale(self, now: float, period: float) -> None:
+        """Write the open chunk once it has been open for `period` s of `now` (a monotonic clock), so a killed writer
+        loses at most that much; call it now and then (the recorder: every 0.25 s)."""
+        chunks = self.mcap.chunk_count
+        if self.mcap.pending == 0:
+            self._opened = None
+        elif self._opened is None or self._opened[1] != chunks:
+            self._opened = (now, chunks)  # a new chunk since the last look
+        elif now - self._opened[0] > period:
+            self.mcap.flush()
+            self._opened = None
 
     def add_topic(self, name: str, type_name: str, offered_qos: list[dict] | None = None) -> int:
         if name in self.topics:

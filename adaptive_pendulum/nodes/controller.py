@@ -20,6 +20,7 @@ from ..core.sync.gate import expected_name
 from ..graph import PENDULUM_PLANT, TRAJECTORY_GENERATOR
 from ..wire import codecs, qos, status
 from ..wire.topics import DESIRED, JOINT_STATES
+from .follow import EndWithPlant
 from .inputs import Input
 from .params import ParametrizedNode
 from .qos import profile
@@ -58,6 +59,7 @@ class SampleController(ParametrizedNode):
         self.started = False
         self.wait_for = [n for n in self.param("wait_for_nodes") if n]
         self.warm_up()
+        self.follow = EndWithPlant(self)
         self.inputs = [self.input(Float64MultiArray, DESIRED, self.on_desired, TRAJECTORY_GENERATOR,
                                   qos.DESIRED_READER),
                        self.input(JointState, JOINT_STATES, self.on_state, PENDULUM_PLANT)]
@@ -97,8 +99,13 @@ class SampleController(ParametrizedNode):
                 return False
         return True
 
+    def starting(self) -> str | None:
+        """What else this controller waits for before sample 0 (None: nothing)."""
+        return None
+
     def poll(self) -> None:
-        if not self.started and not any(i.not_ready() for i in self.inputs) and self._publishers_matched():
+        if not self.started and not any(i.not_ready() for i in self.inputs) and self._publishers_matched() \
+                and self.starting() is None:
             for i in self.inputs:
                 for line in i.accept():
                     self.refuse(line)

@@ -15,6 +15,7 @@ import sys
 from collections import deque
 
 import numpy as np
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -23,6 +24,7 @@ from ..graph import FEEDFORWARD_CONTROLLER, PENDULUM_PLANT
 from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, ESTIMATES, EXCITATION, FF_EFFORT, LYAPUNOV
 from .controller import SampleController
+from .follow import PdGains
 from .process import run_node
 from .qos import profile
 
@@ -42,7 +44,33 @@ class FeedforwardController(SampleController):
         self.inputs.append(self.input(Float64MultiArray, ACCELERATION, self.on_acceleration, PENDULUM_PLANT))
         self.accelerations: deque[tuple[int, np.ndarray]] = deque()
         self._codec_for(self.ff.law)
+        self.pd_gains = PdGains(self)
+        self.last_computed = -1
+        self.following = False  # setting kp, kd to pd_controller's (only this node may)
         self.get_logger().info(f"learning law {self.ff.law.name}")
+
+    def refusal(self, p) -> str | None:
+        if p.name in ("kp", "kd") and not self.following:
+            return (f"{p.name} belongs to pd_controller (ros2 param set /pd_controller {p.name} ...): the feedforward "
+                    "follows it from the sample pd_controller announces")
+        return super().refusal(p)
+
+    def starting(self) -> str | None:
+        return None if self.pd_gains.started else "pd_controller's kp and kd (its configuration report)"
+
+    def follow_pd(self, k: int) -> None:
+        """pd_controller's gains in force at sample k, as this node's own kp and kd (a new segment)."""
+        change = self.pd_gains.schedule.due(k)
+        if change is None or (list(change.kp), list(change.kd)) == (self.param("kp"), self.param("kd")):
+            return
+        if k > 0:
+            self.get_logger().info(f"kp {list(change.kp)}, kd {list(change.kd)} from sample {k} (pd_controller's)")
+        self.following = True
+        try:
+            self.set_parameters([Parameter("kp", Parameter.Type.DOUBLE_ARRAY, list(change.kp)),
+                                 Parameter("kd", Parameter.Type.DOUBLE_ARRAY, list(change.kd))])
+        finally:
+            self.following = False
 
     def warm_up(self) -> None:
         feedforward.warm_up()
@@ -71,6 +99,8 @@ class FeedforwardController(SampleController):
         return need is None or self._acceleration(need) is not None
 
     def compute(self, k: int, d: np.ndarray, x: np.ndarray) -> None:
+        self.follow_pd(k)
+        self.last_computed = k
         if self.changed:
             self.changed.clear()
             self.ff.request(self.values())

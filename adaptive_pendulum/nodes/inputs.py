@@ -31,8 +31,8 @@ class Input:
                  on_unexpected: Callable[..., None]):
         self.node, self.handler, self.on_unexpected = node, handler, on_unexpected
         self.sub = node.create_subscription(msg_type, topic, self._on, qos_profile, raw=True)
-        self.topic = self.sub.topic_name
-        self.gate = Gate((self.topic,), (expected,))
+        self.topic = self.sub.topic_name  # resolved (namespace, remaps): for the graph's lookups
+        self.gate = Gate((topic,), (expected,))  # the contract name: for the lines and the counts
         self.accepted = 0  # writers accepted (0 before the start)
         self.refused = False
 

@@ -19,13 +19,12 @@ import sys
 import time
 from datetime import datetime
 
-from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
 from ..bag import BagError
-from ..bag.params import apply_event, parameter_event, python_value
+from ..bag.params import parameter_event
 from ..bag.writer import BagWriter, qos_entry
 from ..graph import GRAPH, MCAP_RECORDER, PENDULUM_PLANT
 from ..wire import cdr, codecs, qos, status
@@ -33,11 +32,11 @@ from ..wire import topics as T
 from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode, StartupError
+from .snapshots import Snapshots
 from .qos import profile
 
 QUIET_S = 0.1  # after the end report, wall s without a message before closing (the monitors' last rows)
 PROGRESS_EVERY = 250  # per-sample messages between two progress reports (about 50 samples)
-SNAPSHOT_TIMEOUT_S = 2.0  # a parameter service call not answered within this is asked again
 
 
 
@@ -68,7 +67,39 @@ class _Stream:
     def __init__(self, recorder: "McapRecorder", name: str, typ: str, clock_like: bool, contract: str = ""):
         self.name, self.type, self.cid, self.clock_like = name, typ, None, clock_like
         self.per_sample = contract.lstrip("/") in T.PER_SAMPLE  # one message per sample (by contract name)
-        self.callback = recorder.stream_callback(self)
+        self.callback = self._callback(recorder)
+
+    def _callback(self, rec: "McapRecorder"):
+        """The callback writing this topic's raw messages; log time = the sample time each carries (or the latest).
+
+        The hot path of the recorder: everything is bound once, and the channel is opened at the first message
+        (when its publishers' QoS is known)."""
+        events = self.type == T.PARAMETER_EVENT_TYPE
+        reports = self.type == T.DIAGNOSTIC_TYPE
+        per_sample = self.per_sample
+        time_of = cdr.sample_time_reader(self.type)
+        wall_ns = time.time_ns
+        put = None
+
+        def callback(data: bytes) -> None:
+            nonlocal put
+            if rec.writer.closed:
+                return
+            if put is None:
+                self.cid = rec._channel(self.name, self.type)
+                put = rec.writer.mcap.appender(self.cid)
+            if events and not rec._note_event(data):
+                return
+            if reports and not rec._note_reports(data):
+                return
+            t = time_of(data)
+            put(rec.latest_time() if t is None else t, data, wall_ns())
+            if per_sample:
+                rec.progress_count += 1
+                if rec.progress_count >= PROGRESS_EVERY:
+                    rec.report_progress()
+
+        return callback
 
 
 class McapRecorder(ParametrizedNode):
@@ -87,7 +118,6 @@ class McapRecorder(ParametrizedNode):
         except (BagError, OSError) as exc:
             raise StartupError(f"cannot write the bag: {exc}") from None
         self.flush_period = self.param("flush_period")
-        self.chunk_opened: tuple[float, int] | None = None  # (wall time, chunks written) when housekeeping saw data
         self.subs: dict[str, _Stream] = {}
         self.pending_types: dict[str, None] = {}
         remapped = {}
@@ -102,9 +132,7 @@ class McapRecorder(ParametrizedNode):
                 self._subscribe(name, typ)
         if remapped:
             self.writer.custom_data["topics"] = json.dumps(remapped)
-        self.to_snapshot = {n for n in self.param("nodes") if n} or set(GRAPH)
-        self.snapshots: dict[str, tuple[str, float]] = {}  # node fqn -> (state, since)
-        self.seen_while_asking: dict[str, dict] = {}  # node fqn -> parameters set while its snapshot is pending
+        self.snapshots = Snapshots(self, {n for n in self.param("nodes") if n} or set(GRAPH))
         self.final: dict | None = None  # the plant's end-of-run report values
         self.stopping_since: float | None = None
         self.ready_reported = False
@@ -134,38 +162,6 @@ class McapRecorder(ParametrizedNode):
         self.subs[full] = stream
         self.create_subscription(message_class(typ), full, stream.callback, member, raw=True)
 
-    def stream_callback(self, s: _Stream):
-        """The callback writing one topic's raw messages; log time = the sample time each carries (or the latest).
-
-        The hot path of the recorder: everything is bound once, and the channel is opened at the first message
-        (when its publishers' QoS is known)."""
-        events = s.type == T.PARAMETER_EVENT_TYPE
-        reports = s.type == T.DIAGNOSTIC_TYPE
-        per_sample = s.per_sample
-        time_of = cdr.sample_time_reader(s.type)
-        wall_ns = time.time_ns
-        put = None
-
-        def callback(data: bytes) -> None:
-            nonlocal put
-            if self.writer.closed:
-                return
-            if put is None:
-                s.cid = self._channel(s.name, s.type)
-                put = self.writer.mcap.appender(s.cid)
-            if events and self.seen_while_asking:
-                self._note_event(data)
-            if reports and not self._note_reports(data):
-                return
-            t = time_of(data)
-            put(self.latest_time() if t is None else t, data, wall_ns())
-            if per_sample:
-                self.progress_count += 1
-                if self.progress_count >= PROGRESS_EVERY:
-                    self.report_progress()
-
-        return callback
-
     def report_progress(self) -> None:
         """recorder/progress: every per-sample topic recorded through the oldest of their last samples (the plant
         runs at most wire/qos.py MEMBER_WINDOW samples ahead of it)."""
@@ -188,11 +184,15 @@ class McapRecorder(ParametrizedNode):
     def message_count(self) -> int:
         return self.writer.mcap.message_count
 
-    def _note_event(self, data: bytes) -> None:
-        """A set that lands while a node's snapshot is being asked for: its value wins over the reply's."""
+    def _note_event(self, data: bytes) -> bool:
+        """Whether to record a parameter event: not of a hidden node (`/_ros2cli_28391`, the temporary node of a
+        `ros2 param` call: its parameters are not the run's, #20). A set that lands while a node's snapshot is
+        being asked for: its value wins over the reply's."""
         event = cdr.decode(T.PARAMETER_EVENT_TYPE, data)
-        if event.node in self.seen_while_asking:
-            apply_event(self.seen_while_asking, event)
+        if event.node.rstrip("/").rsplit("/", 1)[-1].startswith("_"):
+            return False
+        self.snapshots.note(event)
+        return True
 
     def _note_reports(self, data: bytes) -> bool:
         """Whether to record a diagnostics message: never another run's (its `run` id, #19; counted by node). The
@@ -218,15 +218,8 @@ class McapRecorder(ParametrizedNode):
         """Every 0.25 s; a chunk is written once housekeeping has seen it open for flush_period."""
         if self.writer.closed:
             return
-        mcap, now = self.writer.mcap, time.monotonic()
-        chunks = mcap.chunk_count
-        if mcap.pending == 0:
-            self.chunk_opened = None
-        elif self.chunk_opened is None or self.chunk_opened[1] != chunks:
-            self.chunk_opened = (now, chunks)  # a new chunk since the last look
-        elif now - self.chunk_opened[0] > self.flush_period:
-            mcap.flush()
-            self.chunk_opened = None
+        now = time.monotonic()
+        self.writer.flush_stale(now, self.flush_period)
         if self.pending_types:
             known = dict(self.get_topic_names_and_types())
             for name in list(self.pending_types):
@@ -234,8 +227,7 @@ class McapRecorder(ParametrizedNode):
                 if known.get(full):
                     del self.pending_types[name]
                     self._subscribe(name, known[full][0])
-        if self.to_snapshot:
-            self._snapshot(now)
+        self.snapshots.poll(now)
         self.report_progress()
         self._report_ready()
         if self.final is not None and self.param("stop_at_end") and self.stopping_since is None and not self.lacks():
@@ -245,7 +237,7 @@ class McapRecorder(ParametrizedNode):
         """Ready (status.READY) once the per-sample topics' readers have matched their writers and every graph node's
         parameters are stored: the plant sends sample 0 only then (a reader that matches after a sample was sent
         never gets it, and a service call may take many tries across a lossy link)."""
-        if self.ready_reported or self.to_snapshot:
+        if self.ready_reported or self.snapshots.wanted:
             return
         streams = [s for s in self.subs.values() if s.per_sample]
         subs = {sub.topic_name: sub for sub in self.subscriptions}
@@ -253,51 +245,11 @@ class McapRecorder(ParametrizedNode):
             self.ready_reported = True
             self.report(status.READY, status.OK, "ready", {"topics": [s.name for s in streams], "progress": True})
 
-    def _snapshot(self, now: float) -> None:
-        ns = self.get_namespace().rstrip("/")
-        up = {f"{n_ns.rstrip('/')}/{n}" for n, n_ns in self.get_node_names_and_namespaces()}
-        for name in list(self.to_snapshot):
-            fqn = f"{ns}/{name}"
-            state = self.snapshots.get(fqn)
-            if state is not None and (state[0] == "done" or now - state[1] < SNAPSHOT_TIMEOUT_S):
-                continue
-            if fqn not in up:
-                continue
-            cli = self.create_client(ListParameters, f"{fqn}/list_parameters")
-            if not cli.service_is_ready():
-                self.destroy_client(cli)
-                continue
-            self.snapshots[fqn] = ("listing", now)
-            self.seen_while_asking.setdefault(fqn, {})
-            fut = cli.call_async(ListParameters.Request(depth=0))
-            fut.add_done_callback(lambda f, fqn=fqn, cli=cli, at=now: self._on_list(fqn, cli, f, at))
-
-    def _current(self, fqn: str, at: float) -> bool:
-        """Whether a reply belongs to the latest request for fqn (a retried one supersedes it)."""
-        state = self.snapshots.get(fqn)
-        return state is not None and state[0] != "done" and state[1] == at
-
-    def _on_list(self, fqn: str, cli, fut, at: float) -> None:
-        self.destroy_client(cli)
-        if not self._current(fqn, at) or fut.result() is None:
-            return
-        names = list(fut.result().result.names)
-        get = self.create_client(GetParameters, f"{fqn}/get_parameters")
-        f2 = get.call_async(GetParameters.Request(names=names))
-        f2.add_done_callback(lambda f, fqn=fqn, get=get, names=names: self._on_get(fqn, get, names, f, at))
-
-    def _on_get(self, fqn: str, cli, names: list[str], fut, at: float) -> None:
-        self.destroy_client(cli)
-        res = fut.result()
-        if not self._current(fqn, at) or res is None or self.writer.closed:
-            return  # superseded, or asked again at the next round
-        values = {n: python_value(v) for n, v in zip(names, res.values)}
-        values.update(self.seen_while_asking.pop(fqn, {}))  # sets that crossed the reply (see _note_event)
+    def store_parameters(self, fqn: str, values: dict) -> None:
+        """One node's parameters (a snapshot, nodes/snapshots.py) as a ParameterEvent in the bag."""
         event = parameter_event(fqn, {k: v for k, v in values.items() if v is not None}, new=True,
                                 stamp_ns=self.latest_time())
         self._events_stream().callback(cdr.encode(T.PARAMETER_EVENT_TYPE, event))
-        self.snapshots[fqn] = ("done", at)
-        self.to_snapshot.discard(fqn.rsplit("/", 1)[-1])
         self.get_logger().info(f"parameters of {fqn}: {len(values)} stored")
 
     def _events_stream(self) -> _Stream:
@@ -312,7 +264,7 @@ class McapRecorder(ParametrizedNode):
         """What the bag does not hold yet of the run's end: each topic's last sample, the parameter snapshots."""
         ns = self.get_namespace().rstrip("/")
         up = {f"{n_ns.rstrip('/')}/{n}" for n, n_ns in self.get_node_names_and_namespaces()}
-        out = [f"the parameters of {n}" for n in sorted(self.to_snapshot) if f"{ns}/{n}" in up]  # nodes that are up
+        out = [f"the parameters of {n}" for n in sorted(self.snapshots.wanted) if f"{ns}/{n}" in up]  # those up
         if self.final is None:
             return out
         period = T.dt_ns(float(self.final["dt"]))

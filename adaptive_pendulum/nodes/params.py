@@ -17,6 +17,7 @@ from rclpy.parameter import Parameter
 
 from ..core.errors import BadInput
 from ..core.params.table import Spec, dependent_specs, specs_for
+from ..core.params.views import view
 from ..wire import qos, status
 from ..wire.topics import DIAGNOSTICS
 from .qos import profile
@@ -79,6 +80,7 @@ class ParametrizedNode(Node):
         self.report_stamp_ns = 0  # the simulated time reports are stamped with (the node's latest sample)
         self.run_id = self.param("run_id") if "run_id" in self._specs else ""  # every report carries it
         self.flush_until: float | None = None
+        self.follow = None  # nodes/follow.py EndWithPlant, for the nodes that end with their run
 
     # --- parameters ------------------------------------------------------------------------------------------
     def _declare(self, specs) -> None:
@@ -97,6 +99,10 @@ class ParametrizedNode(Node):
     def values(self) -> dict:
         """Every parameter of this node from the table, in its declared type."""
         return {name: self.param(name) for name in self._specs}
+
+    def typed(self):
+        """This node's parameters as a typed, frozen view (core/params/views.py): `p.dt`, `p.pendulum_length`."""
+        return view(self.node_key, self.values())
 
     def refusal(self, p) -> str | None:
         """Why a set of `p` is refused (read-only, or the table's check), or None."""
@@ -142,6 +148,8 @@ class ParametrizedNode(Node):
             if p.name in self._specs:
                 values[p.name] = self._specs[p.name].coerce(p.value)
         self.changed.update(values)  # applied at the next sample
+        for name, value in values.items():
+            self.get_logger().debug(f"set {name} = {value!r} (applied at the next sample)")
         return SetParametersResult(successful=True)
 
     # --- publishing --------------------------------------------------------------------------------------------
@@ -189,6 +197,7 @@ class ParametrizedNode(Node):
                                        message=message, values=[KeyValue(key=kv["key"], value=kv["value"])
                                                                 for kv in r.key_values()])]
         self.status_pub.publish(msg)
+        self.get_logger().debug(f"reported {kind}: {message}")
 
     # --- guarded callbacks and the process lifecycle (lifecycle.py) -------------------------------------------
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
@@ -209,8 +218,8 @@ class ParametrizedNode(Node):
             self.get_logger().error(what)
 
     def done(self) -> bool:
-        """Nothing left to do: the process may end."""
-        return self.error is not None
+        """Nothing left to do: the process may end (an error, or the run it belongs to ended: nodes/follow.py)."""
+        return self.error is not None or (self.follow is not None and self.follow.ended is not None)
 
     def poll(self) -> None:
         """Runs between spins (timeouts, start-up checks, ticks)."""

@@ -41,29 +41,29 @@ class PendulumPlant(ParametrizedNode):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        v = self.values()
-        self.dt = v["dt"]
+        values, v = self.values(), self.typed()
+        self.dt = v.dt
         try:
-            schedule = config.schedule_from(v)
+            schedule = config.schedule_from(values)
             self.states = codecs.JointStates(self.dt)
         except ValueError as exc:
             raise StartupError(f"bad parameter: {exc}") from None
-        if v["sync"] == "realtime" and self.dt < REALTIME_MIN_DT:
+        if v.sync == "realtime" and self.dt < REALTIME_MIN_DT:
             raise StartupError(f"bad parameter: sync realtime: dt = {self.dt:g} s is shorter than the wall clock "
                                f"can be ticked at here ({REALTIME_MIN_DT:g} s at least)")
         self.period_ns = self.states.period_ns
-        plant = config.plant_from(v)
+        plant = config.plant_from(values)
         x0 = schedule.initial_state(self.dt)
         plant.step(x0, np.zeros(2)), plant.acceleration(x0, np.zeros(2))  # compile before sample 0
-        self.expected = tuple(expected_name(n, self.get_namespace()) for n in v["contribution_publishers"])
-        settings = loop.Settings(dt=self.dt, n=config.sample_count(v["duration"], self.dt), sync=v["sync"],
-                                 step_timeout=v["step_timeout"], startup_timeout=v["startup_timeout"],
-                                 on_timeout=v["on_timeout"], state_bound=v["state_bound"], window=qos.MEMBER_WINDOW,
-                                 overload_fraction=v["overload_fraction"], on_overload=v["on_overload"])
+        self.expected = tuple(expected_name(n, self.get_namespace()) for n in v.contribution_publishers)
+        settings = loop.Settings(dt=self.dt, n=config.sample_count(v.duration, self.dt), sync=v.sync,
+                                 step_timeout=v.step_timeout, startup_timeout=v.startup_timeout,
+                                 on_timeout=v.on_timeout, state_bound=v.state_bound, window=qos.MEMBER_WINDOW,
+                                 overload_fraction=v.overload_fraction, on_overload=v.on_overload)
         self.loop = loop.make(plant, x0, settings, EFFORT_TOPICS, self,
                               names=tuple(n.rsplit("/", 1)[-1] for n in self.expected))
         self.last = {JOINT_STATES: -1, ACCELERATION: -1, CLOCK: -1}  # the last sample published on each
-        self.wait_for = [n for n in v["wait_for_nodes"] if n]
+        self.wait_for = [n for n in v.wait_for_nodes if n]
         self.accelerations = codecs.accelerations(self.dt)
         self.clock = codecs.Clock(self.dt)
         self.effort_in = [codecs.Effort(self.dt) for _ in EFFORT_TOPICS]  # one cached reader per stream
@@ -72,25 +72,25 @@ class PendulumPlant(ParametrizedNode):
         self.state_pub = self.create_publisher(JointState, JOINT_STATES, profile(qos.DATA))
         self.acc_pub = self.create_publisher(Float64MultiArray, ACCELERATION, profile(qos.DATA))
         self.clock_pub = self.create_publisher(Clock, CLOCK, profile(qos.DATA))
-        kind = GidInput if v["unexpected_publishers"] == "ignore" else Input
+        kind = GidInput if v.unexpected_publishers == "ignore" else Input
         self.inputs = [kind(self, JointState, topic, profile(qos.MEMBER), lambda d, i=i: self.on_effort(i, d),
                             self.expected[i], self.on_unexpected) for i, topic in enumerate(EFFORT_TOPICS)]
         self.ready: set[str] = set()  # the nodes that reported ready (status.READY)
         self.create_subscription(status_message_type(), DIAGNOSTICS, self.on_reports, profile(qos.STATUS))
         self.create_subscription(Float64MultiArray, PROGRESS, self.on_progress, profile(qos.MEMBER), raw=True)
         self.t_start = self.t_report = time.monotonic()
+        self.why_waiting: str | None = ""
         self.get_logger().info(f"waiting for {', '.join(EFFORT_TOPICS)} publishers"
                                + (f" and {', '.join(self.wait_for)}" if self.wait_for else ""))
 
     def apply_changes(self) -> None:
         """Live parameters, read once per change instead of once per sample."""
         self.changed.clear()
-        self.clock_every = self.param("clock_every")
-        self.loop.s.state_bound = self.param("state_bound")
-        self.loop.s.step_timeout = self.param("step_timeout")
-        self.loop.s.on_timeout = self.param("on_timeout")
-        self.loop.s.on_overload = self.param("on_overload")
-        self.loop.s.overload_fraction = self.param("overload_fraction")
+        v = self.typed()
+        self.clock_every = v.clock_every
+        s = self.loop.s
+        s.state_bound, s.step_timeout, s.on_timeout = v.state_bound, v.step_timeout, v.on_timeout
+        s.on_overload, s.overload_fraction = v.on_overload, v.overload_fraction
 
     @property
     def finished(self) -> bool:
@@ -197,6 +197,7 @@ class PendulumPlant(ParametrizedNode):
     def start(self) -> None:
         """Sample 0: the expected writers are accepted (any other stops the run, or is ignored from the start)."""
         for inp in self.inputs:
+            self.get_logger().debug(f"{inp.topic}: accepting the writer of {inp.expected}")
             for line in inp.accept():
                 self.on_unexpected(line + " (in the graph at start)")
                 if self.finished:
@@ -216,6 +217,9 @@ class PendulumPlant(ParametrizedNode):
         now = time.monotonic()
         if self.loop.state == status.WAITING:
             reason = self.not_ready()
+            if reason != self.why_waiting:
+                self.why_waiting = reason
+                self.get_logger().debug(f"before sample 0: {reason or 'every peer is connected'}")
             if reason is None:
                 self.start()
             elif now - self.t_start > self.param("startup_timeout"):

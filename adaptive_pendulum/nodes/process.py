@@ -159,6 +159,22 @@ def shutdown(nodes: Iterable) -> None:
     rclpy.try_shutdown()
 
 
+def namespace_clock(argv: list[str]) -> list[str]:
+    """In a namespace (`-r __ns:=/exp3`) the plant's clock is /exp3/clock: unless the command line remaps /clock
+    itself, read it there (`-r /clock:=clock`), so that a node started by hand in a namespace keeps its ROS time
+    (#20); the bring-up and the launch file pass the same remap."""
+    if "--ros-args" not in argv:
+        return argv
+    start = argv.index("--ros-args") + 1
+    end = argv.index("--", start) if "--" in argv[start:] else len(argv)
+    ros = argv[start:end]
+    remaps = [ros[i + 1] for i, a in enumerate(ros[:-1]) if a in ("-r", "--remap")]
+    ns = next((r.split(":=", 1)[1] for r in remaps if r.startswith("__ns:=")), "/")
+    if ns.strip("/") and not any(r.startswith(("/clock:=", "clock:=")) for r in remaps):
+        return argv[:end] + ["-r", "/clock:=clock"] + argv[end:]
+    return argv
+
+
 def run_node(factory: Callable[[], object], args=None, *, prog: str) -> int:
     """The main() of a node process: see the module docstring. `factory` returns a node or a list of nodes."""
     stop = StopRequest()
@@ -170,7 +186,8 @@ def run_node(factory: Callable[[], object], args=None, *, prog: str) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     try:
-        rclpy.init(args=sys.argv if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=namespace_clock(sys.argv if args is None else list(args)),
+                   signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - RCLError and friends: a malformed params file or bad --ros-args
         print(f"{prog}: error: {str(exc).split(', at /')[0]}", file=sys.stderr)
         return 2

@@ -17,6 +17,7 @@ from ..core.params import build as config
 from ..graph import TRAJECTORY_GENERATOR
 from ..wire import codecs, qos, status
 from ..wire.topics import CLOCK, DESIRED
+from .follow import EndWithPlant
 from .process import run_node
 from .params import ParametrizedNode, StartupError
 from .qos import profile
@@ -46,6 +47,7 @@ class TrajectoryGenerator(ParametrizedNode):
         self.trajectory.samples(0, 1, self.dt)  # compile (or load) the kernel before anyone waits on it
         self.pub = self.create_publisher(Float64MultiArray, DESIRED, profile(qos.desired(self.lookahead)))
         self.create_subscription(Clock, CLOCK, self.on_clock, profile(qos.MEMBER), raw=True)
+        self.follow = EndWithPlant(self)
         self.publish_until(0)
         self.get_logger().info(f"{self.n} samples of {'+'.join(self.trajectory.types)} at dt {self.dt:g} s, "
                                f"{self.block} per block")

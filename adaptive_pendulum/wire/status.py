@@ -21,6 +21,7 @@ Values are strings (DiagnosticStatus KeyValue); lists and dicts are JSON.
 from __future__ import annotations
 
 import json
+import uuid
 from dataclasses import dataclass, field
 
 from ..core.sync.loop import COMPLETE, DIVERGED, FAILED, FINAL, RUNNING, STOPPED, WAITING  # noqa: F401 (the run states)
@@ -30,6 +31,11 @@ from .topics import DIAGNOSTIC_TYPE
 OK, WARN, ERROR = 0, 1, 2
 RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY, INPUT, CLAIM = (
     "run", "ready", "configuration", "parameters", "timing", "trajectory", "input", "claim")
+
+
+def new_run_id() -> str:
+    """An experiment's id (`run` in every report): never a number, so that reading the report back keeps a string."""
+    return f"run-{uuid.uuid4().hex[:12]}"
 
 
 @dataclass

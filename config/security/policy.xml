@@ -97,6 +97,7 @@
             <topic>pd/effort</topic>
             <topic>feedforward/effort</topic>
             <topic>diagnostics</topic>
+            <topic>recorder/progress</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -114,6 +115,7 @@
       <profiles>
         <profile ns="/" node="mcap_recorder">
           <topics publish="ALLOW">
+            <topic>recorder/progress</topic>
             <topic>diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
@@ -172,6 +174,7 @@
             <topic>feedforward/lyapunov</topic>
             <topic>clock</topic>
             <topic>diagnostics</topic>
+            <topic>recorder/progress</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
           </topics>

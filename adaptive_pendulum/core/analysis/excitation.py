@@ -21,10 +21,11 @@ import numpy as np
 from numba import njit
 
 from ..model.signals import DDTH_D, DTH, DTH_D, TH, TH_D
+from ..params.table import BY_NAME
 from .windows import time_key
 
-DEFAULT_RHO = 2.0
-DEFAULT_RATE = 10.0
+DEFAULT_RHO = BY_NAME["excitation.rho"].default  # the parameter table is their one home
+DEFAULT_RATE = BY_NAME["excitation.rate"].default
 #: Below this relative smallest eigenvalue (lambda_min / lambda_max of a block) a direction is not excited.
 NOT_EXCITED = 1e-8
 

@@ -17,11 +17,12 @@ import numpy as np
 from numba import njit
 
 from ..model.signals import DTH, DTH_D, TH, TH_D
+from ..params.table import BY_NAME
 
 #: The laws whose adaptation is (25) and so have V of (20).
 GAS_LAWS = ("gas_compact", "gas_neural")
 LABELS = ("V", "V_error", "V_parameters")  # V = X^T P X + Phi^T Gamma^-1 Phi, and its two terms
-DEFAULT_RATE = 100.0
+DEFAULT_RATE = BY_NAME["lyapunov.rate"].default  # the parameter table is its one home
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ import numpy as np
 from ..errors import BadInput
 from ..model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, compact_to_weights, weights_to_compact
 from ..model.signals import DDTH_D, DTH_D, TH_D
+from ..params.table import BY_NAME
 from . import context
 from .kernels import adapt, control
 
@@ -19,6 +20,11 @@ PAPER_KP = (25.0, 25.0)
 PAPER_KD = (10.0, 10.0)
 PAPER_PSI = (1.0, 1.0)
 SETTINGS = ("gains", "kp", "kd", "psi", "lump_inertia", "inertia_min")
+
+
+def table_default(parameter: str) -> tuple[float, ...]:
+    """A law's default gains: its gain parameter's default in the parameter table (their one home)."""
+    return tuple(float(v) for v in BY_NAME[parameter].default)
 
 
 class LearningLaw:

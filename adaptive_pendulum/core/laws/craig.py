@@ -7,7 +7,7 @@ import numpy as np
 
 from ..model.signals import DTH, TH
 from . import ids
-from .base import CompactLaw, compact_regressor
+from .base import CompactLaw, compact_regressor, table_default
 
 
 class Craig(CompactLaw):
@@ -16,7 +16,7 @@ class Craig(CompactLaw):
     name = "craig"
     law_id = ids.CRAIG
     gain_name = "gamma"
-    default_gains = (1.0, 1.0, 2.0, 15.0)
+    default_gains = table_default("craig.gamma")  # Table II, stated once in core/params/table.py
     adapt_first = False
     needs_acceleration = True
 

@@ -4,7 +4,7 @@ output (31)."""
 from __future__ import annotations
 
 from . import ids
-from .base import NetworkLaw
+from .base import NetworkLaw, table_default
 
 
 class Delta(NetworkLaw):
@@ -14,4 +14,4 @@ class Delta(NetworkLaw):
     name = "delta"
     law_id = ids.DELTA
     gain_name = "eta"
-    default_gains = (0.1,) * 8
+    default_gains = table_default("delta.eta")  # Table II, stated once in core/params/table.py

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from ..model.signals import DDTH_D, DTH_D, TH_D
 from . import ids
-from .base import CompactLaw, compact_regressor
+from .base import CompactLaw, compact_regressor, table_default
 
 
 class GasCompact(CompactLaw):
@@ -14,7 +14,7 @@ class GasCompact(CompactLaw):
     name = "gas_compact"
     law_id = ids.GAS_COMPACT
     gain_name = "gamma"
-    default_gains = (2.0, 2.0, 4.0, 20.0)
+    default_gains = table_default("gas_compact.gamma")  # Table II, stated once in core/params/table.py
 
     def regressor(self, d, x, acc=None):
         return compact_regressor(self.pendulum.length, d[TH_D:TH_D + 2], d[DTH_D:DTH_D + 2], d[DDTH_D:DDTH_D + 2])

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from . import ids
-from .base import NetworkLaw
+from .base import NetworkLaw, table_default
 
 
 class GasNeural(NetworkLaw):
@@ -13,4 +13,4 @@ class GasNeural(NetworkLaw):
     name = "gas_neural"
     law_id = ids.GAS_NEURAL
     gain_name = "gamma"
-    default_gains = (1.0, 5.0, 100.0, 50.0, 1.0, 5.0, 50.0, 100.0)
+    default_gains = table_default("gas_neural.gamma")  # Table II, stated once in core/params/table.py

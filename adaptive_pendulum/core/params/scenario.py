@@ -10,7 +10,7 @@ from pathlib import Path
 import yaml
 
 from ... import SOURCE_CONFIG
-from ...graph import GRAPH
+from ...graph import FEEDFORWARD_CONTROLLER, GRAPH, PD_CONTROLLER
 from ..errors import BadInput
 from .table import SEGMENT_PREFIX, SPECS, dependent_specs, spec_of, specs_for
 from . import build as config
@@ -54,6 +54,30 @@ def parse_override(text: str) -> tuple[str, object]:
 def parse_overrides(items) -> dict[str, object]:
     """Every -p of a command line, later ones winning."""
     return dict(parse_override(t) for t in items or [])
+
+
+def split_overrides(text: str) -> list[str]:
+    """`dt:=0.001 craig.gamma:=[1.0, 1.0, 2.0, 15.0]` (the launch file's params:=) as -p items: split at the spaces
+    outside brackets and quotes."""
+    items, cur, depth, quote = [], "", 0, ""
+    for ch in text.strip():
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch.isspace() and depth == 0:
+            if cur:
+                items.append(cur)
+            cur = ""
+            continue
+        cur += ch
+    if depth or quote:
+        raise ScenarioError(f"params:={text!r}: unbalanced brackets or quotes")
+    return items + ([cur] if cur else [])
 
 
 def config_dirs() -> list[Path]:
@@ -175,6 +199,12 @@ class Scenario:
                 reason = spec.check(spec.coerce(value))
                 if reason:
                     raise ScenarioError(f"{where}: {reason}")
+        pd, ff = self.node_values(PD_CONTROLLER), self.node_values(FEEDFORWARD_CONTROLLER)
+        for gain in ("kp", "kd"):  # one owner per gain (#20): the feedforward follows pd_controller's
+            if pd[gain] != ff[gain]:
+                raise ScenarioError(f"{where}: {gain} of {FEEDFORWARD_CONTROLLER} ({ff[gain]}) differs from "
+                                    f"{PD_CONTROLLER}'s ({pd[gain]}): {PD_CONTROLLER} owns the PD gains and the "
+                                    f"feedforward follows them; give {gain} once (under /** or {PD_CONTROLLER})")
         self._validate_trajectory(where)
 
     def _validate_trajectory(self, where: str) -> None:

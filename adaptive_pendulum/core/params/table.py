@@ -25,11 +25,11 @@ from ...graph import MCAP_RECORDER as RECORDER
 from ...graph import PD_CONTROLLER as PD
 from ...graph import PENDULUM_PLANT as PLANT
 from ...graph import TRAJECTORY_GENERATOR as TRAJ
-from ..laws import LAWS
 from ..model.plant import INTEGRATORS
 from ..model.trajectory import TYPES
 
-__all__ = ["BY_NAME", "SPECS", "Spec", "defaults", "specs_for", "spec_of", "dependent_specs", "segment_name"]
+__all__ = ["BY_NAME", "LAW_NAMES", "SPECS", "Spec", "defaults", "specs_for", "spec_of", "dependent_specs",
+           "segment_name"]
 
 SEGMENT_PREFIX = "trajectory.segment"
 
@@ -134,6 +134,8 @@ class Spec:
 
 
 _ALL_LAW = (TRAJ, PLANT, PD, FF)
+#: The four laws of Section V (core/laws/: one class each, `name` one of these; test_core_parameters guards it).
+LAW_NAMES = ("craig", "gas_compact", "gas_neural", "delta")
 SPECS: tuple[Spec, ...] = (
     Spec("dt", 1e-4, "Control period in s (Table II: 0.1 ms; doc/paper-notes.md#17)", _ALL_LAW, 1e-6, 0.1,
          read_only=True),
@@ -206,6 +208,8 @@ SPECS: tuple[Spec, ...] = (
          -1, 4095, read_only=True),
     Spec("lock_memory", True, "sync realtime: lock this process's memory (mlockall) where permitted, so that no page "
          "fault delays a tick", (PLANT, PD, FF), read_only=True),
+    Spec("end_with_plant", True, "End when the plant of this namespace (and run) reports the run's end, so that a "
+         "graph started by hand leaves nothing running", (TRAJ, PD, FF), read_only=True),
     Spec("run_id", "", "The experiment this node belongs to (`adaptive-pendulum run` sets it): every report carries "
          "it, and the bring-up and the recorder take reports of their own run only", (TRAJ, PLANT, PD, FF, RECORDER),
          read_only=True),
@@ -216,7 +220,7 @@ SPECS: tuple[Spec, ...] = (
          0.0, 1e9, length=2),
     Spec("psi", [1.0, 1.0], "Filtered-error gains Psi of (6)/(43) (Table II)", (FF,), 0.0, 1e9, length=2),
     Spec("learning_law", "gas_compact", "craig (41), gas_compact (44), gas_neural (45), delta (46)", (FF,),
-         choices=tuple(LAWS)),
+         choices=LAW_NAMES),
     Spec("learning_enabled", True, "Adapt the estimates (false: frozen, the feedforward still acts)", (FF,)),
     Spec("learning_stop_time", -1.0, "Freeze learning from this simulated time on, in s (negative: never; Fig. 8: 5 s)",
          (FF,)),

@@ -1,0 +1,75 @@
+"""The node processes of `adaptive-pendulum run`: each one's command line, its output as it comes, and its end
+(wait4: exit code, CPU seconds, peak RSS)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+
+from ..core.params.scenario import Scenario
+
+
+@dataclass
+class Proc:
+    name: str
+    popen: subprocess.Popen
+    returncode: int | None = None
+    cpu_s: float = 0.0
+    peak_rss_mb: float = 0.0
+    lines: list[str] = field(default_factory=list)
+
+    @property
+    def alive(self) -> bool:
+        return self.returncode is None
+
+    def how(self) -> str:
+        c = self.returncode
+        return f"killed by {signal.Signals(-c).name}" if c is not None and c < 0 else f"exit code {c}"
+
+    def signal(self, sig: int) -> None:
+        if self.alive:
+            try:
+                self.popen.send_signal(sig)
+            except ProcessLookupError:
+                pass
+
+
+def ros_args(sc: Scenario, namespace: str | None, extra: list[str] | None = None) -> list[str]:
+    args = ["--ros-args", "--params-file", str(sc.path), "-p", "use_sim_time:=true"]
+    for k, v in sc.ros_overrides().items():
+        args += ["-p", f"{k}:={json.dumps(v) if isinstance(v, list) else v}"]
+    if namespace:
+        args += ["-r", f"__ns:={namespace}", "-r", "/clock:=clock"]
+    return args + (extra or [])
+
+
+def pump(proc: Proc, echo) -> None:
+    for raw in proc.popen.stdout:
+        line = raw.rstrip("\n")
+        proc.lines.append(line)
+        del proc.lines[:-200]
+        echo(proc.name, line)
+
+
+def reap(proc: Proc, timeout: float) -> None:
+    """Wait for one child with wait4, so its own CPU time and peak RSS are known."""
+    deadline = time.monotonic() + timeout
+    while proc.returncode is None:
+        try:
+            pid, wstatus, ru = os.wait4(proc.popen.pid, os.WNOHANG)
+        except ChildProcessError:
+            proc.returncode = proc.popen.returncode if proc.popen.returncode is not None else -9
+            return
+        if pid:
+            proc.returncode = os.waitstatus_to_exitcode(wstatus)
+            proc.popen.returncode = proc.returncode
+            proc.cpu_s = ru.ru_utime + ru.ru_stime
+            proc.peak_rss_mb = ru.ru_maxrss / 1024.0
+            return
+        if time.monotonic() > deadline:
+            return
+        time.sleep(0.02)
