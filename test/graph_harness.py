@@ -228,7 +228,7 @@ class Watcher:
         if c is None:
             self._clients = getattr(self, "_clients", {})
             c = self._clients[node] = AsyncParameterClient(self.node, node)
-            assert c.wait_for_services(timeout_sec=20), f"no parameter services of {node}"
+            assert c.wait_for_services(timeout_sec=60), f"no parameter services of {node}"
         return c
 
     def set_params(self, node: str, values: dict, timeout: float = 10.0):

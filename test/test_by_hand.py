@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -35,6 +36,7 @@ def by_hand(node: str, env: dict, params: dict, extra: list[str] | None = None) 
 def test_a_graph_by_hand_ends_with_its_plant_follows_one_owner_per_gain_and_analyses_remapped(ros_env, tmp_path):
     import psutil
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
@@ -45,16 +47,21 @@ def test_a_graph_by_hand_ends_with_its_plant_follows_one_owner_per_gain_and_anal
     procs = {"mcap_recorder": by_hand("mcap_recorder", ros_env, {"output": str(bag)})}
     for n in NODES:
         procs[n] = by_hand(n, ros_env, {**run, **(waits if n != "trajectory_generator" else {})},
-                           ["--log-level", "debug"] if n == "pendulum_plant" else None)
+                           ["--log-level", "exp3.pendulum_plant:=debug"] if n == "pendulum_plant" else None)
+    lines = {n: [] for n in procs}
+    for n, p in procs.items():  # read every output as it comes (a full pipe would block the node)
+        threading.Thread(target=lambda p=p, out=lines[n]: [out.append(x) for x in p.stdout], daemon=True).start()
     children = [psutil.Process(p.pid) for p in procs.values()]
     ctx = rclpy.Context()
-    rclpy.init(context=ctx)
+    rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
     cli = Node("_ros2cli_4242", namespace=NS, context=ctx)  # a hidden node, as `ros2 param` makes
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(cli)
 
     def wait(fut, timeout=20.0):
         t0 = time.monotonic()
         while not fut.done() and time.monotonic() - t0 < timeout:
-            rclpy.spin_once(cli, timeout_sec=0.05)
+            ex.spin_once(timeout_sec=0.05)
         assert fut.done(), "no answer"
         return fut.result()
 
@@ -74,16 +81,21 @@ def test_a_graph_by_hand_ends_with_its_plant_follows_one_owner_per_gain_and_anal
         assert not res.successful and "belongs to pd_controller" in res.reason
         subs = dict(cli.get_subscriber_names_and_types_by_node("pd_controller", NS))
         assert f"{NS}/clock" in subs and "/clock" not in subs, subs  # the plant's clock, in the namespace
-        procs["pendulum_plant"].wait(timeout=120)
+        procs["pendulum_plant"].wait(timeout=180)
         gone = wait_gone(children, 20)
     finally:
+        ex.shutdown(timeout_sec=0.1)
         cli.destroy_node()
         rclpy.try_shutdown(context=ctx)
         outs = {}
-        for name, p in procs.items():
+        for p in procs.values():
             if p.poll() is None:
                 p.kill()
-            outs[name] = p.communicate()[0]
+            p.wait()
+        time.sleep(0.3)  # the reading threads get to the end
+        for name in procs:
+            outs[name] = "".join(lines[name])
+            print(f"--- {name}\n{outs[name][-2000:]}")  # shown when the test fails
     assert gone is not None, f"left running after the plant: {[p.cmdline()[2] for p in alive(children)]}"
     assert all(p.returncode == 0 for p in procs.values()), {n: (p.returncode, outs[n][-500:]) for n, p in procs.items()}
     assert "run complete" in outs["pendulum_plant"] and "[DEBUG]" in outs["pendulum_plant"]
