@@ -4,4 +4,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+if [ "${1:-}" = "--fast" ]; then  # the fast lane: the pure core and its helpers, no ROS node (pytest -m unit)
+    shift
+    exec .venv/bin/python -m pytest -q -m unit test "$@"
+fi
 exec .venv/bin/python -m pytest -q test "$@"

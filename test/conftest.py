@@ -45,3 +45,19 @@ def no_leftover_processes():
                     p.kill()
             except psutil.NoSuchProcess:
                 pass
+
+
+# The layers of the suite (#21): `unit` runs no ROS node (the fast lane, `bash scripts/test.sh --fast`), `packaging`
+# the install layout, `graph` everything that starts nodes. A file's layer, unless its tests are marked themselves.
+UNIT = {"test_cdr_raw.py", "test_layout.py", "test_lint.py", "test_bag_offline.py", "test_bag_honest.py"}
+PACKAGING = {"test_packaging.py", "test_launch.py"}
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        name = item.path.name
+        if any(m.name in ("unit", "graph", "packaging") for m in item.iter_markers()):
+            continue
+        layer = ("unit" if name.startswith("test_core_") or name in UNIT else
+                 "packaging" if name in PACKAGING else "graph")
+        item.add_marker(getattr(pytest.mark, layer))

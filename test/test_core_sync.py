@@ -10,7 +10,7 @@ from adaptive_pendulum.core.model.pendulum import Pendulum
 from adaptive_pendulum.core.model.plant import Plant
 from adaptive_pendulum.core.sync import loop
 
-pytestmark = pytest.mark.unit
+
 TOPICS = ("pd/effort", "feedforward/effort")
 
 

@@ -7,11 +7,10 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "adaptive_pendulum"
-pytestmark = pytest.mark.unit
+
 
 #: Modules allowed at the package's top level.
 TOP = {"__init__", "__main__", "graph"}

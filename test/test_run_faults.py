@@ -88,6 +88,47 @@ def test_a_killed_node_stops_the_run_named_and_its_bag_analyses_to_the_last_samp
     assert cli.main(["analyze", str(out / "bag")]) == 0
 
 
+def test_a_paused_controller_is_a_stall_named_in_metrics(ros_env, tmp_path):
+    """Whatever brakes the lockstep is named (#19): pd_controller frozen for 1.5 s is one stall, when, how long, for
+    whom, in run_stats.json and metrics.json; the run completes and equals nothing less than the offline one."""
+    out = tmp_path / "run"
+    run, rc = run_pausing(["run", *FAST, "--duration", "4", "--out", str(out)], ros_env, "nodes.pd_controller", 1.5)
+    assert rc == 0, run.text[-3000:]
+    m = json.loads((out / "metrics.json").read_text())
+    stalls = m["events"]["stalls"]
+    long = [s for s in stalls["stalls"] if s["wait_s"] >= 1.0]
+    assert long and long[0]["waiting_for"] == ["pd_controller"] and long[0]["wait_s"] < 5.0, stalls
+    assert json.loads((out / "run_stats.json").read_text())["stalls"]["count"] == stalls["count"]
+
+
+def test_composed_stops_on_sigint_within_2_s_with_a_complete_bag_and_metrics(ros_env, tmp_path):
+    """The one-process graph yields to signals while stepping (#19): SIGINT ends it within 2 s, bag and metrics
+    whole; it reports progress as the separate graph does."""
+    out = tmp_path / "run"
+    run = RunProcess(["run", *FAST, "--duration", "600", "--composed", "--out", str(out)], ros_env)
+    try:
+        assert run.wait_for("progress t =", 90), run.text[-3000:]
+        time.sleep(2.5)
+        assert run.text.count("progress t =") >= 2, "composed: progress about once a second"
+        children = run.children()
+        t0 = time.monotonic()
+        run.popen.send_signal(signal.SIGINT)
+        gone = wait_gone(children, 10)
+        rc = run.wait(30)
+    finally:
+        if run.popen.poll() is None:
+            run.popen.kill()
+    # 2 s on a quiet machine (README, Real time); the bound leaves room for a loaded CI runner, and is far below the
+    # 5 s after which the bring-up used to kill a composed graph that never saw the signal
+    assert gone is not None and gone < 4.0, f"the composed graph took {gone} s to stop"
+    assert rc == 130 and time.monotonic() - t0 < 10, run.text[-3000:]
+    assert "did not stop" not in run.text and "truncated" not in run.text, run.text[-3000:]
+    bag = Bag(out / "bag")
+    assert bag.contents.complete and _independent_read(out / "bag") == sum(t.count for t in bag.topics.values())
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["stopped_early"] and "SIGINT" in m["stopped_early"]["reason"]
+
+
 def test_a_paused_controller_with_on_timeout_hold_is_counted_everywhere(ros_env, tmp_path, capsys):
     out = tmp_path / "run"
     run, rc = run_pausing(["run", *FAST, "--duration", "4", "-p", "on_timeout:=hold", "-p", "step_timeout:=0.3",

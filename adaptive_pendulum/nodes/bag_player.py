@@ -192,7 +192,7 @@ def replay(bag: str, *, rate: float = 1.0, topics=None, start_offset: float = 0.
         args += ["-p", "wait_for_topics:=[" + ",".join(f'"{t}"' for t in wait_for_topics) + "]"]
     if topics:
         args += ["-p", "topics:=[" + ",".join(f'"{t}"' for t in topics) + "]"]
-    return run_node(BagPlayer, args, prog="adaptive-pendulum replay")
+    return run_node(BagPlayer, args, prog="adaptive-pendulum replay", exit_process=False)
 
 
 def main(args=None) -> int:

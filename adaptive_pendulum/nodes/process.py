@@ -175,8 +175,22 @@ def namespace_clock(argv: list[str]) -> list[str]:
     return argv
 
 
-def run_node(factory: Callable[[], object], args=None, *, prog: str) -> int:
-    """The main() of a node process: see the module docstring. `factory` returns a node or a list of nodes."""
+def run_node(factory: Callable[[], object], args=None, *, prog: str, exit_process: bool = True) -> int:
+    """The main() of a node process: see the module docstring. `factory` returns a node or a list of nodes.
+
+    With exit_process (a node's own process), the process ends right after its nodes are gone: the interpreter's
+    own teardown (numba, the middleware's libraries) takes seconds here (measured 2-5 s), long enough for
+    `ros2 launch` to escalate a normal end to SIGTERM (#20). Off for the nodes a command runs in its own process
+    (`adaptive-pendulum replay`), which goes on afterwards."""
+    code = _run_node(factory, args, prog)
+    if exit_process:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _run_node(factory: Callable[[], object], args, prog: str) -> int:
     stop = StopRequest()
     stop.install()
     stop_with_parent(stop)
