@@ -44,8 +44,7 @@ def player_qos(offered: list[dict]) -> QoSProfile:
 class BagPlayer(ParametrizedNode):
     node_key = BAG_PLAYER
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def setup(self) -> None:
         path = self.param("bag")
         if not path:
             raise BagError("parameter bag is empty: give the bag to play (-p bag:=DIR)")

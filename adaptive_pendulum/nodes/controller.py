@@ -48,8 +48,7 @@ class DesiredBuffer:
 class SampleController(ParametrizedNode):
     """Subclasses implement compute(k, d, x) and may refine ready(k); warm_up() runs before any subscription."""
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def setup(self) -> None:
         self.dt = self.param("dt")
         self.states = codecs.JointStates(self.dt)
         self.period_ns = self.states.period_ns

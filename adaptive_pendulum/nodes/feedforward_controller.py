@@ -32,8 +32,8 @@ from .qos import profile
 class FeedforwardController(SampleController):
     node_key = FEEDFORWARD_CONTROLLER
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def setup(self) -> None:
+        super().setup()
         self.ff = feedforward.Feedforward(self.values())
         self.effort_pub = self.create_publisher(JointState, FF_EFFORT, profile(qos.DATA))
         self.estimates_pub = self.create_publisher(Float64MultiArray, ESTIMATES, profile(qos.DATA))

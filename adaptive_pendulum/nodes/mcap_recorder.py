@@ -110,6 +110,12 @@ class McapRecorder(ParametrizedNode):
         # CPU every clock_every samples) even where the graph's common arguments set use_sim_time.
         overrides = [Parameter("use_sim_time", value=False)] + list(kwargs.pop("parameter_overrides", None) or [])
         super().__init__(parameter_overrides=overrides, **kwargs)
+
+    writer = None
+
+    def setup(self) -> None:
+        """configure: a new bag (`output`) and a reader on every topic; one bag per configuration (an experiment of a
+        managed graph, #25)."""
         output = self.param("output") or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         try:
             self.writer = BagWriter(output, chunk_size=self.param("chunk_size"), overwrite=self.param("overwrite"),
@@ -281,15 +287,17 @@ class McapRecorder(ParametrizedNode):
                 out.append(f"{stream.name} sample {k} ({have})")
         return out
 
+    stopping_since: float | None = None
+
     def request_stop(self, reason: str) -> None:
-        if self.stopping_since is None:
+        if self.writer is not None and self.stopping_since is None:
             self.stopping_since = time.monotonic()
             self.last_rx = (self.message_count(), time.monotonic())
 
     def finishing(self) -> bool:
         """Draining: until every last sample is in (the run ended) and nothing arrived for QUIET_S, or nothing
         arrived for drain_idle; then close."""
-        if self.writer.closed or self.stopping_since is None:
+        if self.writer is None or self.writer.closed or self.stopping_since is None:
             return False
         now = time.monotonic()
         count = self.message_count()
@@ -311,9 +319,12 @@ class McapRecorder(ParametrizedNode):
             self.finishing()  # closes the bag once drained, also when the recorder stopped itself (stop_at_end)
 
     def done(self) -> bool:
-        return self.writer.closed or super().done()
+        """The bag is closed (a recorder that started itself ends then; a managed one waits for its manager)."""
+        return (self.writer is not None and self.writer.closed and self.param("autostart")) or super().done()
 
-    def close(self, lacks: list[str] | None = None) -> dict:
+    def close(self, lacks: list[str] | None = None) -> dict | None:
+        if self.writer is None:
+            return None
         if self.writer.closed:
             return self.writer.metadata()
         lacks = self.lacks() if lacks is None else lacks
@@ -334,9 +345,9 @@ class McapRecorder(ParametrizedNode):
         per = ", ".join(f"{k} {v}" for k, v in per.items())
         return f"mcap_recorder: wrote {sum(counts.values())} messages to {self.writer.dir} ({per})"
 
-    def destroy_node(self):
+    def teardown(self) -> None:
+        """cleanup (and the end of the process): the bag closed."""
         self.close()
-        return super().destroy_node()
 
 
 def main(args=None) -> int:

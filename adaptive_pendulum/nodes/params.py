@@ -12,7 +12,7 @@ import time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode
 from rclpy.parameter import Parameter
 
 from ..core.errors import BadInput
@@ -20,7 +20,9 @@ from ..core.params.table import Spec, dependent_specs, specs_for
 from ..core.params.views import view
 from ..wire import qos, status
 from ..wire.topics import DIAGNOSTICS
+from .managed import ACTIVE, FINALIZED, INACTIVE, UNCONFIGURED, Managed
 from .qos import profile
+from .realtime import realtime
 
 
 SEND_LIMIT_S = 10.0
@@ -32,8 +34,10 @@ class StartupError(BadInput):
 
 
 def descriptor(spec: Spec) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
-    notes = []
+    """rclpy's read_only is for ever; a managed node's read-only parameters can be set again after cleanup (#25), so
+    the node itself refuses them while configured (ParametrizedNode.refusal) and the constraints say so."""
+    d = ParameterDescriptor(description=spec.description, read_only=False)
+    notes = ["read-only while configured (cleanup first)"] if spec.read_only else []
     if spec.kind is float or spec.required:
         # accept `-p duration:=2` and integer arrays (check() and coerce() make them doubles), and a parameter
         # without default that stays unset (check() says it is needed)
@@ -59,9 +63,10 @@ def descriptor(spec: Spec) -> ParameterDescriptor:
     return d
 
 
-class ParametrizedNode(Node):
-    """A Node whose parameters are declared from the core's table and validated on every set; it reports on
-    `diagnostics`. Subclasses set `node_key`, their name in the table (graph.py)."""
+class ParametrizedNode(Managed, LifecycleNode):
+    """A managed node (nodes/managed.py) whose parameters are declared from the core's table and validated at
+    configure and on every set; it reports on `diagnostics`. Subclasses set `node_key`, their name in the table
+    (graph.py), and implement setup() (and teardown(), start(), pause() where they need them)."""
 
     node_key: str = ""
 
@@ -71,6 +76,7 @@ class ParametrizedNode(Node):
         self._declare(specs_for(self.node_key))
         self._declare(dependent_specs(self.node_key, self.values()))  # e.g. each trajectory segment's parameters
         self.add_pre_set_parameters_callback(self._before_set)
+        self.add_post_set_parameters_callback(self._after_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.changed: set[str] = set()
         self.rejected: list[dict] = []
@@ -78,20 +84,34 @@ class ParametrizedNode(Node):
         self.exit_code = 0
         self.status_pub = self.create_publisher(status_message_type(), DIAGNOSTICS, profile(qos.STATUS))
         self.report_stamp_ns = 0  # the simulated time reports are stamped with (the node's latest sample)
-        self.run_id = self.param("run_id") if "run_id" in self._specs else ""  # every report carries it
+        self.run_id = self.param("run_id") if "run_id" in self._specs else ""  # every report carries it (configure)
         self.flush_until: float | None = None
         self.follow = None  # nodes/follow.py EndWithPlant, for the nodes that end with their run
 
     # --- parameters ------------------------------------------------------------------------------------------
     def _declare(self, specs) -> None:
-        """Declare `specs` with their descriptors, then check every value (a bad one ends the start, exit 2)."""
+        """Declare `specs` (those not declared yet) with their descriptors; their values are checked at configure."""
         for spec in specs:
-            self._specs[spec.name] = spec
-            self.declare_parameter(spec.name, spec.default, descriptor(spec))
-        for spec in specs:
+            if spec.name not in self._specs:
+                self._specs[spec.name] = spec
+                self.declare_parameter(spec.name, spec.default, descriptor(spec))
+
+    def _after_set(self, params) -> None:
+        """A new trajectory.types declares its segments' parameters (a managed node between two experiments)."""
+        if any(p.name == "trajectory.types" for p in params):
+            self._declare(dependent_specs(self.node_key, self.values()))
+
+    def _configure(self) -> None:
+        """configure: every value checked (a bad one refuses the transition in one line), then the node's setup."""
+        self._declare(dependent_specs(self.node_key, self.values()))
+        for spec in self._specs.values():
             reason = spec.check(spec.coerce(self.get_parameter(spec.name).value))
             if reason:
                 raise StartupError(f"bad parameter: {reason}")
+        self.run_id = self.param("run_id") if "run_id" in self._specs else ""
+        self.changed.clear()
+        super()._configure()
+        realtime([self])  # sync realtime: this process's threads at SCHED_FIFO (once)
 
     def param(self, name: str):
         return self._specs[name].coerce(self.get_parameter(name).value)
@@ -109,8 +129,8 @@ class ParametrizedNode(Node):
         spec = self._specs.get(p.name)
         if spec is None:
             return None  # use_sim_time and other ROS parameters: rclpy's own checks
-        if spec.read_only:
-            return f"{p.name} is read-only (set it at start-up)"
+        if spec.read_only and self.lc != UNCONFIGURED:
+            return f"{p.name} is read-only while {self.get_name()} is configured (set it at start-up, or cleanup first)"
         if p.type_ == Parameter.Type.NOT_SET:  # `ros2 param delete`: rclpy's own reason for a static parameter
             return "Static parameter cannot be undeclared"
         return spec.check(spec.coerce(p.value))
@@ -211,6 +231,14 @@ class ParametrizedNode(Node):
                 self.fail(f"stopping on an error in the {topic} callback: {type(exc).__name__}: {exc}")
         return super().create_subscription(msg_type, topic, guarded, qos_profile, **kwargs)
 
+    def destroy_node(self) -> None:
+        if self.lc in (INACTIVE, ACTIVE):  # what setup made beyond ROS entities (a bag, a hidden node) goes first
+            try:
+                self.teardown()
+            except Exception as exc:  # noqa: BLE001 - one line; the node still goes
+                self.get_logger().error(f"cleanup at exit: {exc}")
+        super().destroy_node()
+
     def fail(self, what: str, code: int = 1) -> None:
         if self.error is None:
             self.error = what
@@ -218,8 +246,10 @@ class ParametrizedNode(Node):
             self.get_logger().error(what)
 
     def done(self) -> bool:
-        """Nothing left to do: the process may end (an error, or the run it belongs to ended: nodes/follow.py)."""
-        return self.error is not None or (self.follow is not None and self.follow.ended is not None)
+        """Nothing left to do: the process may end (an error, shutdown, or, a node that started itself, the run it
+        belongs to ended: nodes/follow.py)."""
+        return self.error is not None or self.lc == FINALIZED or (
+            self.follow is not None and self.follow.ended is not None and self.param("autostart"))
 
     def poll(self) -> None:
         """Runs between spins (timeouts, start-up checks, ticks)."""

@@ -26,8 +26,8 @@ from .qos import profile
 class PdController(SampleController):
     node_key = PD_CONTROLLER
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def setup(self) -> None:
+        super().setup()
         self.pub = self.create_publisher(JointState, PD_EFFORT, profile(qos.DATA))
         self.u = np.empty(2)
         self.kp = np.asarray(self.param("kp"), dtype=float)

@@ -28,6 +28,7 @@ from ..graph import PENDULUM_PLANT
 from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, CLOCK, DESIRED, DIAGNOSTICS, EFFORT_TOPICS, ESTIMATES, JOINT_STATES, PROGRESS
 from .inputs import GidInput, Input
+from .managed import FINALIZED
 from .params import ParametrizedNode, StartupError, status_message_type
 from .process import run_node
 from .qos import profile
@@ -39,8 +40,7 @@ FAILED_FLUSH_S = 2.0
 class PendulumPlant(ParametrizedNode):
     node_key = PENDULUM_PLANT
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def setup(self) -> None:
         values, v = self.values(), self.typed()
         self.dt = v.dt
         try:
@@ -94,7 +94,31 @@ class PendulumPlant(ParametrizedNode):
 
     @property
     def finished(self) -> bool:
-        return self.loop.finished
+        return self.loop is not None and self.loop.finished
+
+    loop = None  # the sample loop (core/sync/loop.py), made at configure
+
+    # --- the lifecycle (nodes/managed.py) -------------------------------------------------------------------
+    def start(self) -> None:
+        """activate: the run starts (sample 0 once every peer is ready) or, after a pause, goes on."""
+        if self.loop.paused:
+            self.loop.resume()
+            self.get_logger().info(f"resumed at sample {self.loop.k}")
+            self.report(status.RUN, status.OK, f"resumed at sample {self.loop.k}", self.run_values())
+
+    def pause(self) -> None:
+        """deactivate: the run holds at the current sample (lockstep: the next sample is not sent; realtime: no
+        tick) until activate."""
+        if self.loop.running:
+            self.loop.pause()
+            text = f"paused at sample {self.loop.k} (t = {self.loop.k * self.dt:.4f} s): deactivated"
+            self.get_logger().info(text)
+            self.report(status.RUN, status.WARN, text, {**self.run_values(), "state": "paused"})
+
+    def teardown(self) -> None:
+        for inp in self.inputs:
+            inp.close()
+        self.loop = None
 
     # --- the loop's io (core/sync/loop.py LoopIO) --------------------------------------------------------
     def publish_state(self, k: int, x: np.ndarray, u_prev: np.ndarray) -> None:
@@ -194,7 +218,7 @@ class PendulumPlant(ParametrizedNode):
             return f"waiting for {', '.join(waiting)} to report ready (their readers to match the plant's writers)"
         return None
 
-    def start(self) -> None:
+    def begin_run(self) -> None:
         """Sample 0: the expected writers are accepted (any other stops the run, or is ignored from the start)."""
         for inp in self.inputs:
             self.get_logger().debug(f"{inp.topic}: accepting the writer of {inp.expected}")
@@ -221,7 +245,7 @@ class PendulumPlant(ParametrizedNode):
                 self.why_waiting = reason
                 self.get_logger().debug(f"before sample 0: {reason or 'every peer is connected'}")
             if reason is None:
-                self.start()
+                self.begin_run()
             elif now - self.t_start > self.param("startup_timeout"):
                 self.loop.end(status.FAILED, f"start-up timed out after {self.param('startup_timeout'):g} s: "
                               f"{reason}", 1)
@@ -266,19 +290,15 @@ class PendulumPlant(ParametrizedNode):
                     (f", loop latency p99 {lat * 1e3:.3f} ms" if lat is not None else ""), flat)
 
     def request_stop(self, reason: str) -> None:
-        if not self.finished:
+        if self.loop is not None and not self.finished:
             self.loop.end(status.STOPPED, reason or "stopped", 0)
 
-    def destroy_node(self) -> None:
-        for inp in self.inputs:
-            inp.close()
-        super().destroy_node()
-
     def done(self) -> bool:
-        """Finished, once every reader has acknowledged what the plant published (or ACK_LIMIT_S has passed)."""
-        if self.error is not None and not self.finished:
+        """Finished (a plant that started itself: a managed one waits for its manager), once every reader has
+        acknowledged what the plant published (or ACK_LIMIT_S has passed)."""
+        if self.error is not None and self.loop is not None and not self.finished:
             self.loop.end(status.FAILED, self.error, 1)
-        return self.finished and not self.finishing()
+        return self.lc == FINALIZED or (self.finished and not self.finishing() and self.param("autostart"))
 
 
 def main(args=None) -> int:

@@ -24,6 +24,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..core.errors import BadInput
 from ..deploy.middleware import check_profiles
+from .managed import ACTIVE
 from .params import ParametrizedNode
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -31,7 +32,6 @@ PR_SET_PDEATHSIG = 1
 STOP_BUDGET_S = 4.0  # after a stop request, the longest the nodes may keep finishing
 WAIT_S = 0.05  # the longest one spin waits for an event
 POLL_EVERY_S = 0.005  # the nodes' poll() at least this often while events flow
-MCL_CURRENT, MCL_FUTURE = 1, 2
 
 
 class StopRequest:
@@ -91,7 +91,7 @@ def spin(nodes: list, stop: StopRequest) -> None:
     last_poll = [0.0]
 
     def once():
-        deadlines = [d for d in (n.next_deadline() for n in timed) if d is not None]
+        deadlines = [d for d in (n.next_deadline() for n in timed if n.lc == ACTIVE) if d is not None]
         now = time.monotonic()
         due = min(deadlines) if deadlines else now + WAIT_S
         executor.spin_once(timeout_sec=min(WAIT_S, max(0.0, due - now)))
@@ -99,7 +99,8 @@ def spin(nodes: list, stop: StopRequest) -> None:
         if now >= due or now - last_poll[0] >= POLL_EVERY_S:
             last_poll[0] = now
             for n in nodes:
-                n.poll()
+                if n.lc == ACTIVE:  # a managed node takes part only while active
+                    n.poll()
 
     try:
         while rclpy.ok() and stop.count == 0 and not any(n.done() for n in nodes):
@@ -116,37 +117,6 @@ def spin(nodes: list, stop: StopRequest) -> None:
         for n in nodes:
             executor.remove_node(n)
         executor.shutdown(timeout_sec=0.1)
-
-
-def realtime(nodes: list) -> None:
-    """sync realtime (#19): as ros2_control's controller manager runs its loop, every thread of this process at
-    SCHED_FIFO `realtime_priority`, on `cpu_affinity`, its memory locked; each refusal of the OS is one warning."""
-    wants = [w for w in (n.realtime_request() for n in nodes) if w is not None]
-    if not wants:
-        return
-    prio = max(w[0] for w in wants)
-    cpus = sorted({c for w in wants for c in w[1] if c >= 0})
-    log = nodes[0].get_logger()
-    tids = [int(t) for t in os.listdir("/proc/self/task")] if os.path.isdir("/proc/self/task") else [0]
-    try:
-        if cpus:
-            for tid in tids:
-                os.sched_setaffinity(tid, cpus)
-        if prio > 0:
-            for tid in tids:
-                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(prio))
-    except (OSError, AttributeError, ValueError) as exc:
-        log.warning(f"realtime_priority {prio}{f', cpu_affinity {cpus}' if cpus else ''}: the OS refused "
-                    f"({getattr(exc, 'strerror', None) or exc}): normal scheduling (needs CAP_SYS_NICE or an rtprio "
-                    "limit, e.g. in /etc/security/limits.conf)")
-        return
-    if any(w[2] for w in wants):
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
-            log.warning(f"lock_memory: mlockall refused ({os.strerror(ctypes.get_errno())}): pages may fault")
-    log.info(f"realtime: SCHED_FIFO {prio}" + (f" on CPUs {cpus}" if cpus else "") + " for every thread")
 
 
 def shutdown(nodes: Iterable) -> None:
@@ -209,7 +179,11 @@ def _run_node(factory: Callable[[], object], args, prog: str) -> int:
     try:
         made = factory()
         nodes = list(made) if isinstance(made, (list, tuple)) else [made]
-        realtime(nodes)
+        for n in nodes:  # a managed node that starts itself (autostart): configure, activate, in this order
+            why = n.autostart() if n.param("autostart") else None
+            if why:
+                print(f"{prog}: error: {why}", file=sys.stderr)
+                return 2
         spin(nodes, stop)
         return max([n.exit_code for n in nodes] + [0])
     except (BadInput, ParameterException) as exc:  # bad parameters and overrides, unusable outputs

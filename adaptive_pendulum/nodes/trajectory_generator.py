@@ -26,8 +26,7 @@ from .qos import profile
 class TrajectoryGenerator(ParametrizedNode):
     node_key = TRAJECTORY_GENERATOR
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def setup(self) -> None:
         self.dt = self.param("dt")
         try:
             self.trajectory = config.schedule_from(self.values())

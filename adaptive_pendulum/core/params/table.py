@@ -210,6 +210,9 @@ SPECS: tuple[Spec, ...] = (
          "fault delays a tick", (PLANT, PD, FF), read_only=True),
     Spec("end_with_plant", True, "End when the plant of this namespace (and run) reports the run's end, so that a "
          "graph started by hand leaves nothing running", (TRAJ, PD, FF), read_only=True),
+    Spec("autostart", True, "Configure and activate by itself at start (a managed node, #25; false: wait for a "
+         "lifecycle manager, `adaptive-pendulum run` or the launch file, or `ros2 lifecycle set`)",
+         (TRAJ, PLANT, PD, FF, RECORDER, PLAYER, LIVE), read_only=True),
     Spec("run_id", "", "The experiment this node belongs to (`adaptive-pendulum run` sets it): every report carries "
          "it, and the bring-up and the recorder take reports of their own run only", (TRAJ, PLANT, PD, FF, RECORDER),
          read_only=True),

@@ -104,6 +104,30 @@ class Loop:
         self.t_start = self.t_last = 0.0
         self.diverged_at: float | None = None
         self.last_effort = [np.zeros(2) for _ in topics]
+        self.paused_at: float | None = None  # wall time of a pause (a deactivated plant, #25), None while running
+        self.pauses: list[dict] = []  # {"at_s", "wall_s"} of every pause, once resumed
+
+    @property
+    def paused(self) -> bool:
+        return self.paused_at is not None
+
+    def pause(self) -> None:
+        """Hold the run at the current sample (lockstep: the next sample is not sent; realtime: no tick)."""
+        if self.running and not self.paused:
+            self.paused_at = self.clock()
+
+    def resume(self) -> None:
+        """Go on from where the pause held the run; its time counts as no wait (no timeout, no stall)."""
+        if not self.paused:
+            return
+        now = self.clock()
+        self.pauses.append({"at_s": round(self.k * self.s.dt, 9), "wall_s": round(now - self.paused_at, 3)})
+        self.paused_at = None
+        self.t_last = now
+        self.resumed(now)
+
+    def resumed(self, now: float) -> None:
+        """What a sync mode does when a pause ends."""
 
     @property
     def finished(self) -> bool:
@@ -167,7 +191,8 @@ class Loop:
              "completed": done, "dt": self.s.dt, "wall_s": round(wall, 3),
              "samples_per_s": round(done / wall, 1) if wall else 0.0,
              "real_time_factor": round(done * self.s.dt / wall, 4) if wall else 0.0,
-             "timing": self.timing.summary(), "stalls": self.stalls.summary()}
+             "timing": self.timing.summary(), "stalls": self.stalls.summary(), "pauses": list(self.pauses),
+             "paused": self.paused}
         if self.finished:
             v["reason"] = self.reason
         if self.diverged_at is not None:
@@ -204,12 +229,19 @@ class Lockstep(Loop):
     def progress_of(self, name: str, k: int) -> None:
         if k > self.progress.get(name, -1):
             self.progress[name] = k
-        if self.deferred and not self.behind() and self.running:
+        self.send_deferred()
+
+    def send_deferred(self) -> None:
+        """The sample held for a member or a pause, once neither holds it any more."""
+        if self.deferred and not self.behind() and self.running and not self.paused:
             self.deferred = False
             self.stalls.resumed(self.clock())
             self.t_last = self.clock()
             self.publish_sample()
             self.try_advance()
+
+    def resumed(self, now: float) -> None:
+        self.send_deferred()
 
     def try_advance(self) -> None:
         while self.running and not self.deferred:
@@ -225,7 +257,7 @@ class Lockstep(Loop):
         self.stalls.resumed(self.clock())
         if not self.integrate(efforts):
             return
-        if self.behind():
+        if self.behind() or self.paused:
             self.deferred = True
             return
         self.publish_sample()
@@ -235,7 +267,7 @@ class Lockstep(Loop):
         return [i for i in range(len(self.topics)) if i not in got]
 
     def poll(self) -> None:
-        if not self.running:
+        if not self.running or self.paused:
             return
         now = self.clock()
         waited = now - self.t_last
@@ -315,10 +347,20 @@ class Realtime(Loop):
             self.newest[i] = (k, np.array(effort, dtype=float))
 
     def deadline(self) -> float | None:
-        return self.next_tick if self.running else None
+        return self.next_tick if self.running and not self.paused else None
+
+    def resumed(self, now: float) -> None:
+        """The ticks go on from now: a pause is no late tick and no silent controller."""
+        self.next_tick = now + self.s.dt
+        self.arrived_at = [now] * len(self.topics)
+        self.window_start = now
+        t = self.timing
+        self.window_counts = (t.ticks, sum(t.late), sum(t.missed))
 
     def poll(self) -> None:
         """Every tick that is due (a late wake-up runs the ones it missed at once: absolute deadlines)."""
+        if self.paused:
+            return
         now = self.clock()
         while self.running and self.next_tick is not None and now >= self.next_tick:
             self.tick(self.next_tick, now)
