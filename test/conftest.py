@@ -2,12 +2,14 @@
 
 import itertools
 import os
+import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # the venv is an ament prefix (ros2cli and launch, where built)
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 # Each pytest process owns ten domains, picked by its pid (or AP_TEST_DOMAIN_BASE), so concurrent runs on one
 # machine do not meet.

@@ -23,13 +23,15 @@ from pathlib import Path
 from ..core.params.table import BY_NAME
 from ..core.errors import BadInput
 from ..core.params.scenario import Scenario
-from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT, module
+from ..graph import (CONTROLLERS, FEEDFORWARD_CONTROLLER, GRAPH, LIVE_VIEW, MCAP_RECORDER, PD_CONTROLLER,
+                     PENDULUM_PLANT, TRAJECTORY_GENERATOR, module)
 from ..deploy.middleware import check_profiles
 from ..core.sync.timing import REALTIME_MIN_DT
 from ..wire import status
 from ..deploy import security
 from ..deploy.security import enclave_args
 from ..deploy.security import environment
+from .manager import Manager
 from .results import finish
 from .processes import Proc, pump, reap, ros_args
 from .watcher import WATCHER, ReportWatcher, claim_line
@@ -38,6 +40,7 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 STOP_S = 5.0  # every process gone within this after a signal
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
+UP_S = 180.0  # the longest the node processes may take to come up (imports; a busy machine)
 CLAIM_WAIT_S = 0.5  # before any process: how long discovery may take to show another run's claim or graph nodes
 
 
@@ -86,6 +89,7 @@ class Bringup:
         self.signum: int | None = None
         self.signals = 0
         self.stop_reason: str | None = None
+        self.refused = False  # a node refused its configuration (bad input: exit 2)
         self.run_id = status.new_run_id()  # this experiment: every node's reports carry it
 
     # --- processes -----------------------------------------------------------------------------------------
@@ -116,7 +120,7 @@ class Bringup:
         wait_args = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
         plant_waits = ["-p", f"wait_for_nodes:={json.dumps([w for w in self.waits if w] + [WATCHER])}"]
         rec_args = ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"]
-        run_arg = ["-p", f"run_id:={self.run_id}"]
+        run_arg = ["-p", f"run_id:={self.run_id}", "-p", "autostart:=false"]  # managed: this process steps them
         wait_args, plant_waits, rec_args = wait_args + run_arg, plant_waits + run_arg, rec_args + run_arg
         old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
         t0 = time.monotonic()
@@ -142,8 +146,10 @@ class Bringup:
                     plant = p if name == PENDULUM_PLANT else plant
             for p in self.procs:
                 threading.Thread(target=pump, args=(p, self.echo), daemon=True).start()
-            self._watch(plant, recorder, watcher)
-            self._stop(plant, recorder)
+            manager = Manager(watcher.node, self.namespace)
+            if self._bring_up(manager, watcher):
+                self._watch(plant, recorder, watcher)
+            self._stop(plant, recorder, manager, watcher)
             wall = time.monotonic() - t0
             return finish(self, plant, watcher, wall)
         finally:
@@ -170,6 +176,29 @@ class Bringup:
                 raise BadInput(f"graph nodes are already running in namespace {self.namespace or '/'}: "
                                f"{', '.join(mine)} (a by-hand graph or another run); stop them, or give --namespace")
 
+    def managed(self) -> list[str]:
+        """The nodes this process steps, in the order they are configured and activated: the plant last."""
+        order = [MCAP_RECORDER, TRAJECTORY_GENERATOR, PD_CONTROLLER, FEEDFORWARD_CONTROLLER, PENDULUM_PLANT]
+        return [n for n in order if n in self.nodes]
+
+    def _bring_up(self, manager: Manager, watcher: ReportWatcher) -> bool:
+        """configure, then activate, every node of this host in order (the plant last); False (and why) when one
+        refuses or does not come up."""
+        nodes = self.managed()
+        alive = lambda: all(p.alive for p in self.procs if p.name != LIVE_VIEW)  # noqa: E731
+        try:
+            manager.wait(nodes, UP_S, alive)
+            for label in ("configure", "activate"):
+                for n in nodes:
+                    if not manager.transition(n, label):
+                        why = watcher.transition_error(n) or "see its log"
+                        raise BadInput(f"{n} could not {label}: {why}")
+        except BadInput as exc:
+            self.stop_reason, self.refused = str(exc), True
+            print(f"{exc}: stopping the run", file=sys.stderr, flush=True)
+            return False
+        return True
+
     def _watch(self, plant: Proc | None, recorder: Proc | None, watcher: ReportWatcher) -> None:
         """Until the plant ends (here, or its end is reported from another host), a signal arrives or a node dies;
         progress from the plant's run reports."""
@@ -194,7 +223,7 @@ class Bringup:
                 return
             for p in self.procs:
                 reap(p, 0.0)
-            if (plant is not None and not plant.alive) or (plant is None and watcher.final() is not None):
+            if (plant is not None and not plant.alive) or watcher.final() is not None:
                 return
             dead = next((p for p in self.procs if not p.alive and p is not plant and p.name != LIVE_VIEW
                          and not (watcher.final() is not None and p.returncode == 0)), None)  # ended with the run
@@ -205,14 +234,27 @@ class Bringup:
                 return
             time.sleep(0.1)
 
-    def _stop(self, plant: Proc | None, recorder: Proc | None) -> None:
-        """The plant first, then the other nodes, the recorder last; SIGKILL what is left at the deadline.
-
-        After a signal every process is gone within STOP_S. After the plant's own end the recorder closes by itself
-        once the bag holds the last sample of every topic: it gets its drain time (drain_max) before a SIGINT."""
+    def _stop(self, plant: Proc | None, recorder: Proc | None, manager: Manager, watcher: ReportWatcher) -> None:
+        """After the run's own end, by transitions (#25): once the recorder has closed its bag, every node's shutdown
+        (the plant first); each process then ends by itself. After a signal or a failure: the plant first by SIGINT
+        (it reports where it stopped), the others by their shutdown transition, the recorder last; SIGINT, then
+        SIGKILL, for what is left at the deadline: every process is gone within STOP_S."""
         stopped = self.stop_reason is not None
         drain = 0.0 if stopped else float(DRAIN_MAX_S)
         deadline = time.monotonic() + STOP_S + drain
+        if not stopped and watcher.final() is not None:
+            until = time.monotonic() + drain  # the recorder closes its bag once every last sample is in
+            while self.record and watcher.bag_closed() is None and time.monotonic() < until \
+                    and (recorder is None or recorder.alive) and self.signum is None:
+                time.sleep(0.05)
+            for n in self.managed():
+                try:
+                    manager.transition(n, "shutdown", timeout=STOP_S)
+                except BadInput:
+                    pass  # the signals below
+            for p in self.procs:
+                if p.name != LIVE_VIEW:
+                    reap(p, max(0.0, deadline - time.monotonic()))
         if plant is not None:
             plant.signal(signal.SIGINT)  # no sample after this one; the plant reports where it stopped
             if not stopped:  # the plant ends by itself once its readers have acknowledged every sample

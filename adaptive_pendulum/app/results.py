@@ -89,4 +89,6 @@ def finish(b, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
           file=sys.stderr)
     if b.signum is not None:
         return 128 + b.signum
+    if b.refused:  # a node refused its configuration: bad input
+        return 2
     return 0 if completed and not failed else 1

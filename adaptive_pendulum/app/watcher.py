@@ -119,6 +119,21 @@ class ReportWatcher:
             return next((r.values for r in reversed(self.reports) if r.kind == status.RUN
                          and r.values.get("state") in status.FINAL), None)
 
+    def new_run(self, run_id: str) -> None:
+        """The next experiment of a managed graph: only its reports count from now on."""
+        with self.lock:
+            self.run_id, self.reports, self.new = run_id, [], []
+
+    def bag_closed(self) -> status.Report | None:
+        with self.lock:
+            return next((r for r in reversed(self.reports) if r.kind == status.BAG), None)
+
+    def transition_error(self, node: str) -> str | None:
+        """The reason of node's last failed lifecycle transition (its lifecycle report), if any."""
+        with self.lock:
+            r = next((r for r in reversed(self.reports) if r.kind == status.LIFECYCLE and r.node == node), None)
+        return r.values.get("reason") if r is not None and r.level >= status.ERROR else None
+
     def refused(self) -> list[dict]:
         with self.lock:
             return [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), "name": r.values.get("name"),

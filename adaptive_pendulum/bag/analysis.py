@@ -284,6 +284,9 @@ def _events(final, reports, bag) -> dict:
     stalls = (final.values.get("stalls") or {}) if final is not None else {}
     if stalls.get("count"):  # #19: the plant waited longer than core/sync/loop.py STALL_S: when, how long, for whom
         out["stalls"] = stalls
+    pauses = (final.values.get("pauses") or []) if final is not None else []
+    if pauses:  # #25: the plant deactivated and activated again (the run held at that sample)
+        out["pauses"] = pauses
     overload = (final.values.get("overload") or {}) if final is not None else {}
     if overload.get("seconds"):  # #19: realtime seconds with more late or missed contributions than allowed
         out["overload"] = overload

@@ -337,6 +337,8 @@ class McapRecorder(ParametrizedNode):
         meta = self.writer.close()
         self.closed_summary = self.summary()
         print(self.closed_summary, flush=True)
+        self.report(status.BAG, status.WARN if lacks else status.OK, self.closed_summary,
+                    {"path": str(self.writer.dir), "messages": self.message_count(), "lacks": lacks})
         return meta
 
     def summary(self) -> str:

@@ -103,12 +103,12 @@ class ParametrizedNode(Managed, LifecycleNode):
 
     def _configure(self) -> None:
         """configure: every value checked (a bad one refuses the transition in one line), then the node's setup."""
+        self.run_id = self.param("run_id") if "run_id" in self._specs else ""
         self._declare(dependent_specs(self.node_key, self.values()))
         for spec in self._specs.values():
             reason = spec.check(spec.coerce(self.get_parameter(spec.name).value))
             if reason:
                 raise StartupError(f"bad parameter: {reason}")
-        self.run_id = self.param("run_id") if "run_id" in self._specs else ""
         self.changed.clear()
         super()._configure()
         realtime([self])  # sync realtime: this process's threads at SCHED_FIFO (once)

@@ -14,6 +14,7 @@ Reports (DiagnosticStatus name "<node>: <kind>"):
                  that is discontinuous in angle or velocity
   input          a controller that refused an input's messages (another writer than the expected node's)
   lifecycle      any node, at each lifecycle transition: the state it reached, or why the transition failed
+  bag            mcap_recorder, when it has closed a bag: where, how many messages, what it lacks
   claim          the bring-up (`adaptive-pendulum run`), at once: this run's id, process and start, so that a second
                  run in the same namespace refuses to start (app/bringup.py)
 Values are strings (DiagnosticStatus KeyValue); lists and dicts are JSON.
@@ -30,8 +31,8 @@ from . import cdr
 from .topics import DIAGNOSTIC_TYPE
 
 OK, WARN, ERROR = 0, 1, 2
-RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY, INPUT, CLAIM, LIFECYCLE = (
-    "run", "ready", "configuration", "parameters", "timing", "trajectory", "input", "claim", "lifecycle")
+RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY, INPUT, CLAIM, LIFECYCLE, BAG = (
+    "run", "ready", "configuration", "parameters", "timing", "trajectory", "input", "claim", "lifecycle", "bag")
 
 
 def new_run_id() -> str:
