@@ -14,6 +14,9 @@ stops every node cleanly: the plant first reports where the run stopped, the rec
 `keystore:=KS` runs every node under DDS Security (#12, security.py): each in its enclave /adaptive_pendulum/<node>
 (--enclave), ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce, ROS_SECURITY_KEYSTORE=KS; a missing enclave
 file is one line before any process starts.
+Every graph node is a managed node (#25): the launch configures them in order and then activates them (the plant
+last) through launch_ros's LifecycleNode and its state-transition events; each ends by itself when the run is over
+(end_with_run).
 `dt:=` and `params:=` (any parameters, `NAME:=VALUE` separated by spaces: the same as `adaptive-pendulum run -p`, and
 checked the same way before any process starts) go to every node on top of the scenario.
 """
@@ -26,10 +29,13 @@ from datetime import datetime
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler,
                             SetEnvironmentVariable)
-from launch.event_handlers import OnProcessExit
-from launch.events import Shutdown
+from launch.event_handlers import OnProcessExit, OnProcessStart
+from launch.events import Shutdown, matches_action
 from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.event_handlers import OnStateTransition
+from launch_ros.events.lifecycle import ChangeState
+from lifecycle_msgs.msg import Transition
 
 from adaptive_pendulum.core.params.scenario import Scenario, parse_overrides, split_overrides
 from adaptive_pendulum.deploy import security
@@ -44,6 +50,27 @@ def _shutdown_on_failure(event, context):
     if event.returncode:
         return [EmitEvent(event=Shutdown(reason=f"{event.action.name} exited with code {event.returncode}"))]
     return None
+
+
+def _change(node, transition_id: int) -> EmitEvent:
+    return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node), transition_id=transition_id))
+
+
+def lifecycle_chain(nodes: list) -> list:
+    """The launch as the graph's lifecycle manager (#25): configure every node in order, then activate them in the
+    same order, the plant last; each step once the one before has reached its state (launch_ros events)."""
+    chain = [RegisterEventHandler(OnProcessStart(target_action=nodes[0],
+                                                 on_start=[_change(nodes[0], Transition.TRANSITION_CONFIGURE)]))]
+    for i, n in enumerate(nodes):
+        after = (_change(nodes[i + 1], Transition.TRANSITION_CONFIGURE) if i + 1 < len(nodes)
+                 else _change(nodes[0], Transition.TRANSITION_ACTIVATE))
+        chain.append(RegisterEventHandler(OnStateTransition(target_lifecycle_node=n, start_state="configuring",
+                                                            goal_state="inactive", entities=[after])))
+        if i + 1 < len(nodes):
+            chain.append(RegisterEventHandler(OnStateTransition(
+                target_lifecycle_node=n, goal_state="active",
+                entities=[_change(nodes[i + 1], Transition.TRANSITION_ACTIVATE)])))
+    return chain
 
 
 def _graph(context):
@@ -64,12 +91,14 @@ def _graph(context):
     out = arg("out") or os.path.join("runs", f"{sc.name}-{datetime.now():%Y%m%d-%H%M%S}")
     common = {"use_sim_time": True, **sc.ros_overrides(), "run_id": status.new_run_id()}
     keystore = arg("keystore")
-    node = lambda exe, extra=None: Node(  # noqa: E731
-        package=PACKAGE, executable=exe, name=exe, namespace=arg("namespace"), output="screen",
-        parameters=[params, {**common, **(extra or {})}],
-        remappings=[("/clock", "clock")],  # the plant's clock stays inside the namespace (wire/topics.py CLOCK)
-        ros_arguments=security.enclave_args(exe) if keystore else None,
-    )
+
+    def node(exe, extra=None, managed=True):
+        """A graph node as a managed node (#25): it waits unconfigured (autostart false) for the chain below."""
+        kind = LifecycleNode if managed else Node
+        return kind(package=PACKAGE, executable=exe, name=exe, namespace=arg("namespace"), output="screen",
+                    parameters=[params, {**common, **({"autostart": False} if managed else {}), **(extra or {})}],
+                    remappings=[("/clock", "clock")],  # the plant's clock stays inside the namespace
+                    ros_arguments=security.enclave_args(exe) if keystore else None)
     actions = []
     if keystore:  # every node in its enclave, Enforce (never Permissive: it falls back to insecure silently)
         started = list(GRAPH) + ([MCAP_RECORDER] if record else []) + ([LIVE_VIEW] if arg("live") == "true" else [])
@@ -93,11 +122,12 @@ def _graph(context):
             port = int(arg("live_port"))
         except ValueError:
             raise RuntimeError(f"live_port:={arg('live_port')} is not a port number") from None
-        view = node(LIVE_VIEW, {"port": port})
+        view = node(LIVE_VIEW, {"port": port}, managed=False)  # it starts by itself: nobody waits for it
         actions.append(view)
     actions += [node(exe, waits if exe in CONTROLLERS + (PENDULUM_PLANT,) else None) for exe in GRAPH]
     plant = actions[-1]
     last = recorder if record else plant  # its exit ends the launch
+    actions += lifecycle_chain(([recorder] if record else []) + actions[-len(GRAPH):])
     actions += [
         RegisterEventHandler(OnProcessExit(target_action=last, on_exit=lambda event, _: [EmitEvent(event=Shutdown(
             reason=f"{event.action.name} exited with code {event.returncode}"))])),

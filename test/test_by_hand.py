@@ -99,7 +99,7 @@ def test_a_graph_by_hand_ends_with_its_plant_follows_one_owner_per_gain_and_anal
     assert gone is not None, f"left running after the plant: {[p.cmdline()[2] for p in alive(children)]}"
     assert all(p.returncode == 0 for p in procs.values()), {n: (p.returncode, outs[n][-500:]) for n, p in procs.items()}
     assert "run complete" in outs["pendulum_plant"] and "[DEBUG]" in outs["pendulum_plant"]
-    assert "the run ended (complete): stopping (end_with_plant)" in outs["pd_controller"]
+    assert "the run ended (complete): stopping (end_with_run)" in outs["pd_controller"]
     assert "Traceback" not in "".join(outs.values())
     a = subprocess.run([sys.executable, "-m", "adaptive_pendulum", "analyze", str(bag), "--json"], env=ros_env,
                        capture_output=True, text=True, timeout=120)

@@ -120,7 +120,8 @@ class Bringup:
         wait_args = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
         plant_waits = ["-p", f"wait_for_nodes:={json.dumps([w for w in self.waits if w] + [WATCHER])}"]
         rec_args = ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"]
-        run_arg = ["-p", f"run_id:={self.run_id}", "-p", "autostart:=false"]  # managed: this process steps them
+        # managed: this process steps them (#25), and ends them by their shutdown transition
+        run_arg = ["-p", f"run_id:={self.run_id}", "-p", "autostart:=false", "-p", "end_with_run:=false"]
         wait_args, plant_waits, rec_args = wait_args + run_arg, plant_waits + run_arg, rec_args + run_arg
         old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
         t0 = time.monotonic()

@@ -17,7 +17,7 @@ class EndWithPlant:
     def __init__(self, node):
         self.node = node
         self.ended: str | None = None  # why the node ends ("the run ended (complete)"), or None
-        if node.param("end_with_plant"):
+        if node.param("end_with_run"):
             node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, profile(qos.STATUS))
 
     def _on(self, msg) -> None:
@@ -28,7 +28,7 @@ class EndWithPlant:
             if (r.kind == status.RUN and r.node == PENDULUM_PLANT and r.values.get("state") in status.FINAL
                     and (not run or not self.node.run_id or run == self.node.run_id)):
                 self.ended = f"the run ended ({r.values['state']})"
-                self.node.get_logger().info(f"{self.ended}: stopping (end_with_plant)")
+                self.node.get_logger().info(f"{self.ended}: stopping (end_with_run)")
 
 
 class PdGains:

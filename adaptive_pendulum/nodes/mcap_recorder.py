@@ -319,8 +319,8 @@ class McapRecorder(ParametrizedNode):
             self.finishing()  # closes the bag once drained, also when the recorder stopped itself (stop_at_end)
 
     def done(self) -> bool:
-        """The bag is closed (a recorder that started itself ends then; a managed one waits for its manager)."""
-        return (self.writer is not None and self.writer.closed and self.param("autostart")) or super().done()
+        """The bag is closed (end_with_run; else it waits for its manager's next step)."""
+        return (self.writer is not None and self.writer.closed and self.param("end_with_run")) or super().done()
 
     def close(self, lacks: list[str] | None = None) -> dict | None:
         if self.writer is None:

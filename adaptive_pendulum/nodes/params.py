@@ -249,7 +249,7 @@ class ParametrizedNode(Managed, LifecycleNode):
         """Nothing left to do: the process may end (an error, shutdown, or, a node that started itself, the run it
         belongs to ended: nodes/follow.py)."""
         return self.error is not None or self.lc == FINALIZED or (
-            self.follow is not None and self.follow.ended is not None and self.param("autostart"))
+            self.follow is not None and self.follow.ended is not None)
 
     def poll(self) -> None:
         """Runs between spins (timeouts, start-up checks, ticks)."""

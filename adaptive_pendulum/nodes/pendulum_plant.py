@@ -294,11 +294,11 @@ class PendulumPlant(ParametrizedNode):
             self.loop.end(status.STOPPED, reason or "stopped", 0)
 
     def done(self) -> bool:
-        """Finished (a plant that started itself: a managed one waits for its manager), once every reader has
-        acknowledged what the plant published (or ACK_LIMIT_S has passed)."""
+        """Finished (end_with_run; else it waits for its manager's next step), once every reader has acknowledged
+        what the plant published (or ACK_LIMIT_S has passed)."""
         if self.error is not None and self.loop is not None and not self.finished:
             self.loop.end(status.FAILED, self.error, 1)
-        return self.lc == FINALIZED or (self.finished and not self.finishing() and self.param("autostart"))
+        return self.lc == FINALIZED or (self.finished and not self.finishing() and self.param("end_with_run"))
 
 
 def main(args=None) -> int:

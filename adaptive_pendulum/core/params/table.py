@@ -208,8 +208,10 @@ SPECS: tuple[Spec, ...] = (
          -1, 4095, read_only=True),
     Spec("lock_memory", True, "sync realtime: lock this process's memory (mlockall) where permitted, so that no page "
          "fault delays a tick", (PLANT, PD, FF), read_only=True),
-    Spec("end_with_plant", True, "End when the plant of this namespace (and run) reports the run's end, so that a "
-         "graph started by hand leaves nothing running", (TRAJ, PD, FF), read_only=True),
+    Spec("end_with_run", True, "When the run is over, end (the process exits): the plant once its readers have "
+         "every sample, the recorder once its bag is closed, the generator and the controllers when their plant "
+         "reports the end; so a graph started by hand or by the launch file leaves nothing running. False: stay "
+         "for the next experiment (a managed graph, #25)", (TRAJ, PLANT, PD, FF, RECORDER), read_only=True),
     Spec("autostart", True, "Configure and activate by itself at start (a managed node, #25; false: wait for a "
          "lifecycle manager, `adaptive-pendulum run` or the launch file, or `ros2 lifecycle set`)",
          (TRAJ, PLANT, PD, FF, RECORDER, PLAYER, LIVE), read_only=True),
