@@ -216,7 +216,7 @@ class Bringup:
             if composed:
                 raise BadInput("--secure and --composed do not go together (one enclave per node process)")
             started = self.nodes + ([LIVE_VIEW] if live is not None else []) + [WATCHER]
-            self.env.update(security.secure(secure, started, self.env))
+            self.env.update(security.secure(secure, started, self.env, namespace))  # the probe's enclave too
         self.signum: int | None = None
         self.signals = 0
         self.stop_reason: str | None = None

@@ -382,6 +382,18 @@ def cmd_parameters(args) -> int:
     return 0
 
 
+def cmd_policy(args) -> int:
+    """The SROS2 policy of the graph in a namespace (#22), for `ros2 security generate_artifacts -p`."""
+    from .security import check_namespace, policy_xml
+
+    text = policy_xml(check_namespace(args.namespace))
+    if args.out:
+        Path(args.out).write_text(text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def _scenario_options(p, outputs: bool = True) -> None:
     p.add_argument("--scenario", default=DEFAULT_SCENARIO,
                    help=f"scenario name in config/ or a parameter file (default {DEFAULT_SCENARIO})")
@@ -488,6 +500,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--node", help="only this node's parameters")
     t.add_argument("--topics", action="store_true", help="the topic table instead")
     t.set_defaults(func=cmd_parameters)
+    po = sub.add_parser("policy", help="the SROS2 policy of the graph (config/security/policy.xml for /) in a namespace, "
+                        "to make a keystore for `run --secure` (doc/secure.md)")
+    po.add_argument("--namespace", help="the namespace of the runs (default /)")
+    po.add_argument("-o", "--out", help="write it to this file (default: stdout)")
+    po.set_defaults(func=cmd_policy)
     return p
 
 

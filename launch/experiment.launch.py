@@ -13,7 +13,8 @@ stops every node cleanly: the plant first reports where the run stopped, the rec
 `live:=true` adds the live view (nodes/live_view.py: the topics in Foxglove / Lichtblick on ws://127.0.0.1:PORT).
 `keystore:=KS` runs every node under DDS Security (#12, security.py): each in its enclave /adaptive_pendulum/<node>
 (--enclave), ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce, ROS_SECURITY_KEYSTORE=KS; a missing enclave
-file is one line before any process starts.
+file, or permissions that do not grant a node its topics in this namespace and domain, is one line before any process
+starts (doc/secure.md).
 """
 
 from __future__ import annotations
@@ -68,8 +69,10 @@ def _graph(context):
     actions = []
     if keystore:  # every node in its enclave, Enforce (never Permissive: it falls back to insecure silently)
         started = list(GRAPH) + ([MCAP_RECORDER] if record else []) + ([LIVE_VIEW] if arg("live") == "true" else [])
+        namespace = "/" + arg("namespace").strip("/")  # launch_ros makes a relative namespace absolute
         try:
             security.check_keystore(keystore, started)
+            security.check_permissions(keystore, started, namespace)  # for this namespace and ROS_DOMAIN_ID (#22)
         except BadInput as exc:
             raise RuntimeError(str(exc).replace("--secure", "keystore:=")) from None
         actions += [SetEnvironmentVariable(k, v) for k, v in security.environment(keystore).items()]

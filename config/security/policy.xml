@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- adaptive_pendulum (#12): one enclave per node; generated from wire/topics.py by security.py -->
+<!-- adaptive_pendulum (#12, #22): one enclave per node; generated from wire/topics.py by security.py -->
 <policy version="0.2.0">
   <enclaves>
     <enclave path="/adaptive_pendulum/trajectory_generator">
@@ -97,6 +97,7 @@
             <topic>pd/effort</topic>
             <topic>feedforward/effort</topic>
             <topic>diagnostics</topic>
+            <topic>clock</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -199,6 +200,24 @@
             <service>feedforward_controller/set_parameters_atomically</service>
           </services>
         </profile>
+        <profile ns="/" node="live_view_taps">
+          <topics publish="ALLOW">
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>clock</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+            <service>~/get_type_description</service>
+          </services>
+        </profile>
       </profiles>
     </enclave>
     <enclave path="/adaptive_pendulum/run_bringup">
@@ -207,10 +226,43 @@
           <topics publish="ALLOW">
             <topic>diagnostics</topic>
             <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>diagnostics</topic>
+            <topic>clock</topic>
           </topics>
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+            <service>~/get_type_description</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/adaptive_pendulum/security_probe">
+      <profiles>
+        <profile ns="/" node="security_probe">
+          <topics publish="ALLOW">
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>clock</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+            <service>~/get_type_description</service>
+          </services>
         </profile>
       </profiles>
     </enclave>
