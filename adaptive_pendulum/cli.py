@@ -500,8 +500,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--node", help="only this node's parameters")
     t.add_argument("--topics", action="store_true", help="the topic table instead")
     t.set_defaults(func=cmd_parameters)
-    po = sub.add_parser("policy", help="the SROS2 policy of the graph (config/security/policy.xml for /) in a namespace, "
-                        "to make a keystore for `run --secure` (doc/secure.md)")
+    po = sub.add_parser("policy", help="the SROS2 policy of the graph (config/security/policy.xml for /) in a "
+                        "namespace, to make a keystore for `run --secure` (doc/secure.md)")
     po.add_argument("--namespace", help="the namespace of the runs (default /)")
     po.add_argument("-o", "--out", help="write it to this file (default: stdout)")
     po.set_defaults(func=cmd_policy)

@@ -28,7 +28,7 @@ from xml.etree import ElementTree
 from xml.sax.saxutils import escape
 
 from .core.errors import BadInput
-from .graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT
+from .graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER
 from .wire.topics import CLOCK, DIAGNOSTICS, NODE_TOPICS, PARAMETER_EVENTS, TYPES
 
 ROOT = "/adaptive_pendulum"  # every enclave of the graph lives under it

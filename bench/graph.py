@@ -37,19 +37,21 @@ def recorder_available() -> str | None:
 
 
 def run_graph(scenario: str, duration: float, record: bool, composed: bool, domain: int, executor: str = "events",
-              timeout: float = 1800.0, tree: str | None = None) -> dict:
+              timeout: float = 1800.0, tree: str | None = None, env: dict | None = None,
+              extra: list[str] | None = None) -> dict:
     """One `adaptive-pendulum run`; returns its run_stats.json plus what the bench derives from it.
 
     tree: another checkout of the project to run instead of this one (its package first on the path, also in
-    every node process), for before/after figures measured side by side."""
-    env = ros_env(domain)
+    every node process), for before/after figures measured side by side. env: variables on top of the run's
+    environment (secure.py: the security-enabled libraries); extra: more `run` arguments (--secure KEYSTORE)."""
+    env = {**ros_env(domain), **(env or {})}
     env["AP_EXECUTOR"] = executor
     if tree:
         env["PYTHONPATH"] = str(Path(tree).resolve())
     tmp = Path(tempfile.mkdtemp(prefix="graph_"))
     try:
         cmd = CLI + ["run", "--scenario", scenario, "--duration", str(duration), "--out", str(tmp / "out"), "--quiet"]
-        cmd += ([] if record else ["--no-record"]) + (["--composed"] if composed else [])
+        cmd += ([] if record else ["--no-record"]) + (["--composed"] if composed else []) + (extra or [])
         t0 = time.perf_counter()
         out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout, cwd=tree)
         wall = time.perf_counter() - t0

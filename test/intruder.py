@@ -1,7 +1,8 @@
 """An intruder for test_integrity.py (#12): a node of another process that takes joint_states and publishes a huge
 torque with the matching stamp on a contribution topic, as any process in the domain can.
 
-usage: python intruder.py NODE_NAME TOPIC [NAMESPACE]; prints "intruder: sent N" on SIGINT/SIGTERM.
+usage: python intruder.py NODE_NAME TOPIC [NAMESPACE] [--ros-args ...]; prints "intruder: sent N" on SIGINT/SIGTERM.
+test_secure.py gives it an enclave (--ros-args --enclave E) or none.
 """
 
 import signal
@@ -11,14 +12,16 @@ import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 
 HUGE = [1e6, -1e6]
 
 
 def main() -> int:
-    name, topic = sys.argv[1], sys.argv[2]
-    namespace = sys.argv[3] if len(sys.argv) > 3 else "/"
+    argv = remove_ros_args(sys.argv)
+    name, topic = argv[1], argv[2]
+    namespace = argv[3] if len(argv) > 3 else "/"
     stop = []
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.append(1))

@@ -13,8 +13,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 POLICY = ROOT / "config" / "security" / "policy.xml"
 PYVER = f"python{sys.version_info[0]}.{sys.version_info[1]}"
@@ -27,6 +25,8 @@ def build_dir() -> Path:
 
 def require() -> Path:
     """The build, or a one-line skip."""
+    import pytest
+
     d = build_dir()
     if not (d / "BUILD").is_file():
         pytest.skip(f"no security-enabled Fast DDS at {d} (bash scripts/build_secure.sh builds it, doc/secure.md)")

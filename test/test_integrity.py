@@ -121,7 +121,7 @@ def test_the_shipped_policy_is_the_contract_each_node_publishes_only_its_own_top
     assert tree.tag == "policy" and tree.get("version") == "0.2.0"
     published: dict[str, list[str]] = {}
     for enclave in tree.iter("enclave"):
-        (profile,) = enclave.iter("profile")
+        profile = next(enclave.iter("profile"))  # its node's (the live view's taps come second)
         node = profile.get("node")
         assert enclave.get("path") == f"/adaptive_pendulum/{node}" and profile.get("ns") == "/"
         allowed = {(t.get("publish") and "publish") or (t.get("subscribe") and "subscribe"): [x.text for x in t]
@@ -138,12 +138,83 @@ def test_the_shipped_policy_is_the_contract_each_node_publishes_only_its_own_top
     assert "pd_controller/get_parameters" in calls and not any("set_" in c for c in calls)  # it only reads
 
 
+def _profiles(text: str) -> dict[tuple[str, str], dict[str, list[str]]]:
+    """(enclave path, profile node) -> kind -> names, from a policy's text."""
+    out = {}
+    for enclave in ET.fromstring(text).iter("enclave"):
+        for profile in enclave.iter("profile"):
+            kinds = {}
+            for group in list(profile):
+                (kind,) = [k for k in ("publish", "subscribe", "reply", "request") if group.get(k) == "ALLOW"]
+                kinds[kind] = [x.text for x in group]
+            out[(enclave.get("path"), profile.get("node"))] = kinds
+    return out
+
+
+def test_every_node_rclpy_creates_has_its_implicit_endpoints_and_its_own_enclave():
+    """#22: /rosout, /parameter_events, the parameter services, ~/get_type_description and the sim-time clock for
+    every node (the plant too, which publishes the clock and reads it for use_sim_time); the probe and the bring-up's
+    watcher in enclaves of their own; the live view's taps node in the live view's participant."""
+    profiles = _profiles((ROOT / "config" / "security" / "policy.xml").read_text())
+    assert {node for _, node in profiles} == set(security.SECURE_NODES) | {security.TAPS}
+    assert {path for path, _ in profiles} == {f"/adaptive_pendulum/{n}" for n in security.SECURE_NODES}
+    assert ("/adaptive_pendulum/live_view", security.TAPS) in profiles
+    services = ["describe_parameters", "get_parameter_types", "get_parameters", "list_parameters", "set_parameters",
+                "set_parameters_atomically", "get_type_description"]
+    for (_, node), kinds in profiles.items():
+        assert {"/rosout", "/parameter_events"} <= set(kinds["publish"]), node
+        assert "clock" in kinds["subscribe"], node
+        assert sorted(kinds["reply"]) == sorted(f"~/{s}" for s in services), node
+        if node in NODE_TOPICS:  # and its own topics, nothing else
+            assert set(kinds["publish"]) == set(NODE_TOPICS[node][0]) | set(SHARED), node
+    assert set(profiles[("/adaptive_pendulum/run_bringup", "run_bringup")]["subscribe"]) == {"diagnostics", "clock"}
+    assert "request" not in profiles[("/adaptive_pendulum/security_probe", "security_probe")]
+    ns = _profiles(security.policy_xml("/exp2"))  # another namespace: the same grants, relative to it
+    assert ns.keys() == profiles.keys() and all(ns[k] == profiles[k] for k in ns)
+    text = security.policy_xml("/exp2")
+    assert 'ns="/exp2"' in text and 'ns="/"' not in text
+
+
+def test_the_permissions_check_names_the_node_and_what_its_grant_lacks(tmp_path):
+    """check_permissions reads the DDS permissions an enclave's permissions.xml holds (as sros2 writes them)."""
+    ks = keystore(tmp_path / "ks", ["pd_controller"])
+    d = security.enclave_dir(ks, "pd_controller")
+    allowed = {"publish": [], "subscribe": []}
+    for kind, topic in security.needs("pd_controller"):
+        allowed[kind].append(topic)
+
+    def write(pub: list[str], sub: list[str], domain: int = 7) -> None:
+        rule = "".join(f"<{k}><topics>{''.join(f'<topic>{t}</topic>' for t in ts)}</topics></{k}>"
+                       for k, ts in (("publish", pub), ("subscribe", sub)))
+        (d / "permissions.xml").write_text(
+            f'<dds><permissions><grant name="/adaptive_pendulum/pd_controller"><subject_name>CN=/adaptive_pendulum/'
+            f'pd_controller</subject_name><allow_rule><domains><id>{domain}</id></domains>{rule}</allow_rule>'
+            f'<default>DENY</default></grant></permissions></dds>')
+
+    write(allowed["publish"], allowed["subscribe"])
+    security.check_permissions(ks, ["pd_controller"], "/", 7)
+    assert "rt/pd/effort" in allowed["publish"]
+    assert "rq/pd_controller/get_type_descriptionRequest" in allowed["subscribe"]
+    with pytest.raises(BadInput, match="allow nothing in domain 8 .*ROS_DOMAIN_ID=8"):
+        security.check_permissions(ks, ["pd_controller"], "/", 8)
+    with pytest.raises(BadInput, match="permissions of pd_controller .* publish rt/exp2/pd/effort .*policy "
+                                       "--namespace /exp2"):
+        security.check_permissions(ks, ["pd_controller"], "/exp2", 7)
+    write([t for t in allowed["publish"] if "get_type_description" not in t], allowed["subscribe"])
+    with pytest.raises(BadInput, match="publish rr/pd_controller/get_type_descriptionReply"):
+        security.check_permissions(ks, ["pd_controller"], "/", 7)
+    write(["rt/*", "rr/*"], ["rt/*", "rq/*"])  # DDS fnmatch patterns, as in sros2's default policy
+    security.check_permissions(ks, ["pd_controller"], "/exp2", 7)
+    with pytest.raises(BadInput, match="not an absolute ROS namespace"):
+        security.check_permissions(ks, ["pd_controller"], "exp2", 7)
+
+
 def test_run_secure_checks_the_keystore_and_refuses_on_the_wheels_before_any_node(tmp_path, ros_env):
     missing = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "run", *FAST, "--secure",
                               str(tmp_path / "none"), "--out", str(tmp_path / "a")], env=ros_env, capture_output=True,
                              text=True, timeout=60)
     assert missing.returncode == 2 and "not a keystore" in missing.stderr and not (tmp_path / "a").exists()
-    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP))
+    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP, security.PROBE))
     t0 = time.monotonic()
     run = RunProcess(["run", *FAST, "--duration", "1", "--secure", str(ks), "--out", str(tmp_path / "b")], ros_env)
     rc = run.wait(60)
@@ -159,8 +230,9 @@ def test_run_secure_checks_the_keystore_and_refuses_on_the_wheels_before_any_nod
 def test_the_bring_up_would_pass_each_node_its_enclave_in_enforce_mode(tmp_path, monkeypatch):
     from adaptive_pendulum import bringup
 
-    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP))
-    monkeypatch.setattr(security, "probe", lambda keystore, env=None: None)  # the middleware of a real Jazzy install
+    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP, security.PROBE))
+    # the middleware of a real Jazzy install
+    monkeypatch.setattr(security, "probe", lambda keystore, env=None, namespace=None: None)
     started = []
     monkeypatch.setattr(bringup.subprocess, "Popen", lambda cmd, **kw: started.append((cmd, kw["env"])) or object())
     b = bringup.Bringup(Scenario.load("paper_gas_compact", {"duration": 1.0}), tmp_path / "out", secure=ks)
