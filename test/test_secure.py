@@ -298,18 +298,24 @@ print(f"param_intruder: answered {answered}", flush=True)
 """
 
 
+def outsider(env: dict, seconds: float) -> subprocess.Popen:
+    """A participant without an enclave trying `ros2 param set /pd_controller kp` for `seconds`."""
+    return subprocess.Popen([sys.executable, "-c", _PARAM_CLIENT, "/pd_controller", str(seconds)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
 def test_parameter_services_answer_only_inside_the_policy_and_the_live_view_works_there(tmp_path, senv, keystore):
     out = tmp_path / "run"
     r = RunProcess(["run", *FAST, "--duration", "8", "--secure", str(keystore), "--out", str(out), "--live",
                     "--live-port", "0"], senv)
-    outsider = None
+    intr = None
     try:
         client = FoxgloveClient(_port(r))
         assert r.wait_for("progress t =", 120), r.text[-3000:]
-        outsider = subprocess.Popen([sys.executable, "-c", _PARAM_CLIENT, "/pd_controller", "6"], env=senv,
-                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        intr = outsider(senv, 6)
         deadline, values = time.monotonic() + 30, {}
         while time.monotonic() < deadline and "/pd_controller.kp" not in values:
+            client.subscribe_new()
             values = client.get_parameters([], f"all{time.monotonic()}")  # the live view asks the nodes' services
             time.sleep(0.3)
         assert values["/pd_controller.kp"] == [25.0, 25.0], values
@@ -317,13 +323,13 @@ def test_parameter_services_answer_only_inside_the_policy_and_the_live_view_work
         client.subscribe_new()
         time.sleep(1.0)
         client.close()
-        said = outsider.communicate(timeout=30)[0]
+        said = intr.communicate(timeout=30)[0]
         rc = r.wait(200)
     finally:
         if r.popen.poll() is None:
             r.popen.kill()
-        if outsider is not None and outsider.poll() is None:
-            outsider.kill()
+        if intr is not None and intr.poll() is None:
+            intr.kill()
     assert "param_intruder: up" in said and "param_intruder: answered 0" in said, said
     assert rc == 0, r.text[-3000:]
     assert len(client.messages.get("/joint_states", [])) > 0  # the live view served the secure graph's data
@@ -333,6 +339,15 @@ def test_parameter_services_answer_only_inside_the_policy_and_the_live_view_work
     kp = [list(p.value.double_array_value) for _, raw in bag_messages(out / "bag")["/parameter_events"]
           for p in ts.deserialize_cdr(raw, T.PARAMETER_EVENT_TYPE).changed_parameters if p.name == "kp"]
     assert kp == [[30.0, 30.0]], kp  # the live view's set, and never the outsider's 99
+    # the same outsider against the same node without security: answered (the client works; the policy kept it out)
+    from graph_harness import start_node, stop
+
+    node = {"pd_controller": start_node("pd_controller", Scenario.load("paper_gas_compact", {}).path, senv)}
+    try:
+        said = outsider(senv, 8).communicate(timeout=60)[0]
+    finally:
+        stop(node)
+    assert "param_intruder: answered 0" not in said and "param_intruder: answered" in said, said
 
 
 def _port(r: RunProcess, timeout: float = 90.0) -> int:
