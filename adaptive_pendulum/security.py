@@ -247,7 +247,7 @@ def probe(keystore: Path, env: dict | None = None, namespace: str | None = None)
     env = {**(os.environ if env is None else env), **environment(keystore)}
     ns = check_namespace(namespace)
     cmd = [sys.executable, "-c", _PROBE, PROBE, "--ros-args", *enclave_args(PROBE), "-r", f"__ns:={ns}",
-           "-p", "use_sim_time:=true"]
+           "-p", "use_sim_time:=true"] + (["-r", "/clock:=clock"] if ns != "/" else [])  # as bringup.ros_args
     try:
         done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=PROBE_TIMEOUT_S)
     except subprocess.TimeoutExpired:
