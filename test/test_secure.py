@@ -274,7 +274,7 @@ def test_an_enclave_without_pd_effort_cannot_publish_there_and_a_taken_enclave_f
     assert "could not create data writer" in text or "create_publisher" in text, text
     # the pd_controller's own enclave taken by a node of another name: the ~/ services it makes are not granted
     text = _refused(env, ros=["--enclave", security.enclave("pd_controller")])
-    assert "type_description" in text or "type description" in text, text
+    assert "rq/intruder/describe_parametersRequest topic not found in allow rule" in text, text
     # the recorder's enclave, by a node named like the controller: not granted its node's services either
     _refused(env, name="pd_controller", ros=["--enclave", security.enclave(MCAP_RECORDER)])
 
