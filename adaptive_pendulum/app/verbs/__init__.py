@@ -17,4 +17,6 @@ VERBS = {
     "compare": "overlay several runs (e.g. the four laws) on one figure",
     "replay": "republish a bag's topics with their recorded timing (publishes /clock)",
     "parameters": "print the nodes' parameters (or topics) as a markdown table",
+    "policy": "the SROS2 policy of the graph (config/security/policy.xml for /) in a namespace, to make a keystore "
+              "for `run --secure` (doc/secure.md)",
 }
