@@ -356,7 +356,7 @@ def test_the_foxglove_layout_plots_what_the_live_view_serves():
     assert sorted(_leaves(layout["layout"])) == sorted(panels)  # every panel placed, once
     derived = {f"/live_view/{PARAMETERS_TOPIC}", f"/live_view/{TRACKING_TOPIC}"}
     served = {"/" + t for t in T.TYPES} | derived
-    announced = {"/feedforward/excitation", "/feedforward/lyapunov"}  # plotted when present, empty otherwise
+    announced = {"/feedforward/excitation"}  # published by default (excitation.rate 10 Hz) for every law
     m = Monitor(Pendulum(), Schedule(), 1e-3)
     params = m.parameters(("t",) + COMPACT_LABELS, [0.0, 1.0, 1.0, 0.8, 0.8])
     params["estimate"].update(m.parameters(("t",) + WEIGHT_LABELS, [0.0] + [1.0] * 8)["estimate"])
@@ -373,3 +373,13 @@ def test_the_foxglove_layout_plots_what_the_live_view_serves():
     assert {"/joint_states", "/pd/effort", "/feedforward/effort", "/diagnostics"} | derived | announced <= plotted
     kinds = {p.split("!")[0] for p in panels}
     assert {"Plot", "Parameters", "DiagnosticSummary"} <= kinds
+    # what a viewer shows: each panel's own title in both apps' keys, named series, legends beside the curves
+    titles = [c.get("foxglovePanelTitle") for c in panels.values()]
+    assert all(titles) and len(set(titles)) == len(titles)
+    assert all(c["lichtblickPanelTitle"] == c["foxglovePanelTitle"] for c in panels.values())
+    for name, c in panels.items():
+        labels = [p.get("label") for p in c.get("paths", [])]
+        assert all(labels) and len(set(labels)) == len(labels), name
+        assert not any("[" in label or label.startswith("/") for label in labels), name
+        if name.startswith("Plot!"):
+            assert c["legendDisplay"] == "left" and c["showPlotValuesInLegend"], name

@@ -286,8 +286,8 @@ SPECS += (
          65535, read_only=True),
     Spec("address", "127.0.0.1", "Address the Foxglove WebSocket server binds to (0.0.0.0: every interface)",
          (LIVE,), read_only=True),
-    Spec("max_hz", 50.0, "At most this many messages per wall second per topic reach the clients (the newest "
-         "message of each topic at each tick)", (LIVE,), 0.0, 10000.0, low_open=True),
+    Spec("max_hz", 50.0, "At most this many messages per second per topic reach the clients, in wall time (the "
+         "newest message of each topic at each tick) and in simulated time", (LIVE,), 0.0, 10000.0, low_open=True),
     Spec("parameter_nodes", [""], "Nodes (in the live view's namespace) whose parameters the Foxglove Parameters "
          "panel shows and sets; empty: the controllers and the live view", (LIVE,), read_only=True),
 )

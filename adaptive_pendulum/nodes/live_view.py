@@ -6,7 +6,10 @@ A Foxglove WebSocket server (the Foxglove SDK for Python, subprotocol `foxglove.
   encoding `cdr` and a `ros2msg` schema, the rosbag2-style concatenated definition of the installed .msg files
   (wire/definitions.py); its messages go to the clients raw, as the middleware delivered them;
 - decimated to `max_hz` per topic (live): at each tick the newest message of each data topic is forwarded, if one
-  came; diagnostics, parameter events and logs (rare, and each one matters) pass in full;
+  came, and at most max_hz per second of simulated time on average since the topic's newest subscription (a run
+  slower than real time would otherwise send a viewer more than max_hz per second of its time, /clock: Lichtblick
+  counts rates so, and over 60 Hz it alerts "High frequency topics detected"); diagnostics, parameter events and
+  logs (rare, and each one matters) pass in full, from 1/max_hz of simulated time after the subscription on;
 - a topic is subscribed only while a client subscribes to its channel, BEST_EFFORT with a KEEP_LAST history
   (wire/qos.py TAP), from a second node that is never spun: the middleware keeps the newest sample, the view takes
   it at its own rate, so no Python runs per sample and neither a slow client nor the view itself can hold a writer
@@ -19,13 +22,17 @@ A Foxglove WebSocket server (the Foxglove SDK for Python, subprotocol `foxglove.
   warning with the node's reason, the value left as it was;
 - `live_view/parameters` and `live_view/tracking` (JSON channels) carry what the topics do not: the estimates
   against their true values with the relative errors, and the tracking error (core/monitor.py), from the plant's
-  parameters (asked for, or read from the parameter events of a replayed bag).
+  parameters (asked for, or read from the parameter events of a replayed bag). Their JSON schemas use only what
+  the Foxglove app's and Lichtblick's JSON-schema readers take (objects with `properties`, "number", arrays of
+  numbers; no union types): a value that does not exist (the relative error of a zero true value, a NaN) is left
+  out of the message, never null.
 
 A port in use or a bad parameter (max_hz:=0) is one line and exit code 2.
 """
 
 from __future__ import annotations
 
+import math
 import queue
 import sys
 import threading
@@ -41,6 +48,7 @@ from ..core import config
 from ..core.errors import BadInput
 from ..core.monitor import Monitor
 from ..core.parameters import LIVE
+from ..core.pendulum import COMPACT_LABELS, WEIGHT_LABELS
 from ..graph import CONTROLLERS, PENDULUM_PLANT
 from ..wire import cdr, qos
 from ..wire import topics as T
@@ -60,20 +68,27 @@ SERVICE_PERIOD_S = 0.02  # requests from the server's threads, parameter replies
 DISCOVERY_PERIOD_S = 1.0  # the graph's topics and nodes are looked at this often
 SET_TIMEOUT_S = 5.0  # a set from a client gives up after this (the node's service did not answer)
 PARAMETERS_TOPIC, TRACKING_TOPIC = "parameters", "tracking"  # the derived channels, under the node's name
-_VALUES = {"type": "object", "additionalProperties": {"type": ["number", "null"]}}
-_ESTIMATES = {"type": "object", "properties": {"estimate": _VALUES, "true": _VALUES, "rel_error": _VALUES}}
+_NUMBER = {"type": "number"}  # optional (never in "required"): a value that does not exist is left out
+
+
+def _values(labels) -> dict:
+    return {"type": "object", "properties": {n: _NUMBER for n in labels}, "additionalProperties": False}
+
+
+_ESTIMATES = {n: _values(COMPACT_LABELS + WEIGHT_LABELS) for n in ("estimate", "true", "rel_error")}
 PARAMETERS_SCHEMA = {"type": "object", "title": "adaptive_pendulum live parameters",
-                     "properties": {"t": {"type": "number"}, **_ESTIMATES["properties"], "physical": _ESTIMATES}}
+                     "properties": {"t": _NUMBER, **_ESTIMATES, "physical": {
+                         "type": "object", "properties": {n: _values(COMPACT_LABELS) for n in _ESTIMATES}}}}
 TRACKING_SCHEMA = {"type": "object", "title": "adaptive_pendulum live tracking error",
-                   "properties": {k: {"type": ["number", "null"]} for k in ("t", "E1", "E2", "norm")}
-                   | {"desired": {"type": "array", "items": {"type": "number"}},
-                      "actual": {"type": "array", "items": {"type": "number"}}}}
+                   "properties": {k: _NUMBER for k in ("t", "E1", "E2", "norm")}
+                   | {"desired": {"type": "array", "items": _NUMBER}, "actual": {"type": "array", "items": _NUMBER}}}
 
 
 class _Stream:
     """One topic: its channel, its tap (a subscription of the taps node, while anyone wants it), its counts."""
 
-    __slots__ = ("name", "type", "channel", "tap", "wants", "event", "time_of", "forwarded", "last", "read")
+    __slots__ = ("name", "type", "channel", "tap", "wants", "event", "time_of", "forwarded", "last", "read",
+                 "since", "anchor", "count")
 
     def __init__(self, name: str, typ: str, channel):
         self.name, self.type, self.channel = name, typ, channel
@@ -84,6 +99,9 @@ class _Stream:
         self.forwarded = 0
         self.last = None  # the newest raw message taken
         self.read = cdr.multi_array_reader() if typ == T.MULTI_ARRAY_TYPE else cdr.joint_state_reader()
+        self.since = 0  # the tick of the newest subscription (see LiveView._due)
+        self.anchor: int | None = None  # the simulated time (ns) it counts from (-1: no limit), and the count
+        self.count = 0
 
 
 class _Listener(ServerListener):
@@ -190,6 +208,7 @@ class LiveView(ParametrizedNode):
         self.derived_clients: dict[str, set] = {}
         self.monitor: Monitor | None = None
         self.clock_ns = 0
+        self.clock_tick = -1  # the tick that took the newest /clock
         self.clock_sent = -1
         self.derived_count = 0
         self.ticks = 0
@@ -273,12 +292,15 @@ class LiveView(ParametrizedNode):
         s = self.streams.get(topic)
         if s is None:
             return
+        if on and who not in s.wants:
+            s.since, s.anchor = self.ticks, None  # a new viewer: count from its time (see _due)
         (s.wants.add if on else s.wants.discard)(who)
         self._tap(s)
 
     def _on_client(self, op: str, client_id: int, topic: str) -> None:
         on = op == "subscribe"
         if topic in self.derived:
+            new = on and client_id not in self.derived_clients[topic]
             (self.derived_clients[topic].add if on else self.derived_clients[topic].discard)(client_id)
             sources = {f"{self.get_fully_qualified_name()}/{PARAMETERS_TOPIC}": T.ESTIMATES,
                        f"{self.get_fully_qualified_name()}/{TRACKING_TOPIC}": T.JOINT_STATES}
@@ -286,6 +308,8 @@ class LiveView(ParametrizedNode):
             if source not in self.streams:
                 self._stream(source, T.MULTI_ARRAY_TYPE if sources[topic] == T.ESTIMATES else T.JOINT_STATE_TYPE)
             self._want(source, topic, bool(self.derived_clients[topic]))
+            if new:  # a new viewer of the derived channel: its source waits too (see _due)
+                self.streams[source].since, self.streams[source].anchor = self.ticks, None
         else:
             self._want(topic, client_id, on)
         clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants) \
@@ -302,7 +326,8 @@ class LiveView(ParametrizedNode):
             data = _take(clock.tap, newest=True)
             if data is not None:
                 self.clock_ns = cdr.sample_time_reader(T.CLOCK_TYPE)(data) or self.clock_ns
-                self._forward(clock, data)
+                self.clock_tick = self.ticks
+                self._forward(clock, data, self._watched(clock) and self._due(clock, data))
         if self.clock_ns != self.clock_sent:
             self.server.broadcast_time(self.clock_ns)
             self.clock_sent = self.clock_ns
@@ -311,22 +336,48 @@ class LiveView(ParametrizedNode):
                 continue
             if s.event:
                 while (data := _take(s.tap, newest=False)) is not None:
-                    self._forward(s, data)
+                    self._forward(s, data, self._watched(s) and self._due(s, data))
             else:
                 data = _take(s.tap, newest=True)
                 if data is not None:
-                    self._forward(s, data)
+                    self._forward(s, data, self._watched(s) and self._due(s, data))
 
-    def _forward(self, s: _Stream, data: bytes) -> None:
+    def _watched(self, s: _Stream) -> bool:
+        """A client subscribes to the topic's channel, or to a channel derived from it."""
+        return any(isinstance(w, int) or w in self.derived for w in s.wants)
+
+    def _due(self, s: _Stream, data: bytes) -> bool:
+        """Whether the viewers get this message. Counted from the time A a viewer has at its subscription (the
+        first /clock taken since, where the graph has one): the n-th message of a data topic goes only at simulated
+        time A + n/max_hz or later, events from A + 1/max_hz on. So a viewer that counts a topic's messages per
+        second of its time from its first time on (Lichtblick does) counts at most max_hz."""
+        period = 1e9 / self.param("max_hz")
+        if s.anchor is None:
+            fresh = self.clock_tick > s.since
+            if not fresh and self.count_publishers(self.clock_topic):
+                return False  # wait for the viewer's time
+            s.anchor, s.count = (self.clock_ns if fresh else -1), 0
+        if s.anchor < 0:  # the graph has no /clock: the viewer counts in wall time, one message per tick at most
+            return True
+        if s.event:
+            return self.clock_ns >= s.anchor + period
+        t = s.time_of(data)
+        if (self.clock_ns if t is None else t) < s.anchor + (s.count + 1) * period:
+            return False
+        s.count += 1
+        return True
+
+    def _forward(self, s: _Stream, data: bytes, send: bool) -> None:
+        """A message taken: to the parameter cache (events), and if `send` to the clients (and derived)."""
         t = s.time_of(data)
         t = self.clock_ns if t is None else t
         s.last = data
-        if s.channel is not None and any(isinstance(w, int) for w in s.wants):
+        if send and s.channel is not None and any(isinstance(w, int) for w in s.wants):
             s.channel.log(data, log_time=t)
             s.forwarded += 1
         if s is self.events:
             self._on_parameter_event(data)
-        elif s.name in self.sources:
+        elif send and s.name in self.sources:
             self._derive(s, data, t)
 
     def _derive(self, s: _Stream, data: bytes, t_ns: int) -> None:
@@ -344,7 +395,7 @@ class LiveView(ParametrizedNode):
             self.get_logger().warning(f"{s.name}: {exc}", throttle_duration_sec=10.0)
             return
         if doc is not None and self.derived_clients[topic]:
-            self.derived[topic].log(doc, log_time=t_ns)
+            self.derived[topic].log(_present(doc), log_time=t_ns)
             self.derived_count += 1
 
     def _monitor(self) -> Monitor | None:
@@ -371,6 +422,9 @@ class LiveView(ParametrizedNode):
                 self._on_client(*item)
         if "max_hz" in self.changed:
             self.changed.discard("max_hz")
+            for s in self.streams.values():  # counted anew at the new rate (see _due)
+                if s.anchor is not None and s.anchor >= 0:
+                    s.anchor, s.count = self.clock_ns, 0
             self.destroy_timer(self.tick_timer)
             self.tick_timer = self.create_timer(1.0 / self.param("max_hz"), self._tick)
         now = time.monotonic()
@@ -518,6 +572,20 @@ class LiveView(ParametrizedNode):
         if taps is not None:
             taps.destroy_node()
         return super().destroy_node()
+
+
+def _present(doc):
+    """A derived document without the values that do not exist (None, NaN; an array with one goes whole): the
+    schemas have no null (see PARAMETERS_SCHEMA), and JSON no NaN."""
+    if isinstance(doc, dict):
+        return {k: _present(v) for k, v in doc.items() if _exists(v)}
+    return doc
+
+
+def _exists(v) -> bool:
+    if isinstance(v, (list, tuple)):
+        return all(_exists(x) for x in v)
+    return v is not None and not (isinstance(v, float) and not math.isfinite(v))
 
 
 def _never(_msg) -> None:
