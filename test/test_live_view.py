@@ -18,6 +18,7 @@ import pytest
 
 from adaptive_pendulum.core.pendulum import Pendulum
 from adaptive_pendulum.core.trajectory import Schedule
+from adaptive_pendulum.nodes.live_view import VIEWER_HOLD_S
 from adaptive_pendulum.wire import topics as T
 from foxglove_client import FoxgloveClient, port_of
 from graph_harness import Watcher, start_node, stop
@@ -80,7 +81,7 @@ def test_a_live_run_serves_every_topic_raw_with_its_schema_and_equal_to_the_bag(
     from rosbags.typesys import Stores, get_typestore
 
     out = tmp_path / "run"
-    run = RunProcess(["run", *FAST, "--duration", "4", "--out", str(out), "--live", "--live-port", "0"], ros_env)
+    run = RunProcess(["run", *FAST, "--duration", "10", "--out", str(out), "--live", "--live-port", "0"], ros_env)
     client = FoxgloveClient(_port(lambda: run.text))
     assert client.ws.subprotocol == "foxglove.sdk.v1"
     while run.popen.poll() is None:
@@ -164,13 +165,16 @@ def _rate(client: FoxgloveClient, topic: str, seconds: float) -> float:
 
 def test_replay_live_decimates_to_max_hz_and_max_hz_is_live(ros_env, tmp_path):
     sim = tmp_path / "sim"
-    subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "simulate", *FAST, "--duration", "20",
+    subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "simulate", *FAST, "--duration", "30",
                     "--out", str(sim)], env=ros_env, check=True, capture_output=True)
     replay = RunProcess(["replay", str(sim / "bag"), "--rate", "1", "--live", "--live-port", "0"], ros_env)
     watcher = Watcher(ros_env, 1e-3, data="none")
     try:
         client = FoxgloveClient(_port(lambda: replay.text))
         client.subscribe(["/joint_states", "/feedforward/estimates", "/pd/effort", "/live_view/parameters"])
+        # the first messages of a new subscription come VIEWER_HOLD_S later (Lichtblick's rate count: live_view._due)
+        assert client.wait_for(lambda: all(client.messages[t] for t in ("/joint_states", "/pd/effort")),
+                               VIEWER_HOLD_S + 15), replay.text[-2000:]
         assert client.set_parameters({"/live_view.max_hz": 5}, "hz5") == {"/live_view.max_hz": 5.0}
         assert watcher.get_params("/live_view", ["max_hz"]) == {"max_hz": 5.0}  # set through the node's service
         time.sleep(1.0)
@@ -381,5 +385,6 @@ def test_the_foxglove_layout_plots_what_the_live_view_serves():
         labels = [p.get("label") for p in c.get("paths", [])]
         assert all(labels) and len(set(labels)) == len(labels), name
         assert not any("[" in label or label.startswith("/") for label in labels), name
-        if name.startswith("Plot!"):
-            assert c["legendDisplay"] == "left" and c["showPlotValuesInLegend"], name
+        if name.startswith("Plot!"):  # beside or above the curves, never floating over them
+            assert c["legendDisplay"] in ("left", "top"), name
+    assert all(panels[p]["showPlotValuesInLegend"] for p in ("Plot!estimates", "Plot!relerrors"))

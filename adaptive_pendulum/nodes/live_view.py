@@ -9,7 +9,7 @@ A Foxglove WebSocket server (the Foxglove SDK for Python, subprotocol `foxglove.
   came, and at most max_hz per second of simulated time on average since the topic's newest subscription (a run
   slower than real time would otherwise send a viewer more than max_hz per second of its time, /clock: Lichtblick
   counts rates so, and over 60 Hz it alerts "High frequency topics detected"); diagnostics, parameter events and
-  logs (rare, and each one matters) pass in full, from 1/max_hz of simulated time after the subscription on;
+  logs (rare, and each one matters) pass in full. A new client gets its first messages 5 s after it subscribed;
 - a topic is subscribed only while a client subscribes to its channel, BEST_EFFORT with a KEEP_LAST history
   (wire/qos.py TAP), from a second node that is never spun: the middleware keeps the newest sample, the view takes
   it at its own rate, so no Python runs per sample and neither a slow client nor the view itself can hold a writer
@@ -67,6 +67,8 @@ EVENT_TYPES = (T.DIAGNOSTIC_TYPE, T.PARAMETER_EVENT_TYPE, "rcl_interfaces/msg/Lo
 SERVICE_PERIOD_S = 0.02  # requests from the server's threads, parameter replies: handled this often
 DISCOVERY_PERIOD_S = 1.0  # the graph's topics and nodes are looked at this often
 SET_TIMEOUT_S = 5.0  # a set from a client gives up after this (the node's service did not answer)
+VIEWER_HOLD_S = 5.0  # a new viewer gets a topic's messages from this many wall seconds on (see LiveView._due)
+EVENT_HOLD = 10  # and its events from this many 1/max_hz of simulated time after that
 PARAMETERS_TOPIC, TRACKING_TOPIC = "parameters", "tracking"  # the derived channels, under the node's name
 _NUMBER = {"type": "number"}  # optional (never in "required"): a value that does not exist is left out
 
@@ -99,7 +101,7 @@ class _Stream:
         self.forwarded = 0
         self.last = None  # the newest raw message taken
         self.read = cdr.multi_array_reader() if typ == T.MULTI_ARRAY_TYPE else cdr.joint_state_reader()
-        self.since = 0  # the tick of the newest subscription (see LiveView._due)
+        self.since = 0.0  # when the newest viewer first subscribed to anything (monotonic s; see LiveView._due)
         self.anchor: int | None = None  # the simulated time (ns) it counts from (-1: no limit), and the count
         self.count = 0
 
@@ -206,9 +208,10 @@ class LiveView(ParametrizedNode):
         self.skipped: dict[str, str] = {}  # topic -> why it is not served
         self.derived: dict[str, object] = {}  # derived channel topic -> channel
         self.derived_clients: dict[str, set] = {}
+        self.first_seen: dict[int, float] = {}  # client id -> when it first subscribed (monotonic s; see _due)
         self.monitor: Monitor | None = None
         self.clock_ns = 0
-        self.clock_tick = -1  # the tick that took the newest /clock
+        self.clock_wall = -1.0  # when the newest /clock was taken (monotonic s)
         self.clock_sent = -1
         self.derived_count = 0
         self.ticks = 0
@@ -288,17 +291,18 @@ class LiveView(ParametrizedNode):
             s.tap = None
             s.last = None
 
-    def _want(self, topic: str, who, on: bool) -> None:
+    def _want(self, topic: str, who, on: bool, since: float | None = None) -> None:
         s = self.streams.get(topic)
         if s is None:
             return
-        if on and who not in s.wants:
-            s.since, s.anchor = self.ticks, None  # a new viewer: count from its time (see _due)
+        if on and who not in s.wants and since is not None:
+            s.since, s.anchor = max(s.since, since), None  # a new viewer: count from its time (see _due)
         (s.wants.add if on else s.wants.discard)(who)
         self._tap(s)
 
     def _on_client(self, op: str, client_id: int, topic: str) -> None:
         on = op == "subscribe"
+        since = self.first_seen.setdefault(client_id, time.monotonic())
         if topic in self.derived:
             new = on and client_id not in self.derived_clients[topic]
             (self.derived_clients[topic].add if on else self.derived_clients[topic].discard)(client_id)
@@ -309,9 +313,10 @@ class LiveView(ParametrizedNode):
                 self._stream(source, T.MULTI_ARRAY_TYPE if sources[topic] == T.ESTIMATES else T.JOINT_STATE_TYPE)
             self._want(source, topic, bool(self.derived_clients[topic]))
             if new:  # a new viewer of the derived channel: its source waits too (see _due)
-                self.streams[source].since, self.streams[source].anchor = self.ticks, None
+                s = self.streams[source]
+                s.since, s.anchor = max(s.since, since), None
         else:
-            self._want(topic, client_id, on)
+            self._want(topic, client_id, on, since)
         clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants) \
             or any(self.derived_clients.values())
         if clients and self.clock_topic not in self.streams:
@@ -326,8 +331,8 @@ class LiveView(ParametrizedNode):
             data = _take(clock.tap, newest=True)
             if data is not None:
                 self.clock_ns = cdr.sample_time_reader(T.CLOCK_TYPE)(data) or self.clock_ns
-                self.clock_tick = self.ticks
-                self._forward(clock, data, self._watched(clock) and self._due(clock, data))
+                self.clock_wall = time.monotonic()
+                self._forward(clock, data, self._watched(clock) and self._due(clock))
         if self.clock_ns != self.clock_sent:
             self.server.broadcast_time(self.clock_ns)
             self.clock_sent = self.clock_ns
@@ -336,33 +341,37 @@ class LiveView(ParametrizedNode):
                 continue
             if s.event:
                 while (data := _take(s.tap, newest=False)) is not None:
-                    self._forward(s, data, self._watched(s) and self._due(s, data))
+                    self._forward(s, data, self._watched(s) and self._due(s))
             else:
                 data = _take(s.tap, newest=True)
                 if data is not None:
-                    self._forward(s, data, self._watched(s) and self._due(s, data))
+                    self._forward(s, data, self._watched(s) and self._due(s))
 
     def _watched(self, s: _Stream) -> bool:
         """A client subscribes to the topic's channel, or to a channel derived from it."""
         return any(isinstance(w, int) or w in self.derived for w in s.wants)
 
-    def _due(self, s: _Stream, data: bytes) -> bool:
-        """Whether the viewers get this message. Counted from the time A a viewer has at its subscription (the
-        first /clock taken since, where the graph has one): the n-th message of a data topic goes only at simulated
-        time A + n/max_hz or later, events from A + 1/max_hz on. So a viewer that counts a topic's messages per
-        second of its time from its first time on (Lichtblick does) counts at most max_hz."""
+    def _due(self, s: _Stream) -> bool:
+        """Whether the viewers get the message taken now. Lichtblick counts a topic's messages per second of its
+        time (/clock) since its first time, and alerts over 60 Hz; the time it divides by lags the clock by its
+        rendering (seconds, on a busy machine). So: nothing until VIEWER_HOLD_S after a new viewer's first
+        subscription (that lag, in wall time: in simulated time it scales as the run's pace does; a panel added
+        later subscribes with no wait), then, counted from the time A then (a /clock taken since, where the graph
+        has one), the n-th message of a data topic once the time is A + n/max_hz or later, and events from
+        A + EVENT_HOLD/max_hz on (the plant's reports come in twos) at their own rate."""
         period = 1e9 / self.param("max_hz")
         if s.anchor is None:
-            fresh = self.clock_tick > s.since
+            if time.monotonic() - s.since < VIEWER_HOLD_S:
+                return False
+            fresh = self.clock_wall > s.since
             if not fresh and self.count_publishers(self.clock_topic):
                 return False  # wait for the viewer's time
             s.anchor, s.count = (self.clock_ns if fresh else -1), 0
         if s.anchor < 0:  # the graph has no /clock: the viewer counts in wall time, one message per tick at most
             return True
         if s.event:
-            return self.clock_ns >= s.anchor + period
-        t = s.time_of(data)
-        if (self.clock_ns if t is None else t) < s.anchor + (s.count + 1) * period:
+            return self.clock_ns >= s.anchor + EVENT_HOLD * period
+        if self.clock_ns < s.anchor + (s.count + 1) * period:  # the viewer's time, not the message's (ahead)
             return False
         s.count += 1
         return True
