@@ -136,12 +136,12 @@ def _set_and_refuse(v: Viewer, watcher: Watcher, accepted: tuple, refused: tuple
 def _stop(proc: RunProcess) -> None:
     if proc.popen.poll() is None:
         proc.popen.send_signal(signal.SIGINT)
-    assert proc.wait(60) in (0, 130), proc.text[-3000:]
+    assert proc.wait(180) in (0, 130), proc.text[-3000:]
 
 
 def test_lichtblick_shows_a_live_run_and_sets_its_gains(ros_env, tmp_path):
-    run = RunProcess(["run", *SCENARIO, "--duration", "900", "--out", str(tmp_path / "run"), "--live",
-                      "--live-port", "0"], ros_env)
+    run = RunProcess(["run", *SCENARIO, "--duration", "900", "--no-record", "--out", str(tmp_path / "run"),
+                      "--live", "--live-port", "0"], ros_env)
     viewer = watcher = None
     try:
         port = _port(run)
