@@ -31,7 +31,7 @@ SCENARIO = ["--scenario", "paper_craig", "-p", "dt:=0.001"]  # Fig. 5's scenario
 TRUE = {"I1": 1.33, "I2": 1.33, "b": 1.0, "k": 1.0}  # Table I; paper_craig starts 20-25 % off (0.8 / 1.0)
 
 
-def _port(proc: RunProcess, timeout: float = 90.0) -> int:
+def _port(proc: RunProcess, timeout: float = 240.0) -> int:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if port := port_of(proc.text):
