@@ -6,7 +6,10 @@ A Foxglove WebSocket server (the Foxglove SDK for Python, subprotocol `foxglove.
   encoding `cdr` and a `ros2msg` schema, the rosbag2-style concatenated definition of the installed .msg files
   (wire/definitions.py); its messages go to the clients raw, as the middleware delivered them;
 - decimated to `max_hz` per topic (live): at each tick the newest message of each data topic is forwarded, if one
-  came; diagnostics, parameter events and logs (rare, and each one matters) pass in full;
+  came, and at most max_hz per second of simulated time on average since the topic's newest subscription (a run
+  slower than real time would otherwise send a viewer more than max_hz per second of its time, /clock: Lichtblick
+  counts rates so, and over 60 Hz it alerts "High frequency topics detected"); diagnostics, parameter events and
+  logs (rare, and each one matters) pass in full. A new client gets its first messages 5 s after it subscribed;
 - a topic is subscribed only while a client subscribes to its channel, BEST_EFFORT with a KEEP_LAST history
   (wire/qos.py TAP), from a second node that is never spun: the middleware keeps the newest sample, the view takes
   it at its own rate, so no Python runs per sample and neither a slow client nor the view itself can hold a writer
@@ -19,13 +22,17 @@ A Foxglove WebSocket server (the Foxglove SDK for Python, subprotocol `foxglove.
   warning with the node's reason, the value left as it was;
 - `live_view/parameters` and `live_view/tracking` (JSON channels) carry what the topics do not: the estimates
   against their true values with the relative errors, and the tracking error (core/monitor.py), from the plant's
-  parameters (asked for, or read from the parameter events of a replayed bag).
+  parameters (asked for, or read from the parameter events of a replayed bag). Their JSON schemas use only what
+  the Foxglove app's and Lichtblick's JSON-schema readers take (objects with `properties`, "number", arrays of
+  numbers; no union types): a value that does not exist (the relative error of a zero true value, a NaN) is left
+  out of the message, never null.
 
 A port in use or a bad parameter (max_hz:=0) is one line and exit code 2.
 """
 
 from __future__ import annotations
 
+import math
 import queue
 import sys
 import threading
@@ -40,6 +47,7 @@ from ..bag.params import python_value
 from ..core.params import build as config
 from ..core.errors import BadInput
 from ..core.analysis.live_series import Monitor
+from ..core.model.pendulum import COMPACT_LABELS, WEIGHT_LABELS
 from ..graph import LIVE_VIEW
 from ..graph import CONTROLLERS, PENDULUM_PLANT
 from ..wire import cdr, qos
@@ -60,21 +68,30 @@ EVENT_TYPES = (T.DIAGNOSTIC_TYPE, T.PARAMETER_EVENT_TYPE, "rcl_interfaces/msg/Lo
 SERVICE_PERIOD_S = 0.02  # requests from the server's threads, parameter replies: handled this often
 DISCOVERY_PERIOD_S = 1.0  # the graph's topics and nodes are looked at this often
 SET_TIMEOUT_S = 5.0  # a set from a client gives up after this (the node's service did not answer)
+VIEWER_HOLD_S = 5.0  # a new viewer gets a topic's messages from this many wall seconds on (see LiveView._due)
+EVENT_HOLD = 10  # and its events from this many 1/max_hz of simulated time after that
 PARAMETERS_TOPIC, TRACKING_TOPIC = "parameters", "tracking"  # the derived channels, under the node's name
-_VALUES = {"type": "object", "additionalProperties": {"type": ["number", "null"]}}
-_ESTIMATES = {"type": "object", "properties": {"estimate": _VALUES, "true": _VALUES, "rel_error": _VALUES}}
+_NUMBER = {"type": "number"}  # optional (never in "required"): a value that does not exist is left out
+
+
+def _values(labels) -> dict:
+    return {"type": "object", "properties": {n: _NUMBER for n in labels}, "additionalProperties": False}
+
+
+_ESTIMATES = {n: _values(COMPACT_LABELS + WEIGHT_LABELS) for n in ("estimate", "true", "rel_error")}
 PARAMETERS_SCHEMA = {"type": "object", "title": "adaptive_pendulum live parameters",
-                     "properties": {"t": {"type": "number"}, **_ESTIMATES["properties"], "physical": _ESTIMATES}}
+                     "properties": {"t": _NUMBER, **_ESTIMATES, "physical": {
+                         "type": "object", "properties": {n: _values(COMPACT_LABELS) for n in _ESTIMATES}}}}
 TRACKING_SCHEMA = {"type": "object", "title": "adaptive_pendulum live tracking error",
-                   "properties": {k: {"type": ["number", "null"]} for k in ("t", "E1", "E2", "norm")}
-                   | {"desired": {"type": "array", "items": {"type": "number"}},
-                      "actual": {"type": "array", "items": {"type": "number"}}}}
+                   "properties": {k: _NUMBER for k in ("t", "E1", "E2", "norm")}
+                   | {"desired": {"type": "array", "items": _NUMBER}, "actual": {"type": "array", "items": _NUMBER}}}
 
 
 class _Stream:
     """One topic: its channel, its tap (a subscription of the taps node, while anyone wants it), its counts."""
 
-    __slots__ = ("name", "type", "channel", "tap", "wants", "event", "time_of", "forwarded", "last", "read")
+    __slots__ = ("name", "type", "channel", "tap", "wants", "event", "time_of", "forwarded", "last", "read",
+                 "since", "anchor", "count")
 
     def __init__(self, name: str, typ: str, channel):
         self.name, self.type, self.channel = name, typ, channel
@@ -85,6 +102,9 @@ class _Stream:
         self.forwarded = 0
         self.last = None  # the newest raw message taken
         self.read = cdr.multi_array_reader() if typ == T.MULTI_ARRAY_TYPE else cdr.joint_state_reader()
+        self.since = 0.0  # when the newest viewer first subscribed to anything (monotonic s; see LiveView._due)
+        self.anchor: int | None = None  # the simulated time (ns) it counts from (-1: no limit), and the count
+        self.count = 0
 
 
 class _Listener(ServerListener):
@@ -171,6 +191,11 @@ class LiveView(ParametrizedNode):
         # /clock TimeSource, and the ticks run on wall time also where the graph's arguments set use_sim_time.
         overrides = [Parameter("use_sim_time", value=False)] + list(kwargs.pop("parameter_overrides", None) or [])
         super().__init__(parameter_overrides=overrides, **kwargs)
+
+    server = taps = None
+
+    def setup(self) -> None:
+        """configure: the Foxglove server on its port, the taps node, the timers."""
         if foxglove is None:
             raise StartupError("live_view needs the Foxglove SDK for Python: pip install foxglove-sdk")
         self.ns = self.get_namespace().rstrip("/")
@@ -189,8 +214,10 @@ class LiveView(ParametrizedNode):
         self.skipped: dict[str, str] = {}  # topic -> why it is not served
         self.derived: dict[str, object] = {}  # derived channel topic -> channel
         self.derived_clients: dict[str, set] = {}
+        self.first_seen: dict[int, float] = {}  # client id -> when it first subscribed (monotonic s; see _due)
         self.monitor: Monitor | None = None
         self.clock_ns = 0
+        self.clock_wall = -1.0  # when the newest /clock was taken (monotonic s)
         self.clock_sent = -1
         self.derived_count = 0
         self.ticks = 0
@@ -270,16 +297,20 @@ class LiveView(ParametrizedNode):
             s.tap = None
             s.last = None
 
-    def _want(self, topic: str, who, on: bool) -> None:
+    def _want(self, topic: str, who, on: bool, since: float | None = None) -> None:
         s = self.streams.get(topic)
         if s is None:
             return
+        if on and who not in s.wants and since is not None:
+            s.since, s.anchor = max(s.since, since), None  # a new viewer: count from its time (see _due)
         (s.wants.add if on else s.wants.discard)(who)
         self._tap(s)
 
     def _on_client(self, op: str, client_id: int, topic: str) -> None:
         on = op == "subscribe"
+        since = self.first_seen.setdefault(client_id, time.monotonic())
         if topic in self.derived:
+            new = on and client_id not in self.derived_clients[topic]
             (self.derived_clients[topic].add if on else self.derived_clients[topic].discard)(client_id)
             sources = {f"{self.get_fully_qualified_name()}/{PARAMETERS_TOPIC}": T.ESTIMATES,
                        f"{self.get_fully_qualified_name()}/{TRACKING_TOPIC}": T.JOINT_STATES}
@@ -287,9 +318,12 @@ class LiveView(ParametrizedNode):
             if source not in self.streams:
                 self._stream(source, T.MULTI_ARRAY_TYPE if sources[topic] == T.ESTIMATES else T.JOINT_STATE_TYPE)
             self._want(source, topic, bool(self.derived_clients[topic]))
+            if new:  # a new viewer of the derived channel: its source waits too (see _due)
+                s = self.streams[source]
+                s.since, s.anchor = max(s.since, since), None
         else:
-            self._want(topic, client_id, on)
-        clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants)\
+            self._want(topic, client_id, on, since)
+        clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants) \
             or any(self.derived_clients.values())
         if clients and self.clock_topic not in self.streams:
             self._stream(self.clock_topic, T.CLOCK_TYPE)
@@ -303,7 +337,8 @@ class LiveView(ParametrizedNode):
             data = _take(clock.tap, newest=True)
             if data is not None:
                 self.clock_ns = cdr.sample_time_reader(T.CLOCK_TYPE)(data) or self.clock_ns
-                self._forward(clock, data)
+                self.clock_wall = time.monotonic()
+                self._forward(clock, data, self._watched(clock) and self._due(clock))
         if self.clock_ns != self.clock_sent:
             self.server.broadcast_time(self.clock_ns)
             self.clock_sent = self.clock_ns
@@ -312,22 +347,52 @@ class LiveView(ParametrizedNode):
                 continue
             if s.event:
                 while (data := _take(s.tap, newest=False)) is not None:
-                    self._forward(s, data)
+                    self._forward(s, data, self._watched(s) and self._due(s))
             else:
                 data = _take(s.tap, newest=True)
                 if data is not None:
-                    self._forward(s, data)
+                    self._forward(s, data, self._watched(s) and self._due(s))
 
-    def _forward(self, s: _Stream, data: bytes) -> None:
+    def _watched(self, s: _Stream) -> bool:
+        """A client subscribes to the topic's channel, or to a channel derived from it."""
+        return any(isinstance(w, int) or w in self.derived for w in s.wants)
+
+    def _due(self, s: _Stream) -> bool:
+        """Whether the viewers get the message taken now. Lichtblick counts a topic's messages per second of its
+        time (/clock) since its first time, and alerts over 60 Hz; the time it divides by lags the clock by its
+        rendering (seconds, on a busy machine). So: nothing until VIEWER_HOLD_S after a new viewer's first
+        subscription (that lag, in wall time: in simulated time it scales as the run's pace does; a panel added
+        later subscribes with no wait), then, counted from the time A then (a /clock taken since, where the graph
+        has one), the n-th message of a data topic once the time is A + n/max_hz or later, and events from
+        A + EVENT_HOLD/max_hz on (the plant's reports come in twos) at their own rate."""
+        period = 1e9 / self.param("max_hz")
+        if s.anchor is None:
+            if time.monotonic() - s.since < VIEWER_HOLD_S:
+                return False
+            fresh = self.clock_wall > s.since
+            if not fresh and self.count_publishers(self.clock_topic):
+                return False  # wait for the viewer's time
+            s.anchor, s.count = (self.clock_ns if fresh else -1), 0
+        if s.anchor < 0:  # the graph has no /clock: the viewer counts in wall time, one message per tick at most
+            return True
+        if s.event:
+            return self.clock_ns >= s.anchor + EVENT_HOLD * period
+        if self.clock_ns < s.anchor + (s.count + 1) * period:  # the viewer's time, not the message's (ahead)
+            return False
+        s.count += 1
+        return True
+
+    def _forward(self, s: _Stream, data: bytes, send: bool) -> None:
+        """A message taken: to the parameter cache (events), and if `send` to the clients (and derived)."""
         t = s.time_of(data)
         t = self.clock_ns if t is None else t
         s.last = data
-        if s.channel is not None and any(isinstance(w, int) for w in s.wants):
+        if send and s.channel is not None and any(isinstance(w, int) for w in s.wants):
             s.channel.log(data, log_time=t)
             s.forwarded += 1
         if s is self.events:
             self._on_parameter_event(data)
-        elif s.name in self.sources:
+        elif send and s.name in self.sources:
             self._derive(s, data, t)
 
     def _derive(self, s: _Stream, data: bytes, t_ns: int) -> None:
@@ -345,7 +410,7 @@ class LiveView(ParametrizedNode):
             self.get_logger().warning(f"{s.name}: {exc}", throttle_duration_sec=10.0)
             return
         if doc is not None and self.derived_clients[topic]:
-            self.derived[topic].log(doc, log_time=t_ns)
+            self.derived[topic].log(_present(doc), log_time=t_ns)
             self.derived_count += 1
 
     def _monitor(self) -> Monitor | None:
@@ -372,6 +437,9 @@ class LiveView(ParametrizedNode):
                 self._on_client(*item)
         if "max_hz" in self.changed:
             self.changed.discard("max_hz")
+            for s in self.streams.values():  # counted anew at the new rate (see _due)
+                if s.anchor is not None and s.anchor >= 0:
+                    s.anchor, s.count = self.clock_ns, 0
             self.destroy_timer(self.tick_timer)
             self.tick_timer = self.create_timer(1.0 / self.param("max_hz"), self._tick)
         now = time.monotonic()
@@ -509,16 +577,29 @@ class LiveView(ParametrizedNode):
         return (f"live_view: forwarded {total} messages ({per or 'none'}), {self.derived_count} derived; "
                 f"{self.ticks} ticks in {wall:.1f} s; CPU {cpu:.2f} s")
 
-    def destroy_node(self):
-        server = getattr(self, "server", None)
+    def teardown(self) -> None:
+        """cleanup (and the end of the process): the server stopped, the taps node gone."""
+        server, self.server = self.server, None
         if server is not None:
-            self.server = None
             server.stop()
             print(self.summary(), flush=True)
-        taps = getattr(self, "taps", None)
+        taps, self.taps = self.taps, None
         if taps is not None:
             taps.destroy_node()
-        return super().destroy_node()
+
+
+def _present(doc):
+    """A derived document without the values that do not exist (None, NaN; an array with one goes whole): the
+    schemas have no null (see PARAMETERS_SCHEMA), and JSON no NaN."""
+    if isinstance(doc, dict):
+        return {k: _present(v) for k, v in doc.items() if _exists(v)}
+    return doc
+
+
+def _exists(v) -> bool:
+    if isinstance(v, (list, tuple)):
+        return all(_exists(x) for x in v)
+    return v is not None and not (isinstance(v, float) and not math.isfinite(v))
 
 
 def _never(_msg) -> None:
