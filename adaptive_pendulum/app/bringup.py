@@ -116,52 +116,143 @@ class Bringup:
 
     # --- the run -------------------------------------------------------------------------------------------
     def run(self) -> int:
-        bag = self.out / "bag"
-        wait_args = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
-        plant_waits = ["-p", f"wait_for_nodes:={json.dumps([w for w in self.waits if w] + [WATCHER])}"]
-        rec_args = ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"]
-        # managed: this process steps them (#25), and ends them by their shutdown transition
-        run_arg = ["-p", f"run_id:={self.run_id}", "-p", "autostart:=false", "-p", "end_with_run:=false"]
-        wait_args, plant_waits, rec_args = wait_args + run_arg, plant_waits + run_arg, rec_args + run_arg
+        return self.run_many([(self.sc, self.out)])[0]
+
+    def run_many(self, plan: list[tuple[Scenario, Path]]) -> list[int]:
+        """Experiments one after the other on one graph (#25): the processes start once; between two experiments
+        every node is deactivated and cleaned up, given the next scenario's parameters (read-only ones included) and
+        configured and activated again; the recorder writes a bag per experiment. Each experiment's exit code."""
         old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
-        t0 = time.monotonic()
-        watcher = None
+        codes: list[int] = []
+        self.watcher = None
         try:
-            if self.secure is not None:  # the watcher is a participant of this process: in its enclave too
-                os.environ.update(environment(self.secure))
-            watcher = ReportWatcher(self.namespace, self.run_id,
-                                    enclave_args(WATCHER) if self.secure is not None else None)
-            self._claim(watcher)
-            if self.live is not None:  # its own process in either case, off the critical path; it stops with the nodes
-                self.start(LIVE_VIEW, module(LIVE_VIEW), self.live)
-            if self.composed:
-                plant = self.start("composed", module("composed"), wait_args + (rec_args if self.record else []),
-                                   ["--record", "--wait-for", WATCHER] if self.record else ["--wait-for", WATCHER])
-                recorder = plant if self.record else None
-            else:
-                recorder = self.start(MCAP_RECORDER, module(MCAP_RECORDER), rec_args) if self.record else None
-                plant = None
-                for name in (n for n in GRAPH if n in self.nodes):
-                    p = self.start(name, module(name), plant_waits if name == PENDULUM_PLANT else
-                                   wait_args if name in CONTROLLERS else run_arg)
-                    plant = p if name == PENDULUM_PLANT else plant
-            for p in self.procs:
-                threading.Thread(target=pump, args=(p, self.echo), daemon=True).start()
-            manager = Manager(watcher.node, self.namespace)
-            if self._bring_up(manager, watcher):
-                self._watch(plant, recorder, watcher)
-            self._stop(plant, recorder, manager, watcher)
-            wall = time.monotonic() - t0
-            return finish(self, plant, watcher, wall)
+            self._start_graph()
+            for i, (sc, out) in enumerate(plan):
+                if i and not self._next(sc, out):
+                    codes.append(2 if self.refused else 1)
+                    break
+                codes.append(self._experiment(last=i == len(plan) - 1))
+                if self.stop_reason is not None:
+                    break
         finally:
+            self._stop_graph()
             for p in self.procs:  # never leave one behind
                 if p.alive:
                     p.signal(signal.SIGKILL)
                     reap(p, 2.0)
-            if watcher is not None:
-                watcher.close()
+            if self.watcher is not None:
+                self.watcher.close()
             for s, h in old.items():
                 signal.signal(s, h)
+        return codes
+
+    def _node_args(self) -> dict[str, list[str]]:
+        """Each node's own arguments (the recorder's bag, the waits, this run's id; managed: autostart false)."""
+        wait = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
+        plant_wait = ["-p", f"wait_for_nodes:={json.dumps([w for w in self.waits if w] + [WATCHER])}"]
+        # managed: this process steps them (#25), and ends them by their shutdown transition
+        run = ["-p", f"run_id:={self.run_id}", "-p", "autostart:=false", "-p", "end_with_run:=false"]
+        rec = ["-p", f"output:={self.out / 'bag'}", "-p", f"scenario:={self.sc.name}"]
+        return {PENDULUM_PLANT: plant_wait + run, MCAP_RECORDER: rec + run,
+                **{c: wait + run for c in CONTROLLERS}, TRAJECTORY_GENERATOR: run}
+
+    def _start_graph(self) -> None:
+        if self.secure is not None:  # the watcher is a participant of this process: in its enclave too
+            os.environ.update(environment(self.secure))
+        self.watcher = ReportWatcher(self.namespace, self.run_id,
+                                     enclave_args(WATCHER) if self.secure is not None else None)
+        self.t0 = time.monotonic()
+        self._claim(self.watcher)
+        if self.live is not None:  # its own process in either case, off the critical path; it stops with the nodes
+            self.start(LIVE_VIEW, module(LIVE_VIEW), self.live)
+        args = self._node_args()
+        if self.composed:
+            self.plant = self.start("composed", module("composed"), sum(args.values(), []),
+                                    ["--record", "--wait-for", WATCHER] if self.record else ["--wait-for", WATCHER])
+            self.recorder = self.plant if self.record else None
+        else:
+            self.recorder = self.start(MCAP_RECORDER, module(MCAP_RECORDER), args[MCAP_RECORDER]) \
+                if self.record else None
+            self.plant = None
+            for name in (n for n in GRAPH if n in self.nodes):
+                p = self.start(name, module(name), args[name])
+                self.plant = p if name == PENDULUM_PLANT else self.plant
+        for p in self.procs:
+            threading.Thread(target=pump, args=(p, self.echo), daemon=True).start()
+        self.manager = Manager(self.watcher.node, self.namespace)
+
+    def _experiment(self, last: bool) -> int:
+        """One experiment on the graph: up in order, watched to its end, its results written (after the last one
+        the graph is stopped first: run_stats holds each process's CPU and memory)."""
+        t0 = time.monotonic()
+        if self._bring_up(self.manager, self.watcher):
+            self._watch(self.plant, self.recorder, self.watcher)
+        if self.stop_reason is None:  # the run's own end: the recorder closes its bag once every last sample is in
+            until = time.monotonic() + float(DRAIN_MAX_S)
+            while self.record and self.watcher.bag_closed() is None and time.monotonic() < until \
+                    and (self.recorder is None or self.recorder.alive) and self.signum is None:
+                time.sleep(0.05)
+        else:
+            self._stop(self.plant, self.recorder)
+        if last or self.stop_reason is not None:
+            self._stop_graph()
+        return finish(self, self.plant, self.watcher, time.monotonic() - t0)
+
+    def _next(self, sc: Scenario, out: Path) -> bool:
+        """The next experiment's parameters: every node deactivated and cleaned up (the plant first), then given
+        them through its own parameter services (#25)."""
+        self.sc, self.out, self.run_id = sc, out, status.new_run_id()
+        self.watcher.new_run(self.run_id)
+        try:
+            for label in ("deactivate", "cleanup"):
+                for n in [PENDULUM_PLANT] + [m for m in self.managed() if m != PENDULUM_PLANT]:
+                    if n in self.nodes and self.manager.state(n) != {"deactivate": "inactive",
+                                                                     "cleanup": "unconfigured"}[label]:
+                        self.manager.transition(n, label)
+            refused = []
+            for n in self.managed():
+                values = {k: v for k, v in sc.node_values(n).items() if v is not None}
+                values.update({"run_id": self.run_id, "autostart": False, "end_with_run": False})
+                if n == MCAP_RECORDER:
+                    values.update({"output": str(out / "bag"), "scenario": sc.name})
+                elif n == PENDULUM_PLANT:
+                    values["wait_for_nodes"] = [w for w in self.waits if w] + [WATCHER]
+                elif n in CONTROLLERS:
+                    values["wait_for_nodes"] = self.waits
+                refused += self.manager.set_parameters(n, values)
+            if refused:
+                raise BadInput("the next experiment's parameters were refused: " + "; ".join(refused))
+        except BadInput as exc:
+            self.stop_reason, self.refused = str(exc), True
+            print(f"{exc}: stopping", file=sys.stderr, flush=True)
+            return False
+        return True
+
+    def _stop_graph(self) -> None:
+        """Every node by its shutdown transition (the plant first); SIGINT, then SIGKILL, for what is left at the
+        deadline: every process gone within STOP_S."""
+        if not any(p.alive for p in self.procs):
+            return
+        if getattr(self, "manager", None) is not None and self.signum is None:
+            for n in self.managed():
+                if any(p.alive for p in self.procs if p.name in (n, "composed")):
+                    try:
+                        self.manager.transition(n, "shutdown", timeout=STOP_S)
+                    except BadInput:
+                        pass  # the signals below
+        deadline = time.monotonic() + STOP_S
+        for p in self.procs:
+            if p.name != LIVE_VIEW:
+                reap(p, max(0.0, deadline - time.monotonic()))
+        for p in self.procs:
+            p.signal(signal.SIGINT)
+        for p in self.procs:
+            reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
+        for p in self.procs:
+            if p.alive:
+                print(f"[{p.name}] did not stop within {STOP_S:g} s: killed", file=sys.stderr)
+                p.signal(signal.SIGKILL)
+                reap(p, 2.0)
 
     def _claim(self, watcher: ReportWatcher) -> None:
         """Before any process: refuse to start beside another experiment in this namespace (an older run's claim, or
@@ -235,41 +326,13 @@ class Bringup:
                 return
             time.sleep(0.1)
 
-    def _stop(self, plant: Proc | None, recorder: Proc | None, manager: Manager, watcher: ReportWatcher) -> None:
-        """After the run's own end, by transitions (#25): once the recorder has closed its bag, every node's shutdown
-        (the plant first); each process then ends by itself. After a signal or a failure: the plant first by SIGINT
-        (it reports where it stopped), the others by their shutdown transition, the recorder last; SIGINT, then
-        SIGKILL, for what is left at the deadline: every process is gone within STOP_S."""
-        stopped = self.stop_reason is not None
-        drain = 0.0 if stopped else float(DRAIN_MAX_S)
-        deadline = time.monotonic() + STOP_S + drain
-        if not stopped and watcher.final() is not None:
-            until = time.monotonic() + drain  # the recorder closes its bag once every last sample is in
-            while self.record and watcher.bag_closed() is None and time.monotonic() < until \
-                    and (recorder is None or recorder.alive) and self.signum is None:
-                time.sleep(0.05)
-            for n in self.managed():
-                try:
-                    manager.transition(n, "shutdown", timeout=STOP_S)
-                except BadInput:
-                    pass  # the signals below
-            for p in self.procs:
-                if p.name != LIVE_VIEW:
-                    reap(p, max(0.0, deadline - time.monotonic()))
+    def _stop(self, plant: Proc | None, recorder: Proc | None) -> None:
+        """After a signal or a failure: the plant first by SIGINT (it reports where it stopped and delivers what is
+        in flight), the recorder's drain (it closes a whole bag), then _stop_graph for the others."""
+        deadline = time.monotonic() + STOP_S
         if plant is not None:
-            plant.signal(signal.SIGINT)  # no sample after this one; the plant reports where it stopped
-            if not stopped:  # the plant ends by itself once its readers have acknowledged every sample
-                reap(plant, max(0.0, min(ACK_WAIT_S, deadline - time.monotonic())))
-        for p in self.procs:  # each delivers what is in flight, then leaves
-            if p is not recorder and p is not plant:
-                p.signal(signal.SIGINT)
+            plant.signal(signal.SIGINT)
+            reap(plant, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
         if recorder is not None and recorder is not plant:
-            reap(recorder, drain)  # after a normal end it closes by itself once every last sample is in
-            recorder.signal(signal.SIGINT)
-        for p in self.procs:
-            reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
-        for p in self.procs:
-            if p.alive:
-                print(f"[{p.name}] did not stop within {STOP_S:g} s: killed", file=sys.stderr)
-                p.signal(signal.SIGKILL)
-                reap(p, 2.0)
+            recorder.signal(signal.SIGINT)  # it drains what is in flight, closes the bag, and leaves
+            reap(recorder, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)

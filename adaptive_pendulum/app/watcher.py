@@ -123,6 +123,7 @@ class ReportWatcher:
         """The next experiment of a managed graph: only its reports count from now on."""
         with self.lock:
             self.run_id, self.reports, self.new = run_id, [], []
+        self.ready_sent = False  # ready again, for the next experiment's plant (its reports carry the new id)
 
     def bag_closed(self) -> status.Report | None:
         with self.lock:

@@ -25,6 +25,7 @@ from ..wire import codecs, qos, status
 from ..wire.topics import ACCELERATION, ESTIMATES, EXCITATION, FF_EFFORT, LYAPUNOV
 from .controller import SampleController
 from .follow import PdGains
+from .managed import UNCONFIGURED
 from .process import run_node
 from .qos import profile
 
@@ -50,7 +51,7 @@ class FeedforwardController(SampleController):
         self.get_logger().info(f"learning law {self.ff.law.name}")
 
     def refusal(self, p) -> str | None:
-        if p.name in ("kp", "kd") and not self.following:
+        if p.name in ("kp", "kd") and not self.following and self.lc != UNCONFIGURED:  # (unconfigured: a manager's)
             return (f"{p.name} belongs to pd_controller (ros2 param set /pd_controller {p.name} ...): the feedforward "
                     "follows it from the sample pd_controller announces")
         return super().refusal(p)

@@ -11,7 +11,10 @@ from ...bag.plots import plot_compare, plot_run
 from ...paper import claims
 from ..options import output_options
 from ..output import output_dir, write_json
-from . import run, simulate
+from ...core.params.scenario import Scenario
+from ..bringup import Bringup
+from ..options import overrides
+from . import simulate
 
 
 def add_arguments(p) -> None:
@@ -27,17 +30,26 @@ def add_arguments(p) -> None:
 def main(args) -> int:
     root = output_dir(args.out, "paper", args.overwrite)
     names = args.scenarios or claims.PAPER_SCENARIOS
-    results = {}
-    for i, name in enumerate(names):
-        print(f"== [{i + 1}/{len(names)}] {name}", file=sys.stderr, flush=True)
-        sub = argparse.Namespace(scenario=name, duration=args.duration, param=args.param, no_record=False,
-                                 composed=args.composed, namespace=None, quiet=False, no_bag=False, nodes=None)
-        out = output_dir(str(root / name), name, overwrite=True)
-        code = simulate.main(sub, out) if args.offline else run.main(sub, out)
-        if code != 0:
+    outs = {name: output_dir(str(root / name), name, overwrite=True) for name in names}
+    if args.offline:
+        for i, name in enumerate(names):
+            print(f"== [{i + 1}/{len(names)}] {name}", file=sys.stderr, flush=True)
+            sub = argparse.Namespace(scenario=name, duration=args.duration, param=args.param, no_bag=False)
+            code = simulate.main(sub, outs[name])
+            if code != 0:
+                print(f"adaptive-pendulum paper: {name} failed (exit code {code})", file=sys.stderr)
+                return code
+    else:  # one graph for every experiment (#25): the processes start once
+        over = overrides(args)
+        plan = [(Scenario.load(name, over), outs[name]) for name in names]
+        print(f"== {len(plan)} experiments on one graph: {', '.join(names)}", file=sys.stderr, flush=True)
+        codes = Bringup(plan[0][0], plan[0][1], composed=args.composed).run_many(plan)
+        failed = next(((n, c) for n, c in zip(names, codes) if c != 0), None)
+        if failed or len(codes) < len(plan):
+            name, code = failed or (names[len(codes)], 1)
             print(f"adaptive-pendulum paper: {name} failed (exit code {code})", file=sys.stderr)
             return code
-        results[name] = json.loads((out / "metrics.json").read_text())
+    results = {name: json.loads((outs[name] / "metrics.json").read_text()) for name in names}
     found = claims.check(results)
     if set(results) == set(claims.PAPER_SCENARIOS) and not args.duration and not args.param:
         print("== the claims that need further runs (offline core)", file=sys.stderr, flush=True)
