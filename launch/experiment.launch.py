@@ -83,7 +83,7 @@ def _graph(context):
     try:
         extra = parse_overrides(split_overrides(arg("params")) + ([f"dt:={arg('dt')}"] if arg("dt") else []))
     except BadInput as exc:
-        raise RuntimeError(str(exc)) from None
+        raise RuntimeError(str(exc).replace("-p ", "params:=", 1)) from None
     overrides = {**extra, **({"duration": duration} if duration is not None else {}),
                  **({"sync": arg("sync")} if arg("sync") else {})}
     sc = Scenario.load(arg("scenario"), overrides)  # a bad scenario is one line, before any process starts

@@ -19,7 +19,11 @@ import launch  # noqa: E402
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler  # noqa: E402
 from launch.launch_description_sources import get_launch_description_from_python_launch_file  # noqa: E402
 from launch.utilities import perform_substitutions  # noqa: E402
-from launch_ros.actions import Node  # noqa: E402
+from launch.event_handlers import OnProcessExit  # noqa: E402
+from launch.events.process import ProcessStarted  # noqa: E402
+from launch_ros.actions import LifecycleNode, Node  # noqa: E402
+from launch_ros.events.lifecycle import StateTransition  # noqa: E402
+from lifecycle_msgs.msg import State, Transition, TransitionEvent  # noqa: E402
 
 from adaptive_pendulum.core.params.scenario import ScenarioError  # noqa: E402
 
@@ -76,11 +80,15 @@ def extra_parameters(cmd: list[str]) -> dict:
     return values
 
 
+def exit_handlers(actions) -> list:
+    return [a for a in actions if isinstance(a, RegisterEventHandler) and isinstance(a.event_handler, OnProcessExit)]
+
+
 def test_declares_the_scenario_and_the_run_options():
     description = get_launch_description_from_python_launch_file(str(LAUNCH_FILE))
     args = {a.name: a for a in description.entities if isinstance(a, DeclareLaunchArgument)}
-    assert set(args) == {"scenario", "duration", "record", "out", "overwrite", "namespace", "sync", "live", "live_port",
-                         "keystore"}
+    assert set(args) == {"scenario", "duration", "dt", "params", "record", "out", "overwrite", "namespace", "sync", "live",
+                         "live_port", "keystore"}
     assert perform_substitutions(launch.LaunchContext(), args["live"].default_value) == "false"
     assert perform_substitutions(launch.LaunchContext(), args["scenario"].default_value) == "paper_gas_compact"
     assert perform_substitutions(launch.LaunchContext(), args["record"].default_value) == "true"
@@ -92,8 +100,7 @@ def test_starts_the_graph_with_the_scenario_file_and_sim_time(tmp_path):
     nodes = [a for a in actions if isinstance(a, Node)]
     assert {n.node_executable for n in nodes} == GRAPH
     assert {n.node_package for n in nodes} == {"adaptive_pendulum"}
-    handlers = [a for a in actions if isinstance(a, RegisterEventHandler)]
-    assert len(handlers) == len(nodes)  # shut down when the plant exits, or when any other node fails
+    assert len(exit_handlers(actions)) == len(nodes)  # shut down when the plant exits, or when any other node fails
     for node in nodes:
         cmd = command_line(context, node)
         assert cmd[cmd.index("--params-file") + 1] == str(SCENARIO), cmd
@@ -120,10 +127,53 @@ def test_live_adds_the_live_view_on_its_port_and_nothing_waits_for_it(tmp_path):
     assert view["port"] == 8799 and view["use_sim_time"] is True, view
     plant = extra_parameters(command_line(context, nodes["pendulum_plant"]))
     assert plant["wait_for_nodes"] == ["mcap_recorder"], plant
-    handlers = [a for a in actions if isinstance(a, RegisterEventHandler)]
-    assert len(handlers) == len(nodes) - 1  # the live view's exit (or failure) ends nothing
+    assert len(exit_handlers(actions)) == len(nodes) - 1  # the live view's exit (or failure) ends nothing
+    assert not isinstance(nodes["live_view"], LifecycleNode)  # it starts by itself: nothing waits for it
     with pytest.raises(RuntimeError, match="live_port"):
         expand(scenario=str(SCENARIO), out=str(tmp_path / "run2"), live="true", live_port="http")
+
+
+def replay_chain(context, actions) -> list[tuple[str, str]]:
+    """The lifecycle changes the launch asks for, in order, when each node reaches the state it was asked for
+    (the launch_ros events fed to the launch file's handlers, as the launch service would)."""
+    handlers = [a.event_handler for a in actions if isinstance(a, RegisterEventHandler)]
+    managed = [a for a in actions if isinstance(a, LifecycleNode)]
+    reached = {Transition.TRANSITION_CONFIGURE: ("configuring", State.PRIMARY_STATE_INACTIVE, "inactive"),
+               Transition.TRANSITION_ACTIVATE: ("activating", State.PRIMARY_STATE_ACTIVE, "active")}
+    asked, events = [], [ProcessStarted(action=managed[0], name="n", cmd=[], cwd=None, env=None, pid=1)]
+    while events and len(asked) < 50:
+        event = events.pop(0)
+        for handler in (h for h in handlers if h.matches(event)):
+            for emit in handler.handle(event, context) or []:
+                node = next(n for n in managed if emit.event.lifecycle_node_matcher(n))
+                asked.append((node.node_executable, emit.event.transition_id))
+                start, goal_id, goal = reached[emit.event.transition_id]
+                msg = TransitionEvent(start_state=State(label=start), goal_state=State(id=goal_id, label=goal))
+                events.append(StateTransition(action=node, msg=msg))
+    return asked
+
+
+def test_the_launch_configures_every_node_in_order_then_activates_them_the_plant_last(tmp_path):
+    context, actions = expand(scenario=str(SCENARIO), out=str(tmp_path / "run"), live="true")
+    managed = [a.node_executable for a in actions if isinstance(a, LifecycleNode)]
+    assert managed[0] == "mcap_recorder" and managed[-1] == "pendulum_plant" and len(managed) == 5, managed
+    for a in actions:
+        if isinstance(a, LifecycleNode):
+            assert extra_parameters(command_line(context, a))["autostart"] is False
+    asked = replay_chain(context, actions)
+    assert asked == ([(n, Transition.TRANSITION_CONFIGURE) for n in managed]
+                     + [(n, Transition.TRANSITION_ACTIVATE) for n in managed]), asked
+
+
+def test_dt_and_params_reach_every_node(tmp_path):
+    context, actions = expand(scenario=str(SCENARIO), record="false", dt="0.002", params="psi:=[2.0, 3.0] kp:=[30.0, 40.0]")
+    for node in (a for a in actions if isinstance(a, Node)):
+        extra = extra_parameters(command_line(context, node))
+        assert extra["dt"] == 0.002 and list(extra["psi"]) == [2.0, 3.0] and list(extra["kp"]) == [30.0, 40.0], extra
+    with pytest.raises(RuntimeError, match="dt"):
+        expand(scenario=str(SCENARIO), record="false", dt="fast")
+    with pytest.raises(RuntimeError, match="params:=gamma: unknown parameter"):
+        expand(scenario=str(SCENARIO), record="false", params="gamma:=3.0")
 
 
 def test_keystore_puts_every_node_in_its_enclave_in_enforce_mode(tmp_path):
