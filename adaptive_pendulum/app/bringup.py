@@ -39,7 +39,7 @@ from ..deploy.security import enclave_args
 from ..deploy.security import environment
 from ..wire import qos
 from ..wire.topics import DIAGNOSTICS
-from .output import write_json
+from .output import error_line, write_all
 from .report import table
 from ..nodes.qos import profile
 
@@ -136,7 +136,9 @@ class ReportWatcher:
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
-        rclpy.init(args=["--ros-args", *ros_args] if ros_args else None, context=self.context,
+        # an explicit argument list: given None, rclpy would read this process's own command line (`-p NAME:=VALUE`
+        # looks to rcl like a deprecated remap rule, and is applied as one)
+        rclpy.init(args=[WATCHER, "--ros-args", *(ros_args or [])], context=self.context,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(WATCHER, namespace=namespace or "/", context=self.context,
                          enable_rosout=False, start_parameter_services=False)
@@ -449,10 +451,17 @@ class Bringup:
         for p in failed:
             last = next((line for line in reversed(p.lines) if line.strip()), "")
             print(f"{p.name} failed ({p.how()}): {last}", file=sys.stderr)
-        m = None
+        m, bag = None, self.out / "bag"
+        # a recorder that could not finish (a full disk) leaves its complete chunks, no metadata.yaml: salvaged
+        cut = self.record and not (bag / "metadata.yaml").is_file() and any(bag.glob("*.mcap"))
+        problems = [f"{p.name}: {error_line(p)}" for p in failed if p.returncode == 2]
+        if cut:  # the recorder's own error line says what its bag keeps
+            kept = [] if problems else [f"the complete chunks of {bag} (`adaptive-pendulum analyze --salvage {bag}`)"]
+        else:
+            kept = [str(bag)] if self.record and (bag / "metadata.yaml").is_file() else []
         if self.record:
             try:
-                m = metrics_from_bag(self.out / "bag")
+                m = metrics_from_bag(bag, salvage=cut)
             except BagError as exc:
                 print(f"no metrics.json: {exc}", file=sys.stderr)
         stopped = None
@@ -474,11 +483,14 @@ class Bringup:
                  "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
                                for p in self.procs}}
         stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in self.procs) / pv["duration"]
-        write_json(self.out / "run_stats.json", stats)
+        problems += write_all([(self.out / "run_stats.json", stats)], kept)
         if m is not None:
             if stopped is not None and m.get("diverged_at_s") is None:
                 m["stopped_early"] = stopped
-            write_json(self.out / "metrics.json", m)
+            problems += write_all([(self.out / "metrics.json", m)], kept)
+        if problems:  # a full disk: one line naming what failed and what is kept
+            raise BadInput("; ".join(problems) + "; kept " + (", ".join(kept) or "nothing"))
+        if m is not None:
             if not self.quiet:
                 print(table(m))
             print(f"wrote {self.out / 'metrics.json'} and {self.out / 'bag'}", file=sys.stderr)

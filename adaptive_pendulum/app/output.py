@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from datetime import datetime
 from pathlib import Path
@@ -15,8 +16,47 @@ OUTPUTS = ("bag", "metrics.json", "run_stats.json", "figures", "claims.md", "cla
 
 
 def write_json(path: Path, doc) -> None:
-    """JSON without NaN (a value that does not exist is null): a NaN here is a bug, and says so."""
-    path.write_text(json.dumps(doc, indent=2, allow_nan=False))
+    """JSON without NaN (a value that does not exist is null): a NaN here is a bug, and says so. Written whole or not
+    at all: to a temporary file, then renamed; a write that fails (a full disk) leaves no file behind and is bad
+    input naming the path."""
+    write_text(path, json.dumps(doc, indent=2, allow_nan=False))
+
+
+def write_text(path: Path, text: str) -> None:
+    """`text` into `path` atomically (a temporary file in the same directory, flushed, then renamed)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        with open(tmp, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise BadInput(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def write_all(files, kept: list[str]) -> list[str]:
+    """Each (path, JSON document) of `files` written whole (write_json), its path added to `kept`; returns the
+    one-line problems of those that could not be written."""
+    problems = []
+    for path, doc in files:
+        try:
+            write_json(path, doc)
+            kept.append(str(path))
+        except BadInput as exc:
+            problems.append(str(exc))
+    return problems
+
+
+def error_line(proc) -> str:
+    """A child process's own error line (its last ERROR log line, or its last line), without the log prefix."""
+    lines = [line for line in proc.lines if line.strip()]
+    line = next((x for x in reversed(lines) if "ERROR" in x or "error:" in x), lines[-1] if lines else "")
+    return line.split("]: ", 1)[-1].strip()
 
 
 def output_dir(out: str | None, stem: str, overwrite: bool = False) -> Path:

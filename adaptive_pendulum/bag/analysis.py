@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core import memory
 from ..core.params import build as config
 from ..core.analysis import metrics, monitors
 from ..core.sim.feedforward import learning_mask
@@ -105,22 +106,28 @@ def _by_size(topic: Topic):
         yield idx, np.full(idx.size, size), blob
 
 
-def _contiguous(k: np.ndarray, name: str, t: np.ndarray) -> int:
-    """The last sample of a per-sample topic whose samples run 0 .. last without a gap (-1 if none)."""
+def _contiguous(k: np.ndarray, name: str, planned: int, dt: float) -> int:
+    """The last sample of a per-sample topic whose samples run 0 .. last without a gap (-1 if none); nothing is
+    allocated for the samples a topic lacks (a stray sample far out costs no memory)."""
     if k.size == 0:
         return -1
     uniq = np.unique(k)
     if uniq.size != k.size:
         raise BagError(f"{name}: {k.size - uniq.size} samples appear twice")
     last = int(uniq[-1])
-    if last >= t.size:
-        raise BagError(f"{name}: samples beyond the recorded duration {t[-1]:g} s")
-    have = np.zeros(last + 1, bool)
-    have[uniq] = True
-    gaps = np.flatnonzero(~have)
-    if gaps.size:
-        raise BagError(f"{name}: {gaps.size} samples missing (first at t = {t[gaps[0]]:.6g} s): messages were lost")
+    if last >= planned or uniq[0] < 0:
+        raise BagError(f"{name}: samples beyond the recorded duration {(planned - 1) * dt:g} s")
+    if last + 1 != uniq.size:  # sorted and unique: the first k that is not its own index follows a gap
+        first = int(np.flatnonzero(uniq != np.arange(uniq.size))[0])
+        raise BagError(f"{name}: {last + 1 - uniq.size} samples missing (first at t = {first * dt:.6g} s): "
+                       "messages were lost")
     return last
+
+
+def _put(out: np.ndarray, k: np.ndarray, values: np.ndarray) -> None:
+    """out[k] = values for the samples k the arrays hold (a topic may run ahead of joint_states)."""
+    inside = k < out.shape[0]
+    out[k[inside]] = values[inside]
 
 
 def load(path, *, salvage: bool = False, progress=None, remap: dict[str, str] | None = None) -> RunData:
@@ -135,8 +142,7 @@ def load(path, *, salvage: bool = False, progress=None, remap: dict[str, str] | 
                bag.path)
     traj = params.get(node_key(params, TRAJECTORY_GENERATOR) or "") or plant
     dt, duration = float(plant["dt"]), float(plant["duration"])
-    n = config.sample_count(duration, dt)
-    t = np.arange(n) * dt
+    planned = config.sample_count(duration, dt)
     names = {s: bag.find(s) for s in READ}
     for s in NEEDED:
         if names[s] is None:
@@ -146,7 +152,11 @@ def load(path, *, salvage: bool = False, progress=None, remap: dict[str, str] | 
     js = bag.topic(names[T.JOINT_STATES], T.JOINT_STATE_TYPE)
     ks, xs = zip(*(js_codec.decode_many(sizes, blob, js.name) for _, sizes, blob in _by_size(js)))
     k_js, x_js = np.concatenate(ks), np.vstack(xs)
-    ends = {js.name: _contiguous(k_js, js.name, t)}
+    ends = {js.name: _contiguous(k_js, js.name, planned, dt)}
+    # memory follows the samples the bag holds (up to joint_states' last), never the planned duration
+    n = ends[js.name] + 1
+    memory.check_plan(n, dt, n * dt, memory.ANALYSIS_BYTES_PER_SAMPLE, f"the analysis of {bag.path}", BagError)
+    t = np.arange(n) * dt
     state = np.full((n, 4), np.nan)
     state[k_js] = x_js
     desired = np.full((n, 6), np.nan)
@@ -158,7 +168,7 @@ def load(path, *, salvage: bool = False, progress=None, remap: dict[str, str] | 
     est_topic = bag.topic(names[T.ESTIMATES], T.MULTI_ARRAY_TYPE)
     groups = codecs.decode_rows(js_codec, est_topic.sizes, est_topic.blob, est_topic.name)
     k_est = np.concatenate([g.k for g in groups])
-    ends[est_topic.name] = _contiguous(k_est, est_topic.name, t)
+    ends[est_topic.name] = _contiguous(k_est, est_topic.name, planned, dt)
     reports = bag.reports()
     final = next((r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL), None)
     intruded = set((final.values.get("intruders") or {}) if final is not None else ())  # #12: the plant dropped them
@@ -169,10 +179,10 @@ def load(path, *, salvage: bool = False, progress=None, remap: dict[str, str] | 
             k = js_codec.k_of_stamps(top.log_ns, top.name)  # log time = the sample time (stamp or row time)
             if s in intruded:  # the bag holds the other publisher's messages too, with the same stamps
                 k = np.unique(k)
-            ends[top.name] = _contiguous(k, top.name, t)
+            ends[top.name] = _contiguous(k, top.name, planned, dt)
             if s == T.ACCELERATION:
                 for g in codecs.decode_rows(js_codec, top.sizes, top.blob, top.name):
-                    acceleration[g.k] = g.values
+                    _put(acceleration, g.k, g.values)
     covered = np.flatnonzero(np.isnan(desired[:, 0]))
     ends[names[T.DESIRED]] = int(covered[0]) - 1 if covered.size else n - 1
     last = min(ends.values())
@@ -185,7 +195,7 @@ def load(path, *, salvage: bool = False, progress=None, remap: dict[str, str] | 
     remapped = {c: names[c] for c in READ if c in bag.remap and names[c] is not None}
     if remapped:
         notes.append("topics used: " + ", ".join(f"{c} = {n}" for c, n in remapped.items()))
-    if last < n - 1:
+    if last < planned - 1:
         short = sorted(name for name, e in ends.items() if e == last)
         who = ("every topic stops" if len(short) == len(ends)
                else f"{', '.join(short)} {'stops' if len(short) == 1 else 'stop'}")
@@ -206,18 +216,18 @@ def load(path, *, salvage: bool = False, progress=None, remap: dict[str, str] | 
         labels = layouts.pop()
         estimates = np.full((n, len(labels)), np.nan)
         for g in groups:
-            estimates[g.k] = g.values
+            _put(estimates, g.k, g.values)
     else:  # the layout changed: the whole run in Pi-hat through (37), each segment in its own layout
         labels = COMPACT_LABELS
         estimates = np.full((n, 4), np.nan)
         pend = config.pendulum_from(plant)
         for g in groups:
-            estimates[g.k] = metrics.as_compact(g.labels, g.values, pend)
+            _put(estimates, g.k, metrics.as_compact(g.labels, g.values, pend))
         for s in segments:
             own = np.full((n, len(s["labels"])), np.nan)
             for g in groups:
                 if g.labels == tuple(s["labels"]):
-                    own[g.k] = g.values
+                    _put(own, g.k, g.values)
             s["estimates"] = own[s["start_k"]:s["end_k"] + 1]
     laws = [s["law"] for s in segments]
     law = " -> ".join(x for i, x in enumerate(laws) if i == 0 or laws[i - 1] != x)

@@ -20,6 +20,7 @@ from mcap.opcode import Opcode
 from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Metadata, MetadataIndex, Schema,
                           Statistics, SummaryOffset)
 
+from ..core import memory
 from . import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -41,6 +42,7 @@ class McapWriter:
                  chunk_size: int = 1 << 20):
         self._f = open(path, "wb", buffering=0)
         self._pos = 0
+        self._good = 0  # the end of the last record written whole (abandon() cuts the file back to it)
         self.chunk_size = chunk_size
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
@@ -53,6 +55,7 @@ class McapWriter:
         self._chunk_indexes: list[ChunkIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
         self._closed = False
+        self.abandoned = False
         self._out(MAGIC)
         self._record(Header(profile=profile, library=library))
 
@@ -63,6 +66,7 @@ class McapWriter:
             n = self._f.write(view)
             view = view[n:]
             self._pos += n
+        self._good = self._pos
 
     def _record(self, rec) -> int:
         b = RecordBuilder()
@@ -243,6 +247,28 @@ class McapWriter:
         self._f.close()
         self._closed = True
 
+    @property
+    def finished(self) -> bool:
+        """The file is whole (footer and magic written)."""
+        return self._closed and not self.abandoned
+
+    def abandon(self) -> tuple[int, int | None]:
+        """After a write failed (a full disk): cut the file back to its last whole record and close it, without
+        footer, so that a reader sees it as truncated (`--salvage` reads its complete chunks). Returns (chunks
+        kept, log time of their last message or None)."""
+        if not self._closed:
+            self._closed = self.abandoned = True
+            try:
+                os.ftruncate(self._f.fileno(), self._good)
+            except OSError:
+                pass
+            try:
+                self._f.close()
+            except OSError:
+                pass
+        ends = [c.message_end_time for c in self._chunk_indexes]
+        return len(ends), max(ends) if ends else None
+
     def statistics(self) -> Statistics:
         return Statistics(message_count=self.message_count, schema_count=len(self.schemas),
                           channel_count=len(self.channels), attachment_count=0,
@@ -293,6 +319,7 @@ def scan(path: str, wanted=None, *, salvage: bool = False, progress=None):
     every complete chunk before the cut is read, as after a killed recorder).
     """
     size = os.path.getsize(path)
+    memory.check(memory.READ_FACTOR * size, f"reading {path} ({memory.human(size)})", error=BagError)
     with open(path, "rb") as f:
         buf = f.read()
     name = os.path.basename(path)

@@ -19,6 +19,7 @@ from ..graph import FEEDFORWARD_CONTROLLER, PD_CONTROLLER, PENDULUM_PLANT, TRAJE
 from ..graph import GRAPH
 from ..wire import cdr, codecs, qos, status
 from ..wire import topics as T
+from . import BagError
 from .params import parameter_event
 from .writer import BagWriter, qos_entry
 
@@ -62,7 +63,17 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
     """Write `run` (of `scenario`, a core.scenario.Scenario) as a rosbag2 bag in `directory`; returns its metadata.
 
     Block size, lookahead and the /clock period are the scenario's (trajectory_generator's block_size,
-    pendulum_plant's clock_every), so the bag has the graph's message pattern."""
+    pendulum_plant's clock_every), so the bag has the graph's message pattern. A write that fails (a full disk)
+    is a BagError saying what the bag keeps (its complete chunks, no footer: `--salvage` reads them)."""
+    writers: list[BagWriter] = []
+    try:
+        return _write_run(run, scenario, directory, namespace, progress, writers)
+    except OSError as exc:
+        kept = f"; {writers[0].abandon()}" if writers else ""
+        raise BagError(f"cannot write the bag {directory}: {exc.strerror or exc}{kept}") from None
+
+
+def _write_run(run, scenario, directory, namespace: str, progress, writers: list) -> dict:
     ex = run.experiment
     traj, plant = scenario.node_values(TRAJECTORY_GENERATOR), scenario.node_values(PENDULUM_PLANT)
     block, clock_every, lookahead = traj["block_size"], plant["clock_every"], traj["lookahead_blocks"]
@@ -73,6 +84,7 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
     ns = namespace.rstrip("/") + "/"
     w = BagWriter(directory, library="adaptive_pendulum offline",
                   custom_data={"scenario": ex.scenario, "source": "offline"})
+    writers.append(w)
     topic = {name: w.add_topic(("/" if name in (T.CLOCK, T.DIAGNOSTICS) and not namespace else ns) + name
                                if name != T.CLOCK else "/clock", typ, _offered(name, lookahead))
              for name, typ in T.TYPES.items()}

@@ -7,12 +7,14 @@ Relative error = (estimate - true) / true, as the paper plots it ("as a fraction
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 
 from ..core.analysis.metrics import parameter_series
 from ..core.analysis import excitation, lyapunov, monitors
+from ..core.errors import BadInput
 from ..core.model.pendulum import WEIGHT_LABELS
 from ..graph import FEEDFORWARD_CONTROLLER, TRAJECTORY_GENERATOR
 from .params import node_key
@@ -69,10 +71,23 @@ def title_of(run) -> str:
 
 
 def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, bbox_inches="tight")
+    """The figure as a PNG, whole or not at all (a temporary file, renamed): a write that fails (a full disk) is bad
+    input naming the path, and leaves nothing behind."""
     import matplotlib.pyplot as plt
-    plt.close(fig)
+
+    tmp = path.with_name(f".{path.stem}.tmp.png")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(tmp, bbox_inches="tight", format="png")
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise BadInput(f"cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        plt.close(fig)
     return path
 
 

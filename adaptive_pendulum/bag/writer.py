@@ -92,6 +92,20 @@ class BagWriter:
                            "duration": {"nanoseconds": duration}, "message_count": m.message_count}],
                 "custom_data": dict(self.custom_data), "ros_distro": "jazzy"}
 
+    def abandon(self) -> str:
+        """After a failed write (a full disk): keep the .mcap's complete chunks, write no metadata.yaml (nothing
+        half-written looks whole); returns what is kept, in words."""
+        whole = self.mcap.finished
+        chunks, end = self.mcap.abandon()
+        self.closed = True
+        path = self.dir / self.file
+        if whole:
+            return f"kept {path} whole (without metadata.yaml: the .mcap alone is read)"
+        if not chunks:
+            return f"{path} holds no complete chunk: nothing of the run is kept"
+        return (f"kept {path}: its first {chunks} chunk{'s' if chunks > 1 else ''} (messages up to t = {end * 1e-9:.3f} "
+                f"s), without footer or metadata.yaml: `adaptive-pendulum analyze --salvage {self.dir}` reads them")
+
     def close(self) -> dict:
         """Finish the .mcap (rosbag2 metadata record, summary, footer) and write metadata.yaml; returns the metadata."""
         if self.closed:
@@ -101,7 +115,11 @@ class BagWriter:
         self.mcap.add_metadata("rosbag2", {"serialized_metadata": _dump(meta)})
         self.mcap.finish()
         tmp = self.dir / "metadata.yaml.tmp"
-        tmp.write_text(_dump({"rosbag2_bagfile_information": meta}))
-        os.replace(tmp, self.dir / "metadata.yaml")
+        try:
+            tmp.write_text(_dump({"rosbag2_bagfile_information": meta}))
+            os.replace(tmp, self.dir / "metadata.yaml")
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            raise
         self.closed = True
         return meta

@@ -150,15 +150,19 @@ class McapRecorder(ParametrizedNode):
             nonlocal put
             if self.writer.closed:
                 return
-            if put is None:
-                s.cid = self._channel(s.name, s.type)
-                put = self.writer.mcap.appender(s.cid)
-            if events and self.seen_while_asking:
-                self._note_event(data)
-            if reports and not self._note_reports(data):
+            try:
+                if put is None:
+                    s.cid = self._channel(s.name, s.type)
+                    put = self.writer.mcap.appender(s.cid)
+                if events and self.seen_while_asking:
+                    self._note_event(data)
+                if reports and not self._note_reports(data):
+                    return
+                t = time_of(data)
+                put(self.latest_time() if t is None else t, data, wall_ns())
+            except OSError as exc:  # a full disk
+                self.write_failed(exc)
                 return
-            t = time_of(data)
-            put(self.latest_time() if t is None else t, data, wall_ns())
             if per_sample:
                 self.progress_count += 1
                 if self.progress_count >= PROGRESS_EVERY:
@@ -225,7 +229,11 @@ class McapRecorder(ParametrizedNode):
         elif self.chunk_opened is None or self.chunk_opened[1] != chunks:
             self.chunk_opened = (now, chunks)  # a new chunk since the last look
         elif now - self.chunk_opened[0] > self.flush_period:
-            mcap.flush()
+            try:
+                mcap.flush()
+            except OSError as exc:  # a full disk
+                self.write_failed(exc)
+                return
             self.chunk_opened = None
         if self.pending_types:
             known = dict(self.get_topic_names_and_types())
@@ -371,10 +379,21 @@ class McapRecorder(ParametrizedNode):
         if lacks:
             self.writer.custom_data["lacks"] = "; ".join(lacks)
             self.get_logger().warning(f"closing the bag without {'; '.join(lacks)}")
-        meta = self.writer.close()
+        try:
+            meta = self.writer.close()
+        except OSError as exc:  # a full disk
+            self.write_failed(exc)
+            return {}
         self.closed_summary = self.summary()
         print(self.closed_summary, flush=True)
         return meta
+
+    def write_failed(self, exc: OSError) -> None:
+        """A write refused (a full disk): keep the bag's complete chunks and no metadata.yaml, say so in one line and
+        end with exit code 2 (bad input: the output), not a traceback."""
+        if not self.writer.closed:
+            self.fail(f"cannot write the bag {self.writer.dir}: {exc.strerror or exc}; {self.writer.abandon()}",
+                      code=2)
 
     def summary(self) -> str:
         counts = self.writer.mcap.counts

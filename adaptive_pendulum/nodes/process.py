@@ -180,7 +180,6 @@ def run_node(factory: Callable[[], object], args=None, *, prog: str) -> int:
         nodes = list(made) if isinstance(made, (list, tuple)) else [made]
         realtime(nodes)
         spin(nodes, stop)
-        return max([n.exit_code for n in nodes] + [0])
     except (BadInput, ParameterException) as exc:  # bad parameters and overrides, unusable outputs
         print(f"{prog}: error: {'' if isinstance(exc, BadInput) else 'bad parameter: '}{exc}", file=sys.stderr)
         return 2
@@ -191,3 +190,4 @@ def run_node(factory: Callable[[], object], args=None, *, prog: str) -> int:
         shutdown(nodes)
         for s in SIGNALS:  # the process is ending anyway: a late stop request must not turn into a kill
             signal.signal(s, signal.SIG_IGN)
+    return max([n.exit_code for n in nodes] + [0])  # after shutdown: the recorder closes its bag there

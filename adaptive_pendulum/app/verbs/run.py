@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ...core import memory
+from ...core.params.build import sample_count
 from ...core.params.scenario import Scenario
+from ...graph import PENDULUM_PLANT
 from ..bringup import Bringup
 from ..options import live_args, live_options, overrides, scenario_options
 from ..output import output_dir
@@ -34,5 +37,9 @@ def main(args, out: Path | None = None) -> int:
     secure = Path(args.secure) if getattr(args, "secure", None) else None
     bringup = Bringup(sc, out, record=not args.no_record, composed=args.composed, namespace=args.namespace,
                       quiet=args.quiet, nodes=nodes, live=live, secure=secure)  # bad input refused here, before --out
+    if bringup.record:  # the run ends with the analysis of its bag: a plan whose arrays cannot fit is refused now
+        pv = sc.node_values(PENDULUM_PLANT)
+        memory.check_plan(sample_count(pv["duration"], pv["dt"]), pv["dt"], pv["duration"],
+                          memory.ANALYSIS_BYTES_PER_SAMPLE, "the run (its analysis at the end)")
     bringup.out = out or output_dir(args.out, sc.name, args.overwrite)
     return bringup.run()

@@ -6,6 +6,7 @@ import sys
 import time
 from pathlib import Path
 
+from ...bag import BagError
 from ...bag.offline import write_run
 from ...core.analysis import metrics
 from ...core.errors import BadInput
@@ -35,11 +36,17 @@ def main(args, out: Path | None = None) -> int:
     run = ex.run()
     wall = time.perf_counter() - t0
     m = metrics.of_run(run)
-    write_json(out / "metrics.json", m)
+    try:
+        write_json(out / "metrics.json", m)
+    except BadInput as exc:  # a full disk
+        raise BadInput(f"{exc}; nothing kept (metrics.json is not there, and no bag was written)") from None
     print(table(m))
     print(f"{ex.n_samples} samples in {wall:.3f} s wall; wrote {out / 'metrics.json'}")
     if not getattr(args, "no_bag", False):  # the graph's bag format, so analyze/plot/replay serve both
         t0 = time.perf_counter()
-        meta = write_run(run, sc, out / "bag", progress=bar("writing the bag", "topics"))
+        try:
+            meta = write_run(run, sc, out / "bag", progress=bar("writing the bag", "topics"))
+        except BagError as exc:  # a full disk: metrics.json is whole, the bag keeps its complete chunks
+            raise BadInput(f"{exc}; kept {out / 'metrics.json'} (whole)") from None
         print(f"wrote {out / 'bag'} ({meta['message_count']} messages, {time.perf_counter() - t0:.2f} s)")
     return 1 if run.diverged_at is not None else 0

@@ -108,11 +108,13 @@ class Samples:
         line."""
         where = f"{name} {path}"
         p = Path(path)
+        if p.is_dir():
+            raise BadInput(f"{name}: {path} is a directory, not a CSV file")
         if not p.is_file():
             rel = "" if p.is_absolute() else f" (relative to the working directory {os.getcwd()})"
             raise BadInput(f"{name}: no such file {path}{rel}")
         try:
-            text = p.read_text()
+            text = p.read_text(encoding="utf-8-sig")  # a byte-order mark (Excel's "CSV UTF-8") is not data
         except (OSError, UnicodeDecodeError) as exc:
             raise BadInput(f"{where}: cannot read it ({getattr(exc, 'strerror', None) or exc})") from None
         rows, lines, width = [], [], None

@@ -14,6 +14,8 @@ from ...graph import GRAPH
 from ..errors import BadInput
 from .table import SEGMENT_PREFIX, SPECS, dependent_specs, spec_of, specs_for
 from . import build as config
+from . import yaml_input
+from .yaml_input import DuplicateKey
 
 PACKAGE = "adaptive_pendulum"
 #: What a scenario may set: the parameters of the graph's nodes (templates: trajectory.segment<n>.*).
@@ -40,7 +42,7 @@ def parse_override(text: str) -> tuple[str, object]:
     if spec is None:
         raise ScenarioError(f"-p {name}: unknown parameter (see `adaptive-pendulum parameters`)")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
+        value = yaml_input.load(raw) if raw.strip() else ""  # 1e6 is a number, as rcl reads it
     except yaml.YAMLError:
         raise ScenarioError(f"-p {name}:={raw}: the value is not valid YAML") from None
     if value is None:
@@ -72,6 +74,8 @@ def resolve(name_or_path: str) -> Path:
     """A scenario name (a file in config/) or a path to a parameter file."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or os.sep in name_or_path:
+        if p.is_dir():
+            raise ScenarioError(f"scenario file {name_or_path} is a directory, not a parameter file")
         if not p.is_file():
             raise ScenarioError(f"scenario file {name_or_path} does not exist")
         return p
@@ -82,14 +86,15 @@ def resolve(name_or_path: str) -> Path:
     raise ScenarioError(f"unknown scenario {name_or_path!r} (known: {', '.join(scenario_names()) or 'none found'})")
 
 
-def _flatten(tree: dict, prefix: str = "") -> dict[str, object]:
+def _flatten(tree: dict, prefix: str = "", where: str = "") -> dict[str, object]:
+    """{'a': {'b': 1}} -> {'a.b': 1}; a name given twice (nested and dotted, `a: {b: 1}` and `a.b: 2`) is refused."""
     out: dict[str, object] = {}
     for key, value in tree.items():
         name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(_flatten(value, name + "."))
-        else:
-            out[name] = value
+        for k, v in (_flatten(value, name + ".", where) if isinstance(value, dict) else {name: value}).items():
+            if k in out:
+                raise ScenarioError(f"{where}: {k} is given twice (as nested keys and as a dotted name)")
+            out[k] = v
     return out
 
 
@@ -125,7 +130,10 @@ class Scenario:
     def load(cls, name_or_path: str, overrides: dict[str, object] | None = None) -> "Scenario":
         path = resolve(name_or_path)
         try:
-            doc = yaml.safe_load(path.read_text())
+            doc = yaml_input.load(yaml_input.read_text(path, "scenario file"))
+        except DuplicateKey as exc:
+            raise ScenarioError(f"{path} line {exc.line}: {exc.key!r} is given twice (first at line {exc.first}); "
+                                "give each parameter once") from None
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             where = f" line {mark.line + 1}" if mark else ""
@@ -138,7 +146,7 @@ class Scenario:
         for section, body in doc.items():
             if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
                 raise ScenarioError(f"{path}: section {section!r} has no ros__parameters mapping")
-            values = _flatten(body["ros__parameters"])
+            values = _flatten(body["ros__parameters"], where=f"{path}: section {section!r}")
             for key, value in values.items():
                 if scenario_spec(key) is None:
                     raise ScenarioError(f"{path}: unknown parameter {key!r} in section {section!r}")

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
+from .. import memory
 from ..params import build as config
 from ..analysis import excitation, monitors
 from .feedforward import Segment, after, lead_sample, learning_mask, output, segments_of
@@ -52,6 +53,7 @@ class Experiment:
                           for n in (PENDULUM_PLANT, TRAJECTORY_GENERATOR, PD_CONTROLLER, FEEDFORWARD_CONTROLLER))
         dt = pv["dt"]
         n = config.sample_count(pv["duration"], dt)
+        memory.check_plan(n, dt, pv["duration"], memory.SIMULATE_BYTES_PER_SAMPLE, "the offline run")
         law = config.law_from(fv, config.pendulum_from({**pv, **{k: fv[k] for k in fv if k.startswith("pendulum.")}}))
         return cls(scenario=sc.name, pendulum=config.pendulum_from(pv), dt=dt, duration=pv["duration"],
                    schedule=config.schedule_from(tv), plant=config.plant_from(pv), kp=np.asarray(dv["kp"], float),
@@ -76,6 +78,8 @@ class Experiment:
         n = self.n_samples
         des = self.schedule.samples(0, n, self.dt)
         b, r = estimates.shape
+        if b > 1:  # a sweep: b runs' logs at once
+            memory.check_plan(n, self.dt, self.duration, 8 * (b * (r + 10) + 7), f"{b} offline runs at once")
         est_log = np.full((b, n, r), np.nan)
         x_log = np.full((b, n, 4), np.nan)
         u_log = np.full((b, n, 2), np.nan)
