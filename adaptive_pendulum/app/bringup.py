@@ -39,7 +39,7 @@ from ..deploy.security import enclave_args
 from ..deploy.security import environment
 from ..wire import qos
 from ..wire.topics import DIAGNOSTICS
-from .output import error_line, write_all
+from .output import bag_kept, error_line, write_all
 from .report import table
 from ..nodes.qos import profile
 
@@ -452,13 +452,8 @@ class Bringup:
             last = next((line for line in reversed(p.lines) if line.strip()), "")
             print(f"{p.name} failed ({p.how()}): {last}", file=sys.stderr)
         m, bag = None, self.out / "bag"
-        # a recorder that could not finish (a full disk) leaves its complete chunks, no metadata.yaml: salvaged
-        cut = self.record and not (bag / "metadata.yaml").is_file() and any(bag.glob("*.mcap"))
-        problems = [f"{p.name}: {error_line(p)}" for p in failed if p.returncode == 2]
-        if cut:  # the recorder's own error line says what its bag keeps
-            kept = [] if problems else [f"the complete chunks of {bag} (`adaptive-pendulum analyze --salvage {bag}`)"]
-        else:
-            kept = [str(bag)] if self.record and (bag / "metadata.yaml").is_file() else []
+        problems = [f"{p.name}: {error_line(p)}" for p in failed if p.returncode == 2]  # bad input, a full disk
+        cut, kept = bag_kept(bag, self.record, said=bool(problems))
         if self.record:
             try:
                 m = metrics_from_bag(bag, salvage=cut)

@@ -52,6 +52,19 @@ def write_all(files, kept: list[str]) -> list[str]:
     return problems
 
 
+def bag_kept(bag: Path, recorded: bool, said: bool) -> tuple[bool, list[str]]:
+    """(whether the bag was cut, what of it is kept in words): a recorder that could not finish (a full disk) leaves
+    its complete chunks and no metadata.yaml, read with --salvage; `said`: its own error line says so already."""
+    if not recorded:
+        return False, []
+    if (bag / "metadata.yaml").is_file():
+        return False, [str(bag)]
+    cut = bag.is_dir() and any(bag.glob("*.mcap"))
+    if not cut or said:
+        return cut, []
+    return cut, [f"the complete chunks of {bag} (`adaptive-pendulum analyze --salvage {bag}`)"]
+
+
 def error_line(proc) -> str:
     """A child process's own error line (its last ERROR log line, or its last line), without the log prefix."""
     lines = [line for line in proc.lines if line.strip()]

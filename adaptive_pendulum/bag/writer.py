@@ -103,8 +103,9 @@ class BagWriter:
             return f"kept {path} whole (without metadata.yaml: the .mcap alone is read)"
         if not chunks:
             return f"{path} holds no complete chunk: nothing of the run is kept"
-        return (f"kept {path}: its first {chunks} chunk{'s' if chunks > 1 else ''} (messages up to t = {end * 1e-9:.3f} "
-                f"s), without footer or metadata.yaml: `adaptive-pendulum analyze --salvage {self.dir}` reads them")
+        return (f"kept {path}: its first {chunks} chunk{'s' if chunks > 1 else ''} (messages up to t = "
+                f"{end * 1e-9:.3f} s), without footer or metadata.yaml: "
+                f"`adaptive-pendulum analyze --salvage {self.dir}` reads them")
 
     def close(self) -> dict:
         """Finish the .mcap (rosbag2 metadata record, summary, footer) and write metadata.yaml; returns the metadata."""
