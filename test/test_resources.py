@@ -235,6 +235,23 @@ def test_a_plan_that_cannot_fit_in_memory_is_refused_before_it_starts(ros_env, t
     assert r.peak_mb < 600 and r.wall_s < 150
 
 
+@pytest.mark.timeout(200)
+def test_a_bag_too_large_to_read_is_refused_before_reading(tmp_path):
+    """A 10 TiB .mcap (sparse: nothing is written) is refused with the memory reading it would take, not a
+    MemoryError traceback."""
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "bag_0.mcap").touch()
+    try:
+        os.truncate(bag / "bag_0.mcap", 10 << 40)
+    except OSError as exc:
+        pytest.skip(f"this file system refuses a sparse 10 TiB file: {exc.strerror}")
+    for verb in ("analyze", "plot"):
+        r = cli(verb, bag, cwd=tmp_path)
+        one_line_error(r, verb, "bag_0.mcap (10.0 TiB)", "needs about", "TiB of memory", "available here")
+        assert r.peak_mb < 600
+
+
 def _stop_run_after(args: list[str], env: dict, cwd: Path, seconds: float) -> tuple[int, str]:
     from run_harness import RunProcess
 
