@@ -87,8 +87,8 @@ def exit_handlers(actions) -> list:
 def test_declares_the_scenario_and_the_run_options():
     description = get_launch_description_from_python_launch_file(str(LAUNCH_FILE))
     args = {a.name: a for a in description.entities if isinstance(a, DeclareLaunchArgument)}
-    assert set(args) == {"scenario", "duration", "dt", "params", "record", "out", "overwrite", "namespace", "sync", "live",
-                         "live_port", "keystore"}
+    assert set(args) == {"scenario", "duration", "dt", "params", "record", "out", "overwrite", "namespace", "sync",
+                         "live", "live_port", "keystore"}
     assert perform_substitutions(launch.LaunchContext(), args["live"].default_value) == "false"
     assert perform_substitutions(launch.LaunchContext(), args["scenario"].default_value) == "paper_gas_compact"
     assert perform_substitutions(launch.LaunchContext(), args["record"].default_value) == "true"
@@ -166,7 +166,8 @@ def test_the_launch_configures_every_node_in_order_then_activates_them_the_plant
 
 
 def test_dt_and_params_reach_every_node(tmp_path):
-    context, actions = expand(scenario=str(SCENARIO), record="false", dt="0.002", params="psi:=[2.0, 3.0] kp:=[30.0, 40.0]")
+    context, actions = expand(scenario=str(SCENARIO), record="false", dt="0.002",
+                              params="psi:=[2.0, 3.0] kp:=[30.0, 40.0]")
     for node in (a for a in actions if isinstance(a, Node)):
         extra = extra_parameters(command_line(context, node))
         assert extra["dt"] == 0.002 and list(extra["psi"]) == [2.0, 3.0] and list(extra["kp"]) == [30.0, 40.0], extra

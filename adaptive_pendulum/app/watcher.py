@@ -38,7 +38,9 @@ class ReportWatcher:
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
-        rclpy.init(args=["--ros-args", *ros_args] if ros_args else None, context=self.context,
+        # an explicit argument list: given None, rclpy would read this process's own command line (`-p NAME:=VALUE`
+        # looks to rcl like a deprecated remap rule, and is applied as one)
+        rclpy.init(args=[WATCHER, "--ros-args", *(ros_args or [])], context=self.context,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(WATCHER, namespace=namespace or "/", context=self.context,
                          enable_rosout=False, start_parameter_services=False)

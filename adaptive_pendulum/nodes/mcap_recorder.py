@@ -85,15 +85,19 @@ class _Stream:
             nonlocal put
             if rec.writer.closed:
                 return
-            if put is None:
-                self.cid = rec._channel(self.name, self.type)
-                put = rec.writer.mcap.appender(self.cid)
-            if events and not rec._note_event(data):
+            try:
+                if put is None:
+                    self.cid = rec._channel(self.name, self.type)
+                    put = rec.writer.mcap.appender(self.cid)
+                if events and not rec._note_event(data):
+                    return
+                if reports and not rec._note_reports(data):
+                    return
+                t = time_of(data)
+                put(rec.latest_time() if t is None else t, data, wall_ns())
+            except OSError as exc:  # a full disk
+                rec.write_failed(exc)
                 return
-            if reports and not rec._note_reports(data):
-                return
-            t = time_of(data)
-            put(rec.latest_time() if t is None else t, data, wall_ns())
             if per_sample:
                 rec.progress_count += 1
                 if rec.progress_count >= PROGRESS_EVERY:
@@ -225,7 +229,11 @@ class McapRecorder(ParametrizedNode):
         if self.writer.closed:
             return
         now = time.monotonic()
-        self.writer.flush_stale(now, self.flush_period)
+        try:
+            self.writer.flush_stale(now, self.flush_period)
+        except OSError as exc:  # a full disk
+            self.write_failed(exc)
+            return
         if self.pending_types:
             known = dict(self.get_topic_names_and_types())
             for name in list(self.pending_types):
@@ -334,12 +342,23 @@ class McapRecorder(ParametrizedNode):
         if lacks:
             self.writer.custom_data["lacks"] = "; ".join(lacks)
             self.get_logger().warning(f"closing the bag without {'; '.join(lacks)}")
-        meta = self.writer.close()
+        try:
+            meta = self.writer.close()
+        except OSError as exc:  # a full disk
+            self.write_failed(exc)
+            return {}
         self.closed_summary = self.summary()
         print(self.closed_summary, flush=True)
         self.report(status.BAG, status.WARN if lacks else status.OK, self.closed_summary,
                     {"path": str(self.writer.dir), "messages": self.message_count(), "lacks": lacks})
         return meta
+
+    def write_failed(self, exc: OSError) -> None:
+        """A write refused (a full disk): keep the bag's complete chunks and no metadata.yaml, say so in one line and
+        end with exit code 2 (bad input: the output), not a traceback."""
+        if not self.writer.closed:
+            self.fail(f"cannot write the bag {self.writer.dir}: {exc.strerror or exc}; {self.writer.abandon()}",
+                      code=2)
 
     def summary(self) -> str:
         counts = self.writer.mcap.counts
