@@ -353,7 +353,7 @@ def _walk(doc, fields: str):
 def test_the_foxglove_layout_plots_what_the_live_view_serves():
     from adaptive_pendulum.core.analysis.live_series import Monitor
     from adaptive_pendulum.core.model.pendulum import COMPACT_LABELS, WEIGHT_LABELS
-    from adaptive_pendulum.nodes.live_view import PARAMETERS_TOPIC, TRACKING_TOPIC
+    from adaptive_pendulum.wire.live import PARAMETERS_TOPIC, TRACKING_TOPIC
 
     layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())
     panels = layout["configById"]

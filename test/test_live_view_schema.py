@@ -16,8 +16,8 @@ import pytest
 from adaptive_pendulum.core.analysis.live_series import Monitor
 from adaptive_pendulum.core.model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum
 from adaptive_pendulum.core.model.trajectory import Schedule
-from adaptive_pendulum.nodes.live_view import PARAMETERS_SCHEMA, PARAMETERS_TOPIC, TRACKING_SCHEMA, TRACKING_TOPIC
-from adaptive_pendulum.nodes.live_view import _present
+from adaptive_pendulum.wire.live import PARAMETERS_SCHEMA, PARAMETERS_TOPIC, TRACKING_SCHEMA, TRACKING_TOPIC
+from adaptive_pendulum.wire.live import present
 
 ROOT = Path(__file__).resolve().parents[1]
 VIEWERS = ("foxglove", "lichtblick")
@@ -161,7 +161,7 @@ def test_every_document_fits_its_schema_and_values_that_do_not_exist_are_left_ou
     raw = [None in weights["rel_error"].values(), compact["rel_error"]["b"] is None,
            compact["estimate"]["I2"] is None, tracking["E1"] is None]
     assert all(raw), raw  # the monitor's None (a zero true value, a NaN), left out of what is sent
-    sent = [_present(d) for d in (weights, compact, tracking)]
+    sent = [present(d) for d in (weights, compact, tracking)]
     for doc, schema in zip(sent, (PARAMETERS_SCHEMA, PARAMETERS_SCHEMA, TRACKING_SCHEMA)):
         _fits(json.loads(json.dumps(doc, allow_nan=False)), schema)
     zero = [n for n, v in zip(WEIGHT_LABELS, undamped.weights()) if v == 0.0]

@@ -32,27 +32,23 @@ A port in use or a bad parameter (max_hz:=0) is one line and exit code 2.
 
 from __future__ import annotations
 
-import math
 import queue
 import sys
-import threading
 import time
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-from rclpy.serialization import deserialize_message
 
-from ..bag.params import python_value
 from ..core.params import build as config
 from ..core.errors import BadInput
 from ..core.analysis.live_series import Monitor
-from ..core.model.pendulum import COMPACT_LABELS, WEIGHT_LABELS
 from ..graph import LIVE_VIEW
 from ..graph import CONTROLLERS, PENDULUM_PLANT
 from ..wire import cdr, qos
 from ..wire import topics as T
 from ..wire.definitions import definition
+from ..wire.live import PARAMETERS_SCHEMA, PARAMETERS_TOPIC, TRACKING_SCHEMA, TRACKING_TOPIC, present
+from .live_parameters import SET_TIMEOUT_S, ParameterBridge, SetRequest
 from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode, StartupError
@@ -67,26 +63,8 @@ except ImportError:  # the node says so at start; everything else of the package
 EVENT_TYPES = (T.DIAGNOSTIC_TYPE, T.PARAMETER_EVENT_TYPE, "rcl_interfaces/msg/Log")
 SERVICE_PERIOD_S = 0.02  # requests from the server's threads, parameter replies: handled this often
 DISCOVERY_PERIOD_S = 1.0  # the graph's topics and nodes are looked at this often
-SET_TIMEOUT_S = 5.0  # a set from a client gives up after this (the node's service did not answer)
 VIEWER_HOLD_S = 5.0  # a new viewer gets a topic's messages from this many wall seconds on (see LiveView._due)
 EVENT_HOLD = 10  # and its events from this many 1/max_hz of simulated time after that
-PARAMETERS_TOPIC, TRACKING_TOPIC = "parameters", "tracking"  # the derived channels, under the node's name
-_NUMBER = {"type": "number"}  # optional (never in "required"): a value that does not exist is left out
-
-
-def _values(labels) -> dict:
-    return {"type": "object", "properties": {n: _NUMBER for n in labels}, "additionalProperties": False}
-
-
-_ESTIMATES = {n: _values(COMPACT_LABELS + WEIGHT_LABELS) for n in ("estimate", "true", "rel_error")}
-PARAMETERS_SCHEMA = {"type": "object", "title": "adaptive_pendulum live parameters",
-                     "properties": {"t": _NUMBER, **_ESTIMATES, "physical": {
-                         "type": "object", "properties": {n: _values(COMPACT_LABELS) for n in _ESTIMATES}}}}
-TRACKING_SCHEMA = {"type": "object", "title": "adaptive_pendulum live tracking error",
-                   "properties": {k: _NUMBER for k in ("t", "E1", "E2", "norm")}
-                   | {"desired": {"type": "array", "items": _NUMBER}, "actual": {"type": "array", "items": _NUMBER}}}
-
-
 class _Stream:
     """One topic: its channel, its tap (a subscription of the taps node, while anyone wants it), its counts."""
 
@@ -121,66 +99,22 @@ class _Listener(ServerListener):
         self.view.requests.put(("unsubscribe", client.id, channel.topic))
 
     def on_get_parameters(self, client, param_names, request_id=None):
-        with self.view.lock:
-            return [p for p in self.view._fox_parameters() if not param_names or p.name in param_names]
+        bridge = self.view.bridge
+        with bridge.lock:
+            return [p for p in bridge.fox_parameters() if not param_names or p.name in param_names]
 
     def on_set_parameters(self, client, parameters, request_id=None):
         """Waits (in the server's thread) until the nodes' parameter services have answered."""
-        view = self.view
-        req = _SetRequest(parameters)
-        view.requests.put(("set", req))
+        bridge = self.view.bridge
+        req = SetRequest(parameters)
+        self.view.requests.put(("set", req))
         if req.done.wait(SET_TIMEOUT_S):
             return req.reply
         names = {p.name for p in parameters}
-        view._status(f"no answer to the set of {', '.join(sorted(names))} within {SET_TIMEOUT_S:g} s",
+        bridge.status(f"no answer to the set of {', '.join(sorted(names))} within {SET_TIMEOUT_S:g} s",
                      StatusLevel.Error)
-        with view.lock:
-            return [p for p in view._fox_parameters() if p.name in names]
-
-
-class _SetRequest:
-    """A set from a client, waiting in the server's thread for the node's services to answer."""
-
-    def __init__(self, params):
-        self.params = params
-        self.reply: list = []
-        self.done = threading.Event()
-        self.pending = 0
-
-
-def _fox_parameter(name: str, ptype: int, value):
-    """A ROS parameter value as a Foxglove Parameter (doubles keep their type, also when whole)."""
-    from foxglove import Parameter as FoxParameter, ParameterType
-
-    t = Parameter.Type
-    if value is None:
-        return FoxParameter(name)
-    if ptype == t.DOUBLE:
-        return FoxParameter(name, value=float(value), type=ParameterType.Float64)
-    if ptype == t.DOUBLE_ARRAY:
-        return FoxParameter(name, value=[float(v) for v in value], type=ParameterType.Float64Array)
-    if ptype == t.BYTE_ARRAY:
-        return FoxParameter(name, value=bytes(value), type=ParameterType.ByteArray)
-    return FoxParameter(name, value=list(value) if isinstance(value, (list, tuple)) else value)
-
-
-def _ros_parameter(name: str, value, ptype: int | None) -> Parameter:
-    """A value from a client as an rclpy Parameter, in the parameter's declared type where the value is one:
-    JSON does not tell 2 from 2.0. Anything else goes to the node as it is, and the node decides."""
-    t = Parameter.Type
-    number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)  # noqa: E731
-    if ptype == t.DOUBLE and number(value):
-        return Parameter(name, t.DOUBLE, float(value))
-    if ptype == t.DOUBLE_ARRAY and isinstance(value, list) and all(number(v) for v in value):
-        return Parameter(name, t.DOUBLE_ARRAY, [float(v) for v in value])
-    if ptype == t.INTEGER and isinstance(value, float) and value.is_integer():
-        return Parameter(name, t.INTEGER, int(value))
-    if isinstance(value, list) and not value and ptype is not None:
-        return Parameter(name, t(ptype), [])
-    try:
-        return Parameter(name, value=value)
-    except (TypeError, ValueError):
-        raise BadInput(f"{name}: {value!r} is not a ROS parameter value") from None
+        with bridge.lock:
+            return [p for p in bridge.fox_parameters() if p.name in names]
 
 
 class LiveView(ParametrizedNode):
@@ -204,11 +138,6 @@ class LiveView(ParametrizedNode):
         exposed = [n for n in self.param("parameter_nodes") if n] or [*CONTROLLERS, self.get_name()]
         self.exposed = [n if n.startswith("/") else f"{self.ns}/{n}" for n in exposed]
         self.plant = f"{self.ns}/{PENDULUM_PLANT}"
-        self.lock = threading.Lock()  # the parameter cache, read by the server's threads
-        self.cache: dict[str, dict[str, tuple[int, object]]] = {}  # node fqn -> name -> (ROS type, value)
-        self.fetching: dict[str, float] = {}  # node fqn -> when its parameters were asked for
-        self.fetched: set[str] = set()
-        self.param_clients: dict[str, AsyncParameterClient] = {}
         self.requests: queue.SimpleQueue = queue.SimpleQueue()  # from the server's threads
         self.streams: dict[str, _Stream] = {}
         self.skipped: dict[str, str] = {}  # topic -> why it is not served
@@ -236,6 +165,7 @@ class LiveView(ParametrizedNode):
             why = str(exc).split(": ", 1)[-1]
             raise StartupError(f"cannot serve the live view on {address}:{port}: {why}") from None
         self.port = self.server.port
+        self.bridge = ParameterBridge(self, self.server, self.exposed, self.plant)
         self.url = f"ws://{address}:{self.port}"
         for topic, schema in ((PARAMETERS_TOPIC, PARAMETERS_SCHEMA), (TRACKING_TOPIC, TRACKING_SCHEMA)):
             full = f"{self.get_fully_qualified_name()}/{topic}"
@@ -391,7 +321,8 @@ class LiveView(ParametrizedNode):
             s.channel.log(data, log_time=t)
             s.forwarded += 1
         if s is self.events:
-            self._on_parameter_event(data)
+            if self.bridge.on_parameter_event(data) == self.plant:
+                self.monitor = None  # rebuilt from the new values at the next sample
         elif send and s.name in self.sources:
             self._derive(s, data, t)
 
@@ -410,14 +341,13 @@ class LiveView(ParametrizedNode):
             self.get_logger().warning(f"{s.name}: {exc}", throttle_duration_sec=10.0)
             return
         if doc is not None and self.derived_clients[topic]:
-            self.derived[topic].log(_present(doc), log_time=t_ns)
+            self.derived[topic].log(present(doc), log_time=t_ns)
             self.derived_count += 1
 
     def _monitor(self) -> Monitor | None:
         """The run's true values and trajectory, from the plant's parameters (once they are known)."""
         if self.monitor is None:
-            with self.lock:
-                values = {k: v for k, (_, v) in self.cache.get(self.plant, {}).items()}
+            values = self.bridge.values_of(self.plant)
             try:
                 self.monitor = Monitor(config.pendulum_from(values), config.schedule_from(values), values["dt"])
             except (KeyError, TypeError, BadInput):
@@ -432,7 +362,7 @@ class LiveView(ParametrizedNode):
             except queue.Empty:
                 break
             if item[0] == "set":
-                self._set(item[1])
+                self.bridge.set(item[1])
             else:
                 self._on_client(*item)
         if "max_hz" in self.changed:
@@ -446,128 +376,7 @@ class LiveView(ParametrizedNode):
         if now >= self.next_discovery:
             self.next_discovery = now + DISCOVERY_PERIOD_S
             self._discover()
-            self._fetch(now)
-
-    def _client(self, fqn: str) -> AsyncParameterClient:
-        if fqn not in self.param_clients:
-            self.param_clients[fqn] = AsyncParameterClient(self, fqn)
-        return self.param_clients[fqn]
-
-    def _fetch(self, now: float) -> None:
-        """Ask every node of interest that is up for its parameters (again after 2 s without an answer)."""
-        up = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
-        wanted = set(self.exposed) | {self.plant}  # the plant: the true values and the trajectory (the monitor)
-        for fqn in sorted(wanted - self.fetched):
-            if fqn not in up or now - self.fetching.get(fqn, -1e9) < 2.0:
-                continue
-            cli = self._client(fqn)
-            if not cli.services_are_ready():
-                continue
-            self.fetching[fqn] = now
-            cli.list_parameters().add_done_callback(lambda f, fqn=fqn, at=now: self._on_list(fqn, f, at))
-
-    def _on_list(self, fqn: str, fut, at: float) -> None:
-        if fut.result() is None or self.fetching.get(fqn) != at:
-            return
-        names = list(fut.result().result.names)
-        self._client(fqn).get_parameters(names).add_done_callback(
-            lambda f: self._on_get(fqn, names, f, at))
-
-    def _on_get(self, fqn: str, names: list[str], fut, at: float) -> None:
-        if fut.result() is None or self.fetching.get(fqn) != at:
-            return
-        with self.lock:
-            known = self.cache.setdefault(fqn, {})
-            for name, v in zip(names, fut.result().values):
-                known.setdefault(name, (v.type, python_value(v)))  # a parameter event that came first wins
-        self.fetched.add(fqn)
-        self._publish_values(fqn, names)
-
-    def _on_parameter_event(self, data: bytes) -> None:
-        from rcl_interfaces.msg import ParameterEvent
-
-        event = deserialize_message(data, ParameterEvent)
-        changed = []
-        with self.lock:
-            known = self.cache.setdefault(event.node, {})
-            for p in list(event.new_parameters) + list(event.changed_parameters):
-                known[p.name] = (p.value.type, python_value(p.value))
-                changed.append(p.name)
-            for p in event.deleted_parameters:
-                known.pop(p.name, None)
-        if event.node == self.plant:
-            self.monitor = None  # rebuilt from the new values at the next sample
-        self._publish_values(event.node, changed)
-
-    def _publish_values(self, fqn: str, names: list[str]) -> None:
-        if fqn not in self.exposed or not names:
-            return
-        with self.lock:
-            known = self.cache.get(fqn, {})
-            params = [_fox_parameter(f"{fqn}.{n}", *known[n]) for n in names if n in known]
-        self.server.publish_parameter_values(params)
-
-    def _fox_parameters(self) -> list:
-        """Every exposed parameter as a Foxglove Parameter (under self.lock)."""
-        return [_fox_parameter(f"{fqn}.{name}", ptype, value) for fqn in self.exposed
-                for name, (ptype, value) in sorted(self.cache.get(fqn, {}).items())]
-
-    def _set(self, req: _SetRequest) -> None:
-        """A client's set: one SetParameters call per node, through the node's own service."""
-        by_node: dict[str, list] = {}
-        for fp in req.params:
-            fqn, _, name = fp.name.partition(".")
-            if fqn not in self.exposed or not name:
-                self._refuse(req, fp.name, f"not a parameter of {', '.join(self.exposed)}")
-                continue
-            with self.lock:
-                ptype = self.cache.get(fqn, {}).get(name, (None, None))[0]
-            try:
-                by_node.setdefault(fqn, []).append(_ros_parameter(name, fp.get_value(), ptype))
-            except BadInput as exc:
-                self._refuse(req, fp.name, str(exc))
-        req.pending = len(by_node)
-        if not by_node:
-            req.done.set()
-        for fqn, params in by_node.items():
-            cli = self._client(fqn)
-            if not cli.services_are_ready():
-                for p in params:
-                    self._refuse(req, f"{fqn}.{p.name}", f"{fqn} is not running (no parameter service)")
-                self._answered(req)
-                continue
-            cli.set_parameters(params).add_done_callback(lambda f, fqn=fqn, params=params:
-                                                         self._on_set_reply(req, fqn, params, f))
-
-    def _on_set_reply(self, req: _SetRequest, fqn: str, params: list, fut) -> None:
-        results = fut.result().results if fut.result() is not None else []
-        for p, r in zip(params, results):
-            if r.successful:
-                msg = p.to_parameter_msg()
-                with self.lock:
-                    self.cache.setdefault(fqn, {})[p.name] = (msg.value.type, python_value(msg.value))
-                    req.reply.append(_fox_parameter(f"{fqn}.{p.name}", *self.cache[fqn][p.name]))
-            else:
-                self._refuse(req, f"{fqn}.{p.name}", r.reason or "refused")
-        self._answered(req)
-
-    def _answered(self, req: _SetRequest) -> None:
-        req.pending -= 1
-        if req.pending <= 0:
-            req.done.set()
-
-    def _refuse(self, req: _SetRequest, full: str, reason: str) -> None:
-        """The value stays as it was: the reply carries the current one, the reason goes to the client."""
-        fqn, _, name = full.partition(".")
-        with self.lock:
-            current = self.cache.get(fqn, {}).get(name)
-            if current is not None:
-                req.reply.append(_fox_parameter(full, *current))
-        self._status(f"refused {full}: {reason}", StatusLevel.Warning)
-        self.get_logger().warning(f"a client's set of {full} was refused: {reason}")
-
-    def _status(self, message: str, level) -> None:
-        self.server.publish_status(message, level)
+            self.bridge.fetch(now)
 
     # --- the end ----------------------------------------------------------------------------------------------------
     def summary(self) -> str:
@@ -586,20 +395,6 @@ class LiveView(ParametrizedNode):
         taps, self.taps = self.taps, None
         if taps is not None:
             taps.destroy_node()
-
-
-def _present(doc):
-    """A derived document without the values that do not exist (None, NaN; an array with one goes whole): the
-    schemas have no null (see PARAMETERS_SCHEMA), and JSON no NaN."""
-    if isinstance(doc, dict):
-        return {k: _present(v) for k, v in doc.items() if _exists(v)}
-    return doc
-
-
-def _exists(v) -> bool:
-    if isinstance(v, (list, tuple)):
-        return all(_exists(x) for x in v)
-    return v is not None and not (isinstance(v, float) and not math.isfinite(v))
 
 
 def _never(_msg) -> None:
