@@ -3,7 +3,8 @@
 import pytest
 
 from adaptive_pendulum.core.laws import LAWS
-from adaptive_pendulum.core.parameters import BY_NAME, FF, PD, PLANT, SPECS, TRAJ, defaults, specs_for
+from adaptive_pendulum.core.params.table import BY_NAME, SPECS, defaults, specs_for
+from adaptive_pendulum.graph import FEEDFORWARD_CONTROLLER, PD_CONTROLLER, PENDULUM_PLANT, TRAJECTORY_GENERATOR
 
 
 def test_every_default_passes_its_own_check():
@@ -17,10 +18,18 @@ def test_every_default_passes_its_own_check():
 
 
 def test_law_gain_parameters_match_the_laws():
+    """The table is the one home of every default (#21): the laws take their gains from it, the monitors their
+    rates, and the table names exactly the laws there are."""
+    from adaptive_pendulum.core.analysis import excitation, lyapunov
+    from adaptive_pendulum.core.params.table import LAW_NAMES
+
+    assert tuple(LAWS) == LAW_NAMES and BY_NAME["learning_law"].choices == LAW_NAMES
     for cls in LAWS.values():
         spec = BY_NAME[f"{cls.name}.{cls.gain_name}"]
         assert spec.default == list(cls.default_gains)
         assert spec.length == len(cls.default_gains)
+    assert (excitation.DEFAULT_RHO, excitation.DEFAULT_RATE, lyapunov.DEFAULT_RATE) == (
+        BY_NAME["excitation.rho"].default, BY_NAME["excitation.rate"].default, BY_NAME["lyapunov.rate"].default)
 
 
 def test_paper_defaults():
@@ -78,11 +87,12 @@ def test_coerce_makes_yaml_ints_doubles():
 
 
 def test_owning_nodes():
-    names = {n: {s.name for s in specs_for(n)} for n in (TRAJ, PLANT, PD, FF)}
-    assert {"kp", "kd"} <= names[PD] and "learning_law" not in names[PD]
-    assert "learning_law" in names[FF] and "psi" in names[FF]
-    assert "dt" in names[TRAJ] and "dt" in names[PLANT] and "dt" in names[FF]
-    assert "pendulum.damping" in names[PLANT]
+    names = {n: {s.name for s in specs_for(n)}
+             for n in (TRAJECTORY_GENERATOR, PENDULUM_PLANT, PD_CONTROLLER, FEEDFORWARD_CONTROLLER)}
+    assert {"kp", "kd"} <= names[PD_CONTROLLER] and "learning_law" not in names[PD_CONTROLLER]
+    assert "learning_law" in names[FEEDFORWARD_CONTROLLER] and "psi" in names[FEEDFORWARD_CONTROLLER]
+    assert all("dt" in names[n] for n in (TRAJECTORY_GENERATOR, PENDULUM_PLANT, FEEDFORWARD_CONTROLLER))
+    assert "pendulum.damping" in names[PENDULUM_PLANT]
 
 
 def test_the_feedforward_reads_true_b_and_k_only_for_the_lyapunov_diagnostic():
@@ -90,13 +100,14 @@ def test_the_feedforward_reads_true_b_and_k_only_for_the_lyapunov_diagnostic():
     estimates do not depend on them (only V does)."""
     import numpy as np
 
-    from adaptive_pendulum.core.feedforward import Feedforward
-    from adaptive_pendulum.core.parameters import defaults
+    from adaptive_pendulum.core.sim.feedforward import Feedforward
+    from adaptive_pendulum.core.params.table import defaults
 
     d, x = np.array([0.1, 1.0, 0.5, -0.2, 3.0, -1.0]), np.array([0.09, 1.01, 0.4, -0.1])
     outs = []
     for b in (1.0, 3.0):
-        values = {**{s.name: s.default for s in specs_for(FF)}, "pendulum.damping": b, "pendulum.stiffness": 2 * b,
+        values = {**{s.name: s.default for s in specs_for(FEEDFORWARD_CONTROLLER)}, "pendulum.damping": b,
+                  "pendulum.stiffness": 2 * b,
                   "learning_law": "gas_neural", "lyapunov.rate": 1e4}
         ff = Feedforward(values)
         u = [ff.step(k, d, x).copy() for k in range(3)]
@@ -105,3 +116,22 @@ def test_the_feedforward_reads_true_b_and_k_only_for_the_lyapunov_diagnostic():
     assert np.array_equal(outs[0][1], outs[1][1])
     assert outs[0][2] != outs[1][2]
     assert set(defaults()) >= {"excitation.rho", "excitation.rate", "lyapunov.rate"}
+
+
+def test_each_node_has_a_typed_view_of_its_parameters():
+    """core/params/views.py (#21): one frozen dataclass per node, a field per parameter, values coerced."""
+    import dataclasses
+
+    from adaptive_pendulum.core.params.views import view
+    from adaptive_pendulum.graph import NODES
+
+    for node in NODES:
+        specs = [s for s in specs_for(node) if not s.template]
+        v = view(node, {s.name: s.default for s in specs})
+        assert {f.name for f in dataclasses.fields(v)} == {s.name.replace(".", "_") for s in specs}, node
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(v, dataclasses.fields(v)[0].name, None)
+    v = view(PENDULUM_PLANT, {**{s.name: s.default for s in specs_for(PENDULUM_PLANT) if not s.template},
+                              "duration": 2})
+    assert v.duration == 2.0 and isinstance(v.duration, float)
+    assert v.pendulum_length == BY_NAME["pendulum.length"].default

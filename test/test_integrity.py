@@ -14,14 +14,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive_pendulum import security
+from adaptive_pendulum.deploy import security
 from adaptive_pendulum.bag.analysis import load
 from adaptive_pendulum.bag.reader import Bag
 from adaptive_pendulum.core.errors import BadInput
-from adaptive_pendulum.core.experiment import Experiment
-from adaptive_pendulum.core.scenario import Scenario
-from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER
-from adaptive_pendulum.nodes.integrity import Bell, Gate
+from adaptive_pendulum.core.sim.experiment import Experiment
+from adaptive_pendulum.core.params.scenario import Scenario
+from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER, RUN_BRINGUP
+from adaptive_pendulum.core.sync.gate import Gate
+from adaptive_pendulum.nodes.integrity import Bell
 from adaptive_pendulum.wire import cdr, status
 from adaptive_pendulum.wire.topics import JOINT_STATE_TYPE, NODE_TOPICS, PD_EFFORT
 from run_harness import RunProcess, alive
@@ -31,7 +32,7 @@ pytestmark = pytest.mark.timeout(240)
 ROOT = Path(__file__).resolve().parents[1]
 INTRUDER = Path(__file__).with_name("intruder.py")
 FAST = ["--scenario", "paper_gas_compact", "-p", "dt:=0.001"]
-SHARED = ("diagnostics", "/rosout", "/parameter_events")  # every node's
+SHARED = ("diagnostics", "/rosout", "/parameter_events", "~/transition_event")  # every node's (managed: #25)
 
 
 def intruder(env: dict, name: str = "intruder", topic: str = PD_EFFORT) -> subprocess.Popen:
@@ -69,7 +70,7 @@ def run_beside_intruder(args: list[str], env: dict, **who) -> tuple[RunProcess, 
 
 
 def final_report(bag_dir: Path) -> status.Report:
-    reports = Bag(bag_dir, ["diagnostics"], quiet=True).reports()
+    reports = Bag(bag_dir, ["diagnostics"]).reports()
     return next(r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL)
 
 
@@ -121,7 +122,7 @@ def test_the_shipped_policy_is_the_contract_each_node_publishes_only_its_own_top
     assert tree.tag == "policy" and tree.get("version") == "0.2.0"
     published: dict[str, list[str]] = {}
     for enclave in tree.iter("enclave"):
-        (profile,) = enclave.iter("profile")
+        profile = next(enclave.iter("profile"))  # its node's (the live view's taps come second)
         node = profile.get("node")
         assert enclave.get("path") == f"/adaptive_pendulum/{node}" and profile.get("ns") == "/"
         allowed = {(t.get("publish") and "publish") or (t.get("subscribe") and "subscribe"): [x.text for x in t]
@@ -138,12 +139,87 @@ def test_the_shipped_policy_is_the_contract_each_node_publishes_only_its_own_top
     assert "pd_controller/get_parameters" in calls and not any("set_" in c for c in calls)  # it only reads
 
 
+def _profiles(text: str) -> dict[tuple[str, str], dict[str, list[str]]]:
+    """(enclave path, profile node) -> kind -> names, from a policy's text."""
+    out = {}
+    for enclave in ET.fromstring(text).iter("enclave"):
+        for profile in enclave.iter("profile"):
+            kinds = {}
+            for group in list(profile):
+                (kind,) = [k for k in ("publish", "subscribe", "reply", "request") if group.get(k) == "ALLOW"]
+                kinds[kind] = [x.text for x in group]
+            out[(enclave.get("path"), profile.get("node"))] = kinds
+    return out
+
+
+def test_every_node_rclpy_creates_has_its_implicit_endpoints_and_its_own_enclave():
+    """#22: /rosout, /parameter_events, the parameter services, ~/get_type_description and the sim-time clock for
+    every node (the plant too, which publishes the clock and reads it for use_sim_time); the probe and the bring-up's
+    watcher in enclaves of their own; the live view's taps node in the live view's participant."""
+    profiles = _profiles((ROOT / "config" / "security" / "policy.xml").read_text())
+    assert {node for _, node in profiles} == set(security.SECURE_NODES) | {security.TAPS}
+    assert {path for path, _ in profiles} == {f"/adaptive_pendulum/{n}" for n in security.SECURE_NODES}
+    assert ("/adaptive_pendulum/live_view", security.TAPS) in profiles
+    services = ["describe_parameters", "get_parameter_types", "get_parameters", "list_parameters", "set_parameters",
+                "set_parameters_atomically", "get_type_description"]
+    lifecycle = [f"~/{s}" for s in security.LIFECYCLE_SERVICES]  # a managed node's (#25), not a plain node's
+    plain = {security.PROBE, security.TAPS, "run_bringup"}
+    for (_, node), kinds in profiles.items():
+        assert {"/rosout", "/parameter_events"} <= set(kinds["publish"]), node
+        assert "clock" in kinds["subscribe"], node
+        assert sorted(kinds["reply"]) == sorted([f"~/{s}" for s in services] + (lifecycle if node not in plain
+                                                                                  else [])), node
+        assert ("~/transition_event" in kinds["publish"]) == (node not in plain), node
+        if node in NODE_TOPICS:  # and its own topics, nothing else
+            assert set(kinds["publish"]) == set(NODE_TOPICS[node][0]) | set(SHARED), node
+    assert set(profiles[("/adaptive_pendulum/run_bringup", "run_bringup")]["subscribe"]) == {"diagnostics", "clock"}
+    assert "request" not in profiles[("/adaptive_pendulum/security_probe", "security_probe")]
+    ns = _profiles(security.policy_xml("/exp2"))  # another namespace: the same grants, relative to it
+    assert ns.keys() == profiles.keys() and all(ns[k] == profiles[k] for k in ns)
+    text = security.policy_xml("/exp2")
+    assert 'ns="/exp2"' in text and 'ns="/"' not in text
+
+
+def test_the_permissions_check_names_the_node_and_what_its_grant_lacks(tmp_path):
+    """check_permissions reads the DDS permissions an enclave's permissions.xml holds (as sros2 writes them)."""
+    ks = keystore(tmp_path / "ks", ["pd_controller"])
+    d = security.enclave_dir(ks, "pd_controller")
+    allowed = {"publish": [], "subscribe": []}
+    for kind, topic in security.needs("pd_controller"):
+        allowed[kind].append(topic)
+
+    def write(pub: list[str], sub: list[str], domain: int = 7) -> None:
+        rule = "".join(f"<{k}><topics>{''.join(f'<topic>{t}</topic>' for t in ts)}</topics></{k}>"
+                       for k, ts in (("publish", pub), ("subscribe", sub)))
+        (d / "permissions.xml").write_text(
+            f'<dds><permissions><grant name="/adaptive_pendulum/pd_controller"><subject_name>CN=/adaptive_pendulum/'
+            f'pd_controller</subject_name><allow_rule><domains><id>{domain}</id></domains>{rule}</allow_rule>'
+            f'<default>DENY</default></grant></permissions></dds>')
+
+    write(allowed["publish"], allowed["subscribe"])
+    security.check_permissions(ks, ["pd_controller"], "/", 7)
+    assert "rt/pd/effort" in allowed["publish"]
+    assert "rq/pd_controller/get_type_descriptionRequest" in allowed["subscribe"]
+    with pytest.raises(BadInput, match="allow nothing in domain 8 .*ROS_DOMAIN_ID=8"):
+        security.check_permissions(ks, ["pd_controller"], "/", 8)
+    with pytest.raises(BadInput, match="permissions of pd_controller .* publish rt/exp2/pd/effort .*policy "
+                                       "--namespace /exp2"):
+        security.check_permissions(ks, ["pd_controller"], "/exp2", 7)
+    write([t for t in allowed["publish"] if "get_type_description" not in t], allowed["subscribe"])
+    with pytest.raises(BadInput, match="publish rr/pd_controller/get_type_descriptionReply"):
+        security.check_permissions(ks, ["pd_controller"], "/", 7)
+    write(["rt/*", "rr/*"], ["rt/*", "rq/*"])  # DDS fnmatch patterns, as in sros2's default policy
+    security.check_permissions(ks, ["pd_controller"], "/exp2", 7)
+    with pytest.raises(BadInput, match="not an absolute ROS namespace"):
+        security.check_permissions(ks, ["pd_controller"], "exp2", 7)
+
+
 def test_run_secure_checks_the_keystore_and_refuses_on_the_wheels_before_any_node(tmp_path, ros_env):
-    missing = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "run", *FAST, "--secure",
+    missing = subprocess.run([sys.executable, "-m", "adaptive_pendulum", "run", *FAST, "--secure",
                               str(tmp_path / "none"), "--out", str(tmp_path / "a")], env=ros_env, capture_output=True,
                              text=True, timeout=60)
     assert missing.returncode == 2 and "not a keystore" in missing.stderr and not (tmp_path / "a").exists()
-    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP))
+    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, RUN_BRINGUP, security.PROBE))
     t0 = time.monotonic()
     run = RunProcess(["run", *FAST, "--duration", "1", "--secure", str(ks), "--out", str(tmp_path / "b")], ros_env)
     rc = run.wait(60)
@@ -157,10 +233,11 @@ def test_run_secure_checks_the_keystore_and_refuses_on_the_wheels_before_any_nod
 
 
 def test_the_bring_up_would_pass_each_node_its_enclave_in_enforce_mode(tmp_path, monkeypatch):
-    from adaptive_pendulum import bringup
+    from adaptive_pendulum.app import bringup
 
-    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, security.BRINGUP))
-    monkeypatch.setattr(security, "probe", lambda keystore, env=None: None)  # the middleware of a real Jazzy install
+    ks = keystore(tmp_path / "ks", GRAPH + (MCAP_RECORDER, RUN_BRINGUP, security.PROBE))
+    # the middleware of a real Jazzy install
+    monkeypatch.setattr(security, "probe", lambda keystore, env=None, namespace=None: None)
     started = []
     monkeypatch.setattr(bringup.subprocess, "Popen", lambda cmd, **kw: started.append((cmd, kw["env"])) or object())
     b = bringup.Bringup(Scenario.load("paper_gas_compact", {"duration": 1.0}), tmp_path / "out", secure=ks)
@@ -194,12 +271,12 @@ def test_an_intruder_on_pd_effort_stops_the_run_in_one_line_and_none_of_its_torq
     assert "unexpected publisher /intruder on pd/effort" in run.text, run.text[-3000:]
     assert "Traceback" not in run.text
     assert not alive(children), "orphans"
-    assert "intruder: first sent" in sent
+    assert "intruder: sent" in sent  # the plant stops once the intruder's writer is matched, before or after its first
     m = json.loads((out / "metrics.json").read_text())
     assert m["stopped_early"] and "unexpected publisher /intruder on pd/effort" in m["stopped_early"]["reason"]
     assert m["events"]["intruders"]["messages"]["pd/effort"]["/intruder"] >= 1
     assert json.loads((out / "run_stats.json").read_text())["intruders"]["pd/effort"]["/intruder"] >= 1
-    bag = Bag(out / "bag", quiet=True)
+    bag = Bag(out / "bag")
     assert bag.contents.complete
     final = final_report(out / "bag")
     assert final.values["state"] == status.FAILED and final.values["intruders"]["pd/effort"]["/intruder"] >= 1
@@ -208,7 +285,7 @@ def test_an_intruder_on_pd_effort_stops_the_run_in_one_line_and_none_of_its_torq
     assert held.shape[0] >= m["samples"] - 1 and np.max(np.abs(held)) < 1e3
     n = m["samples"]  # and every state up to the stop is the offline run's
     ref = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"duration": 30.0, "dt": 0.001})).run()
-    assert np.max(np.abs(load(out / "bag", quiet=True).state[:n] - ref.state[:n])) <= 1e-9
+    assert np.max(np.abs(load(out / "bag").state[:n] - ref.state[:n])) <= 1e-9
 
 
 def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_env, tmp_path, capsys):
@@ -222,13 +299,13 @@ def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_e
     counted = m["events"]["intruders"]["messages"]["pd/effort"]["/intruder"]
     assert 0 < counted <= n_sent and m["stopped_early"] is None, (counted, n_sent)
     assert final_report(out / "bag").values["intruders"] == {"pd/effort": {"/intruder": counted}}
-    reports = Bag(out / "bag", ["diagnostics"], quiet=True).reports()
+    reports = Bag(out / "bag", ["diagnostics"]).reports()
     assert any(r.level == status.WARN and "unexpected publisher /intruder" in r.message for r in reports)
     ref = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"duration": 2.0, "dt": 0.001})).run()
-    r = load(out / "bag", quiet=True)
+    r = load(out / "bag")
     assert r.state.shape == ref.state.shape and np.max(np.abs(r.state - ref.state)) <= 1e-9
     assert np.max(np.abs(r.estimates - ref.estimates)) <= 1e-9
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     capsys.readouterr()
     assert cli.main(["analyze", str(out / "bag")]) == 0
@@ -236,12 +313,26 @@ def test_ignored_intruder_is_counted_everywhere_and_the_run_equals_offline(ros_e
 
 
 def test_a_second_pd_controller_stops_the_run_naming_it(ros_env, tmp_path):
+    """Up before the run: the bring-up refuses to start beside it (#19); appearing mid-run: the plant stops."""
     out = tmp_path / "run"
     run, rc, _ = run_beside_intruder([*FAST, "--duration", "30", "--out", str(out)], ros_env,
                                      name="pd_controller")  # same node name and namespace as the graph's
+    assert rc == 2, run.text[-3000:]
+    assert "graph nodes are already running in namespace /: /pd_controller" in run.text, run.text[-3000:]
+    assert not (out / "bag").exists(), "no process of the refused run started"
+    out = tmp_path / "run2"
+    run = RunProcess(["run", *FAST, "--duration", "30", "--out", str(out)], ros_env)
+    intr = None
+    try:
+        assert run.wait_for("progress t =", 90), run.text[-3000:]
+        intr = intruder(ros_env, name="pd_controller")
+        rc = run.wait(60)
+    finally:
+        if run.popen.poll() is None:
+            run.popen.kill()
+        if intr:
+            stop_intruder(intr)
     assert rc == 1, run.text[-3000:]
     assert "a second pd_controller publishes on pd/effort" in run.text, run.text[-3000:]
-    m = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").exists() else None
     stats = json.loads((out / "run_stats.json").read_text())
     assert "a second pd_controller publishes on pd/effort" in stats["stopped_early"]["reason"]
-    assert m is None or "pd/effort" in m["events"].get("intruders", {}).get("messages", {})

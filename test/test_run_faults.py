@@ -53,7 +53,7 @@ def test_a_signal_stops_every_node_and_keeps_a_complete_bag_and_metrics(ros_env,
     assert rc == 128 + sig, run.text[-3000:]
     assert time.monotonic() - t0 < 20
     assert "Traceback" not in run.text and "Error occurred" not in run.text, run.text[-3000:]
-    bag = Bag(out / "bag", quiet=True)
+    bag = Bag(out / "bag")
     assert bag.contents.complete and (out / "bag" / "metadata.yaml").is_file()
     assert _independent_read(out / "bag") == sum(t.count for t in bag.topics.values())
     m = json.loads((out / "metrics.json").read_text())
@@ -83,9 +83,50 @@ def test_a_killed_node_stops_the_run_named_and_its_bag_analyses_to_the_last_samp
     assert not alive(children)
     m = json.loads((out / "metrics.json").read_text())
     assert "pd_controller" in m["stopped_early"]["reason"] and m["diverged_at_s"] is None
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     assert cli.main(["analyze", str(out / "bag")]) == 0
+
+
+def test_a_paused_controller_is_a_stall_named_in_metrics(ros_env, tmp_path):
+    """Whatever brakes the lockstep is named (#19): pd_controller frozen for 1.5 s is one stall, when, how long, for
+    whom, in run_stats.json and metrics.json; the run completes and equals nothing less than the offline one."""
+    out = tmp_path / "run"
+    run, rc = run_pausing(["run", *FAST, "--duration", "4", "--out", str(out)], ros_env, "nodes.pd_controller", 1.5)
+    assert rc == 0, run.text[-3000:]
+    m = json.loads((out / "metrics.json").read_text())
+    stalls = m["events"]["stalls"]
+    long = [s for s in stalls["stalls"] if s["wait_s"] >= 1.0]
+    assert long and long[0]["waiting_for"] == ["pd_controller"] and long[0]["wait_s"] < 5.0, stalls
+    assert json.loads((out / "run_stats.json").read_text())["stalls"]["count"] == stalls["count"]
+
+
+def test_composed_stops_on_sigint_within_2_s_with_a_complete_bag_and_metrics(ros_env, tmp_path):
+    """The one-process graph yields to signals while stepping (#19): SIGINT ends it within 2 s, bag and metrics
+    whole; it reports progress as the separate graph does."""
+    out = tmp_path / "run"
+    run = RunProcess(["run", *FAST, "--duration", "600", "--composed", "--out", str(out)], ros_env)
+    try:
+        assert run.wait_for("progress t =", 90), run.text[-3000:]
+        time.sleep(2.5)
+        assert run.text.count("progress t =") >= 2, "composed: progress about once a second"
+        children = run.children()
+        t0 = time.monotonic()
+        run.popen.send_signal(signal.SIGINT)
+        gone = wait_gone(children, 10)
+        rc = run.wait(30)
+    finally:
+        if run.popen.poll() is None:
+            run.popen.kill()
+    # 2 s on a quiet machine (README, Real time); the bound leaves room for a loaded CI runner, and is far below the
+    # 5 s after which the bring-up used to kill a composed graph that never saw the signal
+    assert gone is not None and gone < 4.0, f"the composed graph took {gone} s to stop"
+    assert rc == 130 and time.monotonic() - t0 < 10, run.text[-3000:]
+    assert "did not stop" not in run.text and "truncated" not in run.text, run.text[-3000:]
+    bag = Bag(out / "bag")
+    assert bag.contents.complete and _independent_read(out / "bag") == sum(t.count for t in bag.topics.values())
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["stopped_early"] and "SIGINT" in m["stopped_early"]["reason"]
 
 
 def test_a_paused_controller_with_on_timeout_hold_is_counted_everywhere(ros_env, tmp_path, capsys):
@@ -97,7 +138,7 @@ def test_a_paused_controller_with_on_timeout_hold_is_counted_everywhere(ros_env,
     assert set(held) == {"pd/effort"} and held["pd/effort"] >= 2
     m = json.loads((out / "metrics.json").read_text())
     assert m["events"]["held"]["samples"] == held and m["stopped_early"] is None
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     capsys.readouterr()
     assert cli.main(["analyze", str(out / "bag")]) == 0
@@ -131,7 +172,7 @@ def test_a_live_law_switch_is_a_run_of_segments(ros_env, tmp_path, capsys):
     assert all(abs(a["end_s"] + 0.001 - b["start_s"]) < 1e-9 for a, b in zip(segs, segs[1:]))
     assert [len(s["labels"]) for s in segs] == [4, 8, 4] and segs[1]["gains"]["delta.eta"] == [0.004] * 8
     assert set(m["parameters"]) == {"I1", "I2", "b", "k"} and m["law"] == "gas_compact -> delta -> craig"
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     capsys.readouterr()
     assert cli.main(["analyze", str(out / "bag")]) == 0
@@ -141,7 +182,7 @@ def test_a_live_law_switch_is_a_run_of_segments(ros_env, tmp_path, capsys):
     from adaptive_pendulum.bag.analysis import load
     from adaptive_pendulum.bag.plots import title_of
 
-    r = load(out / "bag", quiet=True)
+    r = load(out / "bag")
     assert [x for x, _ in r.switches] == [segs[1]["start_s"], segs[2]["start_s"]]
     assert "delta rule" in title_of(r) and "Adaptive controller" in title_of(r)
 
@@ -153,7 +194,7 @@ def test_composed_records_its_scenario_and_prints_progress(ros_env, tmp_path):
     assert rc == 0, run.text[-3000:]
     assert "progress t =" in run.text
     assert json.loads((out / "metrics.json").read_text())["scenario"] == "paper_gas_compact"
-    assert Bag(out / "bag", quiet=True).scenario == "paper_gas_compact"
+    assert Bag(out / "bag").scenario == "paper_gas_compact"
 
 
 def test_runs_repeat_without_out_and_an_existing_out_needs_overwrite(ros_env, tmp_path):
@@ -176,7 +217,7 @@ def test_errors_bad_input_is_one_line_a_bug_is_a_traceback_a_closed_pipe_is_quie
     import subprocess
     import sys
 
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     # every command is there, whatever imports
     p = cli.build_parser()
@@ -189,15 +230,14 @@ def test_errors_bad_input_is_one_line_a_bug_is_a_traceback_a_closed_pipe_is_quie
     assert cli.main(["simulate", "-p", "dt=0.001", "--out", str(tmp_path / "y")]) == 2
     assert "NAME:=VALUE" in capsys.readouterr().err
     # a bug: not hidden as bad input
-    monkeypatch.setattr(cli, "cmd_parameters", lambda args: {}["missing"])
-    p = cli.build_parser()
+    monkeypatch.setattr(cli.verb("parameters"), "main", lambda args: {}["missing"])
     with pytest.raises(KeyError):
         cli.main(["parameters"])
     monkeypatch.undo()
     # a closed pipe: no traceback, no "Broken pipe"
     sim = tmp_path / "sim"
     assert cli.main(["simulate", "--duration", "0.2", "--out", str(sim)]) == 0
-    proc = subprocess.Popen([sys.executable, "-m", "adaptive_pendulum.cli", "analyze", str(sim / "bag"), "--json"],
+    proc = subprocess.Popen([sys.executable, "-m", "adaptive_pendulum", "analyze", str(sim / "bag"), "--json"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     proc.stdout.close()  # the reader is gone before a byte is written
     err = proc.stderr.read()
@@ -207,7 +247,7 @@ def test_errors_bad_input_is_one_line_a_bug_is_a_traceback_a_closed_pipe_is_quie
 
 def test_offline_runs_write_only_finite_json(tmp_path):
     """A diverging offline run: null where a value does not exist, never NaN (json.loads would accept NaN)."""
-    from adaptive_pendulum import cli
+    from adaptive_pendulum.app import cli
 
     scenario = tmp_path / "delta_1ms.yaml"
     scenario.write_text("/**:\n  ros__parameters:\n    dt: 0.001\n    duration: 2.0\n    learning_law: delta\n")

@@ -11,16 +11,20 @@ Samples missing in the middle are lost messages: an error, never filled in.
 
 from __future__ import annotations
 
+import json
+
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core import config, metrics, monitors
-from ..core.feedforward import learning_mask
-from ..core.parameters import FF, PLANT, TRAJ
-from ..core.pendulum import COMPACT_LABELS
+from ..core import memory
+from ..core.params import build as config
+from ..core.analysis import metrics, monitors
+from ..core.sim.feedforward import learning_mask
+from ..graph import FEEDFORWARD_CONTROLLER, PENDULUM_PLANT, TRAJECTORY_GENERATOR
+from ..core.model.pendulum import COMPACT_LABELS
 from ..core.errors import BadInput
-from ..core.trajectory import EQUATIONS, Sines
+from ..core.model.trajectory import EQUATIONS, Sines
 from ..wire import cdr, codecs, status
 from ..wire import topics as T
 from . import BagError
@@ -103,13 +107,15 @@ def _by_size(topic: Topic):
 
 
 def _with_declared(params: dict[str, dict], reports) -> dict[str, dict]:
-    """Each node's parameters as announced on /parameter_events, over those of its `declared` report: a bag that
-    `ros2 bag record` wrote lacks the announcements made before it matched the node (doc/rosbag2.md)."""
+    """Each node's parameters as announced on /parameter_events, over those of its last `declared` report (its
+    configure): a bag that `ros2 bag record` wrote lacks the announcements made before it matched the node
+    (doc/rosbag2.md)."""
+    declared = {r.node: {k: v for k, v in r.values.items() if k != "run"}
+                for r in reports if r.kind == status.DECLARED}
     out = {k: dict(v) for k, v in params.items()}
-    for r in reports:
-        if r.kind == status.DECLARED:
-            key = node_key(out, r.node) or "/" + r.node
-            out[key] = {**r.values, **out.get(key, {})}
+    for node, values in declared.items():
+        key = node_key(out, node) or "/" + node
+        out[key] = {**values, **out.get(key, {})}
     return out
 
 
@@ -122,45 +128,58 @@ def _samples_of(topic: Topic, codec: codecs.JointStates) -> np.ndarray:
     return np.concatenate([g.k for g in codecs.decode_rows(codec, topic.sizes, topic.blob, topic.name)])
 
 
-def _contiguous(k: np.ndarray, name: str, t: np.ndarray) -> int:
-    """The last sample of a per-sample topic whose samples run 0 .. last without a gap (-1 if none)."""
+def _contiguous(k: np.ndarray, name: str, planned: int, dt: float) -> int:
+    """The last sample of a per-sample topic whose samples run 0 .. last without a gap (-1 if none); nothing is
+    allocated for the samples a topic lacks (a stray sample far out costs no memory)."""
     if k.size == 0:
         return -1
     uniq = np.unique(k)
     if uniq.size != k.size:
         raise BagError(f"{name}: {k.size - uniq.size} samples appear twice")
     last = int(uniq[-1])
-    if last >= t.size:
-        raise BagError(f"{name}: samples beyond the recorded duration {t[-1]:g} s")
-    have = np.zeros(last + 1, bool)
-    have[uniq] = True
-    gaps = np.flatnonzero(~have)
-    if gaps.size:
-        raise BagError(f"{name}: {gaps.size} samples missing (first at t = {t[gaps[0]]:.6g} s): messages were lost")
+    if last >= planned or uniq[0] < 0:
+        raise BagError(f"{name}: samples beyond the recorded duration {(planned - 1) * dt:g} s")
+    if last + 1 != uniq.size:  # sorted and unique: the first k that is not its own index follows a gap
+        first = int(np.flatnonzero(uniq != np.arange(uniq.size))[0])
+        raise BagError(f"{name}: {last + 1 - uniq.size} samples missing (first at t = {first * dt:.6g} s): "
+                       "messages were lost")
     return last
 
 
-def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
-    bag = Bag(path, list(READ), salvage=salvage, quiet=quiet)
+def _put(out: np.ndarray, k: np.ndarray, values: np.ndarray) -> None:
+    """out[k] = values for the samples k the arrays hold (a topic may run ahead of joint_states)."""
+    inside = k < out.shape[0]
+    out[k[inside]] = values[inside]
+
+
+def load(path, *, salvage: bool = False, progress=None, remap: dict[str, str] | None = None) -> RunData:
+    """A run from its bag; remap: contract topic -> recorded name, for a bag whose topics were remapped (on top of
+    the remaps the recorder stored)."""
+    bag = Bag(path, list(READ), salvage=salvage, progress=progress, remap=remap)
     reports = bag.reports()
-    params = _with_declared(bag.initial_parameters() or bag.parameters(), reports)
-    plant = _need(params.get(node_key(params, PLANT) or ""), PLANT,
+    params = _with_declared(bag.initial_parameters(), reports) or bag.parameters()
+    plant = _need(params.get(node_key(params, PENDULUM_PLANT) or ""), PENDULUM_PLANT,
                   ("dt", "duration", "pendulum.length", "pendulum.mass", "pendulum.inertia", "pendulum.gravity"),
                   bag.path)
-    ff = _need(params.get(node_key(params, FF) or ""), FF, ("learning_law",), bag.path)
-    traj = params.get(node_key(params, TRAJ) or "") or plant
+    ff = _need(params.get(node_key(params, FEEDFORWARD_CONTROLLER) or ""), FEEDFORWARD_CONTROLLER, ("learning_law",),
+               bag.path)
+    traj = params.get(node_key(params, TRAJECTORY_GENERATOR) or "") or plant
     dt, duration = float(plant["dt"]), float(plant["duration"])
-    n = config.sample_count(duration, dt)
-    t = np.arange(n) * dt
+    planned = config.sample_count(duration, dt)
     names = {s: bag.find(s) for s in READ}
     for s in NEEDED:
         if names[s] is None:
-            raise BagError(f"{bag.path}: the bag has no {s} topic (needed: {', '.join(NEEDED)})")
+            raise BagError(f"{bag.path}: the bag has no {s} topic (needed: {', '.join(NEEDED)}; a remapped topic: "
+                           f"--topic {s}:=RECORDED_NAME; recorded: {', '.join(sorted(bag.types))})")
     js_codec = codecs.JointStates(dt)
     js = bag.topic(names[T.JOINT_STATES], T.JOINT_STATE_TYPE)
     ks, xs = zip(*(js_codec.decode_many(sizes, blob, js.name) for _, sizes, blob in _by_size(js)))
     k_js, x_js = np.concatenate(ks), np.vstack(xs)
-    ends = {js.name: _contiguous(k_js, js.name, t)}
+    ends = {js.name: _contiguous(k_js, js.name, planned, dt)}
+    # memory follows the samples the bag holds (up to joint_states' last), never the planned duration
+    n = ends[js.name] + 1
+    memory.check_plan(n, dt, n * dt, memory.ANALYSIS_BYTES_PER_SAMPLE, f"the analysis of {bag.path}", BagError)
+    t = np.arange(n) * dt
     state = np.full((n, 4), np.nan)
     state[k_js] = x_js
     desired = np.full((n, 6), np.nan)
@@ -172,7 +191,7 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     est_topic = bag.topic(names[T.ESTIMATES], T.MULTI_ARRAY_TYPE)
     groups = codecs.decode_rows(js_codec, est_topic.sizes, est_topic.blob, est_topic.name)
     k_est = np.concatenate([g.k for g in groups])
-    ends[est_topic.name] = _contiguous(k_est, est_topic.name, t)
+    ends[est_topic.name] = _contiguous(k_est, est_topic.name, planned, dt)
     final = next((r for r in reversed(reports) if r.kind == status.RUN and r.values.get("state") in status.FINAL), None)
     intruded = set((final.values.get("intruders") or {}) if final is not None else ())  # #12: the plant dropped them
     acceleration = np.full((n, 2), np.nan)
@@ -182,10 +201,10 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
             k = _samples_of(top, js_codec)
             if s in intruded:  # the bag holds the other publisher's messages too, with the same stamps
                 k = np.unique(k)
-            ends[top.name] = _contiguous(k, top.name, t)
+            ends[top.name] = _contiguous(k, top.name, planned, dt)
             if s == T.ACCELERATION:
                 for g in codecs.decode_rows(js_codec, top.sizes, top.blob, top.name):
-                    acceleration[g.k] = g.values
+                    _put(acceleration, g.k, g.values)
     covered = np.flatnonzero(np.isnan(desired[:, 0]))
     ends[names[T.DESIRED]] = int(covered[0]) - 1 if covered.size else n - 1
     last = min(ends.values())
@@ -195,7 +214,10 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
     diverged = (float(final.values["diverged_at_s"])
                 if final is not None and final.values.get("state") == status.DIVERGED else None)
     notes, stopped = [], None
-    if last < n - 1:
+    remapped = {c: names[c] for c in READ if c in bag.remap and names[c] is not None}
+    if remapped:
+        notes.append("topics used: " + ", ".join(f"{c} = {n}" for c, n in remapped.items()))
+    if last < planned - 1:
         short = sorted(name for name, e in ends.items() if e == last)
         who = ("every topic stops" if len(short) == len(ends)
                else f"{', '.join(short)} {'stops' if len(short) == 1 else 'stop'}")
@@ -216,18 +238,18 @@ def load(path, *, salvage: bool = False, quiet: bool = False) -> RunData:
         labels = layouts.pop()
         estimates = np.full((n, len(labels)), np.nan)
         for g in groups:
-            estimates[g.k] = g.values
+            _put(estimates, g.k, g.values)
     else:  # the layout changed: the whole run in Pi-hat through (37), each segment in its own layout
         labels = COMPACT_LABELS
         estimates = np.full((n, 4), np.nan)
         pend = config.pendulum_from(plant)
         for g in groups:
-            estimates[g.k] = metrics.as_compact(g.labels, g.values, pend)
+            _put(estimates, g.k, metrics.as_compact(g.labels, g.values, pend))
         for s in segments:
             own = np.full((n, len(s["labels"])), np.nan)
             for g in groups:
                 if g.labels == tuple(s["labels"]):
-                    own[g.k] = g.values
+                    _put(own, g.k, g.values)
             s["estimates"] = own[s["start_k"]:s["end_k"] + 1]
     laws = [s["law"] for s in segments]
     law = " -> ".join(x for i, x in enumerate(laws) if i == 0 or laws[i - 1] != x)
@@ -284,13 +306,29 @@ def _segments(reports, ff: dict, groups, last: int, dt: float) -> list[dict]:
 
 
 def _events(final, reports, bag) -> dict:
-    """The abnormal events of a run: held torques, unexpected publishers, refused parameter sets, what the recorder
-    lacked."""
+    """The abnormal events of a run: held torques, unexpected publishers, stalls, overload, refused inputs and
+    parameter sets, other runs' reports the recorder did not keep, what it lacked."""
     out = {}
     if final is not None and final.values.get("held"):
         out["held"] = {"samples": final.values["held"], "first_s": final.values.get("held_first_s", {})}
     if final is not None and final.values.get("intruders"):  # #12: messages of unexpected publishers, not summed
         out["intruders"] = {"messages": final.values["intruders"], "first_s": final.values.get("intruders_first_s", {})}
+    stalls = (final.values.get("stalls") or {}) if final is not None else {}
+    if stalls.get("count"):  # #19: the plant waited longer than core/sync/loop.py STALL_S: when, how long, for whom
+        out["stalls"] = stalls
+    pauses = (final.values.get("pauses") or []) if final is not None else []
+    if pauses:  # #25: the plant deactivated and activated again (the run held at that sample)
+        out["pauses"] = pauses
+    overload = (final.values.get("overload") or {}) if final is not None else {}
+    if overload.get("seconds"):  # #19: realtime seconds with more late or missed contributions than allowed
+        out["overload"] = overload
+    inputs = [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), "line": r.message}
+              for r in reports if r.kind == status.INPUT]
+    if inputs:  # #19: a controller refused the messages of another writer than the expected one
+        out["refused_inputs"] = inputs
+    other = ((bag.metadata or {}).get("custom_data") or {}).get("other_runs_reports")
+    if other:
+        out["other_runs_reports"] = json.loads(other) if isinstance(other, str) else other
     refused = [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), **{k: r.values.get(k) for k in ("name", "reason")}}
                for r in reports if r.kind == status.PARAMETERS and r.level >= status.WARN]
     if refused:
@@ -307,8 +345,8 @@ def setup_lines(r: RunData) -> list[str]:
     """How the run was made, from its recorded parameters and reports: segments with law and gains, period,
     pendulum, trajectory, parameter changes, events."""
     p = r.parameters
-    ff = p.get(node_key(p, FF) or "", {})
-    plant = p.get(node_key(p, PLANT) or "", {})
+    ff = p.get(node_key(p, FEEDFORWARD_CONTROLLER) or "", {})
+    plant = p.get(node_key(p, PENDULUM_PLANT) or "", {})
     lines = []
     for s in r.segments:
         gains = ", ".join(f"{k} = {v}" for k, v in s["gains"].items())
@@ -358,6 +396,6 @@ def metrics_of(r: RunData) -> dict:
                            excitation_window=r.excitation_window)
 
 
-def metrics_from_bag(path, *, salvage: bool = False, quiet: bool = True) -> dict:
+def metrics_from_bag(path, *, salvage: bool = False) -> dict:
     """metrics.json of the run recorded in the bag at `path` (same schema as simulate's)."""
-    return metrics_of(load(path, salvage=salvage, quiet=quiet))
+    return metrics_of(load(path, salvage=salvage))

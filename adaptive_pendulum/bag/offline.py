@@ -14,11 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import monitors
-from ..core.parameters import FF, PD, PLANT, TRAJ
+from ..core.analysis import monitors
+from ..graph import FEEDFORWARD_CONTROLLER, PD_CONTROLLER, PENDULUM_PLANT, TRAJECTORY_GENERATOR
 from ..graph import GRAPH
 from ..wire import cdr, codecs, qos, status
 from ..wire import topics as T
+from . import BagError
 from .params import parameter_event
 from .writer import BagWriter, qos_entry
 
@@ -35,13 +36,13 @@ def _reports(run, n: int, period: int, clock_every: int) -> list[tuple[int, list
     """(stamp, reports) as the nodes would have published them."""
     ex = run.experiment
     jumps = ex.schedule.discontinuities()
-    out = [(0, [status.Report(TRAJ, status.TRAJECTORY, status.WARN if jumps else status.OK,
+    out = [(0, [status.Report(TRAJECTORY_GENERATOR, status.TRAJECTORY, status.WARN if jumps else status.OK,
                               "; ".join(jumps) or "continuous joins", status.trajectory_values(ex.schedule))]),
-           (0, [status.Report(PD, status.CONFIGURATION,
+           (0, [status.Report(PD_CONTROLLER, status.CONFIGURATION,
                               values={"sample": 0, "kp": ex.kp.tolist(), "kd": ex.kd.tolist()})])]
     for seg in ex.segments():
         if seg.start_k < n:
-            out.append((seg.start_k * period, [status.Report(FF, status.CONFIGURATION, values={
+            out.append((seg.start_k * period, [status.Report(FEEDFORWARD_CONTROLLER, status.CONFIGURATION, values={
                 "sample": seg.start_k, "law": seg.law, "learning": seg.learning, "gains": seg.gains,
                 "labels": list(ex.law.labels)})]))
     diverged = run.diverged_at is not None
@@ -53,7 +54,7 @@ def _reports(run, n: int, period: int, clock_every: int) -> list[tuple[int, list
                        T.PD_EFFORT: last, T.FF_EFFORT: last, T.ESTIMATES: last}}
     if diverged:
         values["diverged_at_s"] = run.diverged_at
-    out.append((last * period, [status.Report(PLANT, status.RUN, status.ERROR if diverged else status.OK,
+    out.append((last * period, [status.Report(PENDULUM_PLANT, status.RUN, status.ERROR if diverged else status.OK,
                                               values["reason"] or "run complete", values)]))
     return out
 
@@ -62,9 +63,19 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
     """Write `run` (of `scenario`, a core.scenario.Scenario) as a rosbag2 bag in `directory`; returns its metadata.
 
     Block size, lookahead and the /clock period are the scenario's (trajectory_generator's block_size,
-    pendulum_plant's clock_every), so the bag has the graph's message pattern."""
+    pendulum_plant's clock_every), so the bag has the graph's message pattern. A write that fails (a full disk)
+    is a BagError saying what the bag keeps (its complete chunks, no footer: `--salvage` reads them)."""
+    writers: list[BagWriter] = []
+    try:
+        return _write_run(run, scenario, directory, namespace, progress, writers)
+    except OSError as exc:
+        kept = f"; {writers[0].abandon()}" if writers else ""
+        raise BagError(f"cannot write the bag {directory}: {exc.strerror or exc}{kept}") from None
+
+
+def _write_run(run, scenario, directory, namespace: str, progress, writers: list) -> dict:
     ex = run.experiment
-    traj, plant = scenario.node_values(TRAJ), scenario.node_values(PLANT)
+    traj, plant = scenario.node_values(TRAJECTORY_GENERATOR), scenario.node_values(PENDULUM_PLANT)
     block, clock_every, lookahead = traj["block_size"], plant["clock_every"], traj["lookahead_blocks"]
     n = run.samples  # samples before a divergence
     k = np.arange(n, dtype=np.int64)
@@ -73,6 +84,7 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
     ns = namespace.rstrip("/") + "/"
     w = BagWriter(directory, library="adaptive_pendulum offline",
                   custom_data={"scenario": ex.scenario, "source": "offline"})
+    writers.append(w)
     topic = {name: w.add_topic(("/" if name in (T.CLOCK, T.DIAGNOSTICS) and not namespace else ns) + name
                                if name != T.CLOCK else "/clock", typ, _offered(name, lookahead))
              for name, typ in T.TYPES.items()}
@@ -91,7 +103,7 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
         (T.ACCELERATION, lambda: codecs.accelerations(ex.dt).encode_many(k, acc)),
         (T.CLOCK, lambda: clock.encode_many(k[::clock_every])),
     ]
-    exc, lyap = monitors.published(ex.law, scenario.node_values(FF), ex.dt, d, x, est, acc)
+    exc, lyap = monitors.published(ex.law, scenario.node_values(FEEDFORWARD_CONTROLLER), ex.dt, d, x, est, acc)
     if exc is not None:
         parts.append((T.EXCITATION, lambda: codecs.excitation(ex.dt, ex.law.labels).encode_many(*exc)))
     if lyap is not None:

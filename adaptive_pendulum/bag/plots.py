@@ -7,11 +7,17 @@ Relative error = (estimate - true) / true, as the paper plots it ("as a fraction
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 
-from ..core.metrics import parameter_series
+from ..core.analysis.metrics import parameter_series
+from ..core.analysis import excitation, lyapunov, monitors
+from ..core.errors import BadInput
+from ..core.model.pendulum import WEIGHT_LABELS
+from ..graph import FEEDFORWARD_CONTROLLER, TRAJECTORY_GENERATOR
+from .params import node_key
 
 FIGURE = {"craig": "Fig. 5", "gas_compact": "Fig. 6(a)", "gas_neural": "Fig. 6(b)", "delta": "Fig. 7"}
 TITLE = {"craig": "Adaptive controller (41)", "gas_compact": "Neural controller, GAS law (44)",
@@ -37,8 +43,7 @@ def _errors(run) -> dict[str, np.ndarray]:
 
 def is_fig8(run) -> bool:
     """A non-PE training run (scenario paper_non_pe: trained on non_pe, then switched)."""
-    types = run.parameters.get(next((k for k in run.parameters if k.endswith("trajectory_generator")), ""), {}).get(
-        "trajectory.types", [])
+    types = run.parameters.get(node_key(run.parameters, TRAJECTORY_GENERATOR) or "", {}).get("trajectory.types", [])
     return run.scenario == "paper_non_pe" or (bool(types) and types[0] == "non_pe")
 
 
@@ -66,10 +71,23 @@ def title_of(run) -> str:
 
 
 def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, bbox_inches="tight")
+    """The figure as a PNG, whole or not at all (a temporary file, renamed): a write that fails (a full disk) is bad
+    input naming the path, and leaves nothing behind."""
     import matplotlib.pyplot as plt
-    plt.close(fig)
+
+    tmp = path.with_name(f".{path.stem}.tmp.png")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(tmp, bbox_inches="tight", format="png")
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise BadInput(f"cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -164,7 +182,6 @@ def plot_run(run, out: Path) -> list[Path]:
 def monitor_series(run) -> dict:
     """The monitors of a run: the recorded feedforward/excitation and feedforward/lyapunov rows of a bag, else
     computed from its arrays (core/monitors.published), {topic: (t, values, labels)}."""
-    from ..core import excitation, lyapunov, monitors
 
     out = {}
     for topic, rows in (getattr(run, "monitored", None) or {}).items():
@@ -173,7 +190,7 @@ def monitor_series(run) -> dict:
             out[topic.split("/")[-1]] = (k * run.dt, values, labels)
     model = getattr(run, "model", None)
     if model is not None and len(out) < 2:
-        ff = next((v for k, v in run.parameters.items() if k.endswith("feedforward_controller")), {})
+        ff = run.parameters.get(node_key(run.parameters, FEEDFORWARD_CONTROLLER) or "", {})
         exc, lyap = monitors.published(model, ff, run.dt, run.desired, run.state, run.estimates, run.acceleration)
         if exc is not None and "excitation" not in out:
             out["excitation"] = (exc[0] * run.dt, exc[1], excitation.value_labels(model.labels))
@@ -191,7 +208,6 @@ def plot_monitors(run, path: Path) -> Path | None:
     plt = _plt()
     panels = 1 + len(series)
     fig, axes = plt.subplots(panels, 1, figsize=(6.5, 2.3 * panels + 0.6), sharex=True)
-    from ..core.pendulum import WEIGHT_LABELS
 
     if tuple(run.labels) == WEIGHT_LABELS:  # each weight against its own true value (37), as the excitation names
         true = run.pendulum.weights()
@@ -267,7 +283,6 @@ def plot_compare(runs: list, out: Path) -> list[Path]:
 def _settle_columns(rows: list[dict]) -> list[str]:
     """The 2 % settling-time columns of the law's own estimates in flattened sweep rows: the weights of an
     8-weight law (each against its own true value), else the compact parameters."""
-    from ..core.pendulum import WEIGHT_LABELS
 
     cols = [k for k in rows[0] if k.endswith(".settle_2pct_s")]
     weights = [k for k in cols if k.split(".")[0] in WEIGHT_LABELS]

@@ -18,15 +18,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..bag import BagError
 from ..bag.reader import Bag
-from ..core.parameters import PLAYER
+from ..graph import BAG_PLAYER, GRAPH
 from ..wire import cdr
-from .lifecycle import run_node
+from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode
 
 CLOCK = "/clock"
-
-
+DISCOVERY_S = 0.5  # before the first message: how long discovery may take to show a live graph
 
 
 def player_qos(offered: list[dict]) -> QoSProfile:
@@ -43,15 +42,14 @@ def player_qos(offered: list[dict]) -> QoSProfile:
 
 
 class BagPlayer(ParametrizedNode):
-    node_key = PLAYER
+    node_key = BAG_PLAYER
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def setup(self) -> None:
         path = self.param("bag")
         if not path:
             raise BagError("parameter bag is empty: give the bag to play (-p bag:=DIR)")
         wanted = [t for t in self.param("topics") if t]
-        self.bag = Bag(path, wanted or None, quiet=True)
+        self.bag = Bag(path, wanted or None)
         names = [n for n, t in self.bag.topics.items() if t.count and (not wanted or n in wanted or
                                                                          any(n.endswith("/" + w) for w in wanted))]
         if wanted and not names:
@@ -120,7 +118,26 @@ class BagPlayer(ParametrizedNode):
                 return
             yield
 
+    def _live_graph(self) -> list[str]:
+        """The experiment nodes (not recorders or viewers) that read a topic this player would publish: a replay
+        into them would feed a live run another run's samples (#19)."""
+        found = set()
+        for name in list(self.pubs) + ([CLOCK] if self.clock_pub is not None else []):
+            for i in self.get_subscriptions_info_by_topic(name):
+                if i.node_name in GRAPH:
+                    found.add(f"{i.node_namespace.rstrip('/')}/{i.node_name} ({name})")
+        return sorted(found)
+
     def _play(self):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < DISCOVERY_S:  # let discovery show a live graph before the first message
+            yield
+        live = self._live_graph()
+        if live:
+            self.fail(f"a live experiment reads these topics: {', '.join(live)}; replaying into it would feed it "
+                      "another run's samples: replay into another namespace (--ros-args -r __ns:=/replay) or "
+                      "ROS_DOMAIN_ID", code=2)
+            return
         yield from self._wait_for_subscribers()
         rate = self.param("rate")
         offset_ns = int(round(self.param("start_offset") * 1e9))
@@ -167,18 +184,18 @@ class BagPlayer(ParametrizedNode):
 def replay(bag: str, *, rate: float = 1.0, topics=None, start_offset: float = 0.0, loop: bool = False,
            wait_for_subscribers: int = 0, wait_for_topics=()) -> int:
     """`adaptive-pendulum replay`: the player node in this process."""
-    args = ["bag_player", "--ros-args", "-p", f"bag:={bag}", "-p", f"rate:={float(rate)}", "-p",
+    args = [BAG_PLAYER, "--ros-args", "-p", f"bag:={bag}", "-p", f"rate:={float(rate)}", "-p",
             f"start_offset:={float(start_offset)}", "-p", f"loop:={'true' if loop else 'false'}",
             "-p", f"wait_for_subscribers:={int(wait_for_subscribers)}"]
     if wait_for_topics:
         args += ["-p", "wait_for_topics:=[" + ",".join(f'"{t}"' for t in wait_for_topics) + "]"]
     if topics:
         args += ["-p", "topics:=[" + ",".join(f'"{t}"' for t in topics) + "]"]
-    return run_node(BagPlayer, args, prog="adaptive-pendulum replay")
+    return run_node(BagPlayer, args, prog="adaptive-pendulum replay", exit_process=False)
 
 
 def main(args=None) -> int:
-    return run_node(BagPlayer, args, prog=PLAYER)
+    return run_node(BagPlayer, args, prog=BAG_PLAYER)
 
 
 if __name__ == "__main__":

@@ -13,19 +13,20 @@ import sys
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from ..core import config
-from ..core.parameters import TRAJ
+from ..core.params import build as config
+from ..graph import TRAJECTORY_GENERATOR
 from ..wire import codecs, qos, status
 from ..wire.topics import CLOCK, DESIRED
-from .lifecycle import run_node
+from .follow import EndWithPlant
+from .process import run_node
 from .params import ParametrizedNode, StartupError
+from .qos import profile
 
 
 class TrajectoryGenerator(ParametrizedNode):
-    node_key = TRAJ
+    node_key = TRAJECTORY_GENERATOR
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def setup(self) -> None:
         self.dt = self.param("dt")
         try:
             self.trajectory = config.schedule_from(self.values())
@@ -43,8 +44,9 @@ class TrajectoryGenerator(ParametrizedNode):
         self.lookahead = self.param("lookahead_blocks")
         self.next_k = 0
         self.trajectory.samples(0, 1, self.dt)  # compile (or load) the kernel before anyone waits on it
-        self.pub = self.create_publisher(Float64MultiArray, DESIRED, qos.profile(qos.desired(self.lookahead)))
-        self.create_subscription(Clock, CLOCK, self.on_clock, qos.profile(qos.DATA), raw=True)
+        self.pub = self.create_publisher(Float64MultiArray, DESIRED, profile(qos.desired(self.lookahead)))
+        self.create_subscription(Clock, CLOCK, self.on_clock, profile(qos.MEMBER), raw=True)
+        self.follow = EndWithPlant(self)
         self.publish_until(0)
         self.get_logger().info(f"{self.n} samples of {'+'.join(self.trajectory.types)} at dt {self.dt:g} s, "
                                f"{self.block} per block")
@@ -61,7 +63,7 @@ class TrajectoryGenerator(ParametrizedNode):
 
 
 def main(args=None) -> int:
-    return run_node(TrajectoryGenerator, args, prog=TRAJ)
+    return run_node(TrajectoryGenerator, args, prog=TRAJECTORY_GENERATOR)
 
 
 if __name__ == "__main__":

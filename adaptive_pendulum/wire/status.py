@@ -12,26 +12,36 @@ Reports (DiagnosticStatus name "<node>: <kind>"):
   parameters     any node: a parameter set it refused, with the reason
   trajectory     trajectory_generator at start: its segments' types and starts, and a warning for each join
                  that is discontinuous in angle or velocity
-  declared       each graph node, once at start: every parameter of its table with its starting value (latched as
+  declared       each graph node, at configure: every parameter of its table with its value then (latched as
                  every report, so a recorder that matched after the node's /parameter_events announcements, as
                  `ros2 bag record` does, still holds the run's setup: doc/rosbag2.md)
+  input          a controller that refused an input's messages (another writer than the expected node's)
+  lifecycle      any node, at each lifecycle transition: the state it reached, or why the transition failed
+  bag            mcap_recorder, when it has closed a bag: where, how many messages, what it lacks
+  claim          the bring-up (`adaptive-pendulum run`), at once: this run's id, process and start, so that a second
+                 run in the same namespace refuses to start (app/bringup.py)
 Values are strings (DiagnosticStatus KeyValue); lists and dicts are JSON.
 """
 
 from __future__ import annotations
 
 import json
+import uuid
 from dataclasses import dataclass, field
 
+from ..core.sync.loop import COMPLETE, DIVERGED, FAILED, FINAL, RUNNING, STOPPED, WAITING  # noqa: F401 (the run states)
 from . import cdr
 from .topics import DIAGNOSTIC_TYPE
 
 OK, WARN, ERROR = 0, 1, 2
-RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY, DECLARED = (
-    "run", "ready", "configuration", "parameters", "timing", "trajectory", "declared")
-#: The plant's run states; the last four end a run.
-RUNNING, COMPLETE, STOPPED, DIVERGED, FAILED = "running", "complete", "stopped", "diverged", "failed"
-FINAL = (COMPLETE, STOPPED, DIVERGED, FAILED)
+RUN, READY, CONFIGURATION, PARAMETERS, TIMING, TRAJECTORY, INPUT, CLAIM, LIFECYCLE, BAG, DECLARED = (
+    "run", "ready", "configuration", "parameters", "timing", "trajectory", "input", "claim", "lifecycle", "bag",
+    "declared")
+
+
+def new_run_id() -> str:
+    """An experiment's id (`run` in every report): never a number, so that reading the report back keeps a string."""
+    return f"run-{uuid.uuid4().hex[:12]}"
 
 
 @dataclass

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- adaptive_pendulum (#12): one enclave per node; generated from wire/topics.py by security.py -->
+<!-- adaptive_pendulum (#12, #22): one enclave per node; generated from wire/topics.py by security.py -->
 <policy version="0.2.0">
   <enclaves>
     <enclave path="/adaptive_pendulum/trajectory_generator">
@@ -10,6 +10,7 @@
             <topic>diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>clock</topic>
@@ -22,6 +23,11 @@
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
             <service>~/get_type_description</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
           </services>
         </profile>
       </profiles>
@@ -34,6 +40,7 @@
             <topic>diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>desired</topic>
@@ -48,6 +55,11 @@
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
             <service>~/get_type_description</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
           </services>
         </profile>
       </profiles>
@@ -63,6 +75,7 @@
             <topic>diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>desired</topic>
@@ -78,6 +91,11 @@
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
             <service>~/get_type_description</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
           </services>
         </profile>
       </profiles>
@@ -92,11 +110,14 @@
             <topic>diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>pd/effort</topic>
             <topic>feedforward/effort</topic>
             <topic>diagnostics</topic>
+            <topic>recorder/progress</topic>
+            <topic>clock</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -106,6 +127,11 @@
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
             <service>~/get_type_description</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
           </services>
         </profile>
       </profiles>
@@ -114,9 +140,11 @@
       <profiles>
         <profile ns="/" node="mcap_recorder">
           <topics publish="ALLOW">
+            <topic>recorder/progress</topic>
             <topic>diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>desired</topic>
@@ -139,6 +167,11 @@
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
             <service>~/get_type_description</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
           </services>
           <services request="ALLOW">
             <service>trajectory_generator/list_parameters</service>
@@ -160,6 +193,7 @@
             <topic>diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>desired</topic>
@@ -172,6 +206,7 @@
             <topic>feedforward/lyapunov</topic>
             <topic>clock</topic>
             <topic>diagnostics</topic>
+            <topic>recorder/progress</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
           </topics>
@@ -183,6 +218,11 @@
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
             <service>~/get_type_description</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
           </services>
           <services request="ALLOW">
             <service>pd_controller/describe_parameters</service>
@@ -199,6 +239,24 @@
             <service>feedforward_controller/set_parameters_atomically</service>
           </services>
         </profile>
+        <profile ns="/" node="live_view_taps">
+          <topics publish="ALLOW">
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>clock</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+            <service>~/get_type_description</service>
+          </services>
+        </profile>
       </profiles>
     </enclave>
     <enclave path="/adaptive_pendulum/run_bringup">
@@ -207,10 +265,60 @@
           <topics publish="ALLOW">
             <topic>diagnostics</topic>
             <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>diagnostics</topic>
+            <topic>clock</topic>
           </topics>
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+            <service>~/get_type_description</service>
+          </services>
+          <services request="ALLOW">
+            <service>trajectory_generator/change_state</service>
+            <service>trajectory_generator/get_state</service>
+            <service>trajectory_generator/set_parameters</service>
+            <service>pd_controller/change_state</service>
+            <service>pd_controller/get_state</service>
+            <service>pd_controller/set_parameters</service>
+            <service>feedforward_controller/change_state</service>
+            <service>feedforward_controller/get_state</service>
+            <service>feedforward_controller/set_parameters</service>
+            <service>pendulum_plant/change_state</service>
+            <service>pendulum_plant/get_state</service>
+            <service>pendulum_plant/set_parameters</service>
+            <service>mcap_recorder/change_state</service>
+            <service>mcap_recorder/get_state</service>
+            <service>mcap_recorder/set_parameters</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/adaptive_pendulum/security_probe">
+      <profiles>
+        <profile ns="/" node="security_probe">
+          <topics publish="ALLOW">
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>clock</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+            <service>~/get_type_description</service>
+          </services>
         </profile>
       </profiles>
     </enclave>
