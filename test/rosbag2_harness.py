@@ -83,7 +83,7 @@ def recorded_qos(bag) -> dict[str, dict]:
     best effort, transient local if every one was."""
     from adaptive_pendulum.bag.reader import Bag
 
-    b = Bag(bag, quiet=True)
+    b = Bag(bag)
     out = {}
     for name, t in b.topics.items():
         offers = b.offered_qos(name)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from adaptive_pendulum import cli
+from adaptive_pendulum.app import cli
 from adaptive_pendulum.bag.reader import Bag
 from rosbag2_harness import Rosbag2, graph_qos, keep_all_overrides, recorded_qos
 from run_harness import RunProcess
@@ -102,7 +102,7 @@ def _metrics(bag) -> dict:
 
 def _ours(bag) -> dict[str, tuple[str, int]]:
     """{topic: (type, count)} as our reader reads the bag."""
-    b = Bag(bag, quiet=True)
+    b = Bag(bag)
     return {name: (t.type, t.count) for name, t in b.topics.items()}
 
 
@@ -197,7 +197,7 @@ def test_log_times_of_receipt_analyse_to_the_same_numbers(short_sim, tmp_path):
     """`ros2 bag record` logs each message at its receive time (wall clock, or /clock with --use-sim-time), not at
     the sample time as our recorder does: the analysis takes every sample index from the messages themselves."""
     wall0 = 1_781_000_000_123_456_789
-    got = _rewrite(Bag(short_sim, quiet=True), tmp_path / "received",
+    got = _rewrite(Bag(short_sim), tmp_path / "received",
                    log=lambda i, t: wall0 + 3 * t + (7919 * i) % 100_000)  # late, slow and jittery
     assert _metrics(got) == _metrics(short_sim)
 
@@ -210,12 +210,12 @@ def test_the_declared_reports_stand_in_for_announcements_rosbag2_missed(short_si
     from adaptive_pendulum.wire import status
     from adaptive_pendulum.wire import topics as T
 
-    src = Bag(short_sim, quiet=True)
+    src = Bag(short_sim)
     declared = [status.Report(fqn.rsplit("/", 1)[-1], status.DECLARED, values=values)
                 for fqn, values in src.initial_parameters().items()]
     missed = _rewrite(src, tmp_path / "missed", skip=("/parameter_events",))
     with pytest.raises(BagError, match="no parameters of pendulum_plant"):
-        load(missed, quiet=True)
+        load(missed)
     got = _rewrite(src, tmp_path / "declared", skip=("/parameter_events",),
                    extra=[("/diagnostics", T.DIAGNOSTIC_TYPE, 0, status.encode(declared, 0))])
     assert _metrics(got) == _metrics(short_sim)
@@ -226,7 +226,7 @@ def test_the_declared_reports_stand_in_for_announcements_rosbag2_missed(short_si
 def _check_info(rosbag2: Rosbag2, bag: Path) -> None:
     """`ros2 bag info` of the directory (metadata.yaml) and of the .mcap alone (the MCAP storage plugin's reading of
     its summary, statistics and rosbag2 metadata record) against our reader and `analyze --json`."""
-    b = Bag(bag, quiet=True)
+    b = Bag(bag)
     ours = {name: (t.type, t.count) for name, t in b.topics.items()}
     m = _metrics(bag)
     assert ours["/joint_states"][1] == m["samples"] == round(m["duration"] / m["dt"]) + 1
@@ -293,7 +293,7 @@ def test_play_into_live_controllers_gives_the_same_run(rosbag2, bags, tmp_path):
     recorder takes both sides: the same numbers as the original run."""
     from graph_harness import start_node, stop
 
-    from adaptive_pendulum.core.scenario import Scenario
+    from adaptive_pendulum.core.params.scenario import Scenario
 
     env = _env()
     scenario = Scenario.load(SCENARIO).path
@@ -308,7 +308,7 @@ def test_play_into_live_controllers_gives_the_same_run(rosbag2, bags, tmp_path):
                        "/joint_accelerations": ["feedforward_controller"]})
     finally:
         out = stop(nodes)
-    original, again = Bag(bags["run"], quiet=True), Bag(copy, quiet=True)
+    original, again = Bag(bags["run"]), Bag(copy)
     for topic in ("/pd/effort", "/feedforward/effort", "/feedforward/estimates"):  # recomputed, byte for byte
         assert [bytes(m) for _, m in again.topics[topic].messages()] == \
             [bytes(m) for _, m in original.topics[topic].messages()], (topic, out)
@@ -320,7 +320,7 @@ def test_play_into_live_controllers_gives_the_same_run(rosbag2, bags, tmp_path):
 def test_a_rosbag2_recorded_bag_analyses_to_our_recorders_numbers(rosbag2, recorded):
     """Every sample in both bags, the same metrics (the switch's segments among them); rosbag2 stored the same type
     hashes and offered QoS as our recorder (it lists the publishers it saw when it subscribed, ours all)."""
-    theirs, ours = Bag(recorded["rosbag2"], quiet=True), Bag(recorded["ours"], quiet=True)
+    theirs, ours = Bag(recorded["rosbag2"]), Bag(recorded["ours"])
     assert rosbag2.info(recorded["rosbag2"]).topics["/joint_states"].count == ours.topics["/joint_states"].count
     m = _metrics(recorded["rosbag2"])
     assert m == _metrics(recorded["ours"])
@@ -349,7 +349,7 @@ def test_our_replay_of_a_rosbag2_recorded_bag_gives_our_numbers(recorded, tmp_pa
     _lines(rec, lines)
     try:
         assert _wait_text(lines, ["recording"], 30, rec), "".join(lines)
-        play = subprocess.run([sys.executable, "-m", "adaptive_pendulum.cli", "replay", str(recorded["rosbag2"]),
+        play = subprocess.run([sys.executable, "-m", "adaptive_pendulum.app.cli", "replay", str(recorded["rosbag2"]),
                                "--rate", "0", "--wait-for-subscribers", "1"], env=env, capture_output=True,
                               text=True, timeout=120)
         assert play.returncode == 0, play.stdout + play.stderr
