@@ -139,15 +139,16 @@ class Rosbag2:
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
     def resume_player(self, readers: dict[str, list[str]], domain: int | str, settle: float = 1.0,
-                      timeout: float = 60) -> None:
-        """Resume a `ros2 bag play --start-paused` once the graph shows its publisher on every topic of `readers`
-        and the subscription of each node named there, and `settle` s later (the player sends from the first
-        instant on: a reader that has not matched it yet misses the start; rosbag2 Jazzy cannot wait for one)."""
+                      timeout: float = 60, players: tuple[str, ...] = ("rosbag2_player",)) -> None:
+        """Resume `ros2 bag play --start-paused` (each of the player nodes `players`, by their node names) once the
+        graph shows a player's publisher on every topic of `readers` and the subscription of each node named there,
+        and `settle` s later (the player sends from the first instant on: a reader that has not matched it yet
+        misses the start; rosbag2 Jazzy cannot wait for one)."""
         import json
 
         p = subprocess.run([str(self.root / "venv" / "bin" / "python"), "-c", _RESUME, json.dumps(readers),
-                            str(settle), str(timeout)], env=self.env(domain), capture_output=True, text=True,
-                           timeout=timeout + 30, stdin=subprocess.DEVNULL)
+                            str(settle), str(timeout), json.dumps(list(players))], env=self.env(domain),
+                           capture_output=True, text=True, timeout=timeout + 30, stdin=subprocess.DEVNULL)
         assert p.returncode == 0, p.stdout + p.stderr
 
     def info(self, path, domain: int | str = 0) -> Info:
@@ -164,22 +165,26 @@ import rclpy
 from rosbag2_interfaces.srv import Resume
 
 readers, settle, timeout = json.loads(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
+players = json.loads(sys.argv[4])
 rclpy.init()
 node = rclpy.create_node("resume_player")
 deadline = time.monotonic() + timeout
 def shown(topic):
     subs = {i.node_name for i in node.get_subscriptions_info_by_topic(topic)}
-    return (any(i.node_name == "rosbag2_player" for i in node.get_publishers_info_by_topic(topic))
+    return (any(i.node_name in players for i in node.get_publishers_info_by_topic(topic))
             and all(n in subs for n in readers[topic]))
 while not all(shown(t) for t in readers):
     if time.monotonic() > deadline:
         sys.exit("not in the graph: " + ", ".join(t for t in readers if not shown(t)))
     rclpy.spin_once(node, timeout_sec=0.05)
 time.sleep(settle)
-client = node.create_client(Resume, "/rosbag2_player/resume")
-if not client.wait_for_service(timeout_sec=timeout):
-    sys.exit("no /rosbag2_player/resume service")
-future = client.call_async(Resume.Request())
-rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-sys.exit(0 if future.done() else "no answer from /rosbag2_player/resume")
+clients = {name: node.create_client(Resume, f"/{name}/resume") for name in players}
+for name, client in clients.items():
+    if not client.wait_for_service(timeout_sec=timeout):
+        sys.exit(f"no /{name}/resume service")
+futures = {name: client.call_async(Resume.Request()) for name, client in clients.items()}
+for name, future in futures.items():
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    if not future.done():
+        sys.exit(f"no answer from /{name}/resume")
 """

@@ -106,6 +106,26 @@ def _ours(bag) -> dict[str, tuple[str, int]]:
     return {name: (t.type, t.count) for name, t in b.topics.items()}
 
 
+def _reports(bag, but_run: str | None = "") -> list[tuple]:
+    """The bag's reports as (node, kind, level, message, values), in order; without those of run id `but_run` (None:
+    the reports of a node outside any run, as the copying recorder's own lifecycle reports)."""
+    import json
+
+    return [(r.node, r.kind, r.level, r.message, json.dumps(r.values, sort_keys=True)) for r in Bag(bag).reports()
+            if but_run == "" or r.values.get("run") != but_run]
+
+
+def _same_copy(copy, original) -> None:
+    """A played copy holds every topic's messages of the original, and on /diagnostics the original's reports plus
+    the copying recorder's own (its lifecycle transitions: it runs outside the original's run)."""
+    got, want = _ours(copy), _ours(original)
+    own = [r for r in _reports(copy) if r[0] == "mcap_recorder" and '"run"' not in r[4]]
+    assert {r[1] for r in own} == {"lifecycle"}, own
+    assert got.pop("/diagnostics")[1] == want.pop("/diagnostics")[1] + len(own)
+    assert got == want
+    assert sorted(_reports(copy, but_run=None)) == sorted(_reports(original))
+
+
 # --- the bags ----------------------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -252,26 +272,37 @@ def test_info_of_a_run_with_a_live_law_switch(rosbag2, recorded):
 # --- ros2 bag play into our recorder -----------------------------------------------------------------------
 
 def _play(rosbag2: Rosbag2, bag: Path, out: Path, args: list[str], env: dict,
-          readers: dict[str, list[str]] | None = None) -> None:
+          readers: dict[str, list[str]] | None = None, writers: dict[str, list[str]] | None = None) -> None:
     """Our recorder, then `ros2 bag play BAG ARGS --start-paused` with KEEP_ALL overrides (the reliable player is
     held back by its slowest reader), resumed once every reader (default: the recorder) has matched it; until the
-    recorder closes the copy (after the played end-of-run report and every last sample)."""
+    recorder closes the copy (after the played end-of-run report and every last sample).
+    writers: {node: topics}, one player per node, named as that node (`-m __node:=NODE`) and playing its topics:
+    a controller takes its inputs only from the node that writes them in the graph (nodes/inputs.py)."""
     rec = _recorder(out, env)
     lines: list[str] = []
     _lines(rec, lines)
     qos = recorded_qos(bag)
-    played = [t for t in qos if "--topics" not in args or t in args]
     overrides = keep_all_overrides(out.parent / f"{out.name}-qos.yaml", qos)
-    play = rosbag2.popen(["play", bag, "--disable-keyboard-controls", "--start-paused", "--qos-profile-overrides-path",
-                          overrides, "--wait-for-all-acked", "10000", *args], env["ROS_DOMAIN_ID"])
+    groups = writers or {"rosbag2_player": [t for t in qos if "--topics" not in args or t in args]}
+    domain = env["ROS_DOMAIN_ID"]
+    common = ["play", bag, "--disable-keyboard-controls", "--start-paused", "--qos-profile-overrides-path", overrides,
+              "--wait-for-all-acked", "10000", *args]
+    plays = [rosbag2.popen(common + (["--topics", *topics, "--remap", f"__node:={node}"] if writers else []), domain)
+             for node, topics in groups.items()]
     try:
-        rosbag2.resume_player({t: ["mcap_recorder"] + (readers or {}).get(t, []) for t in played},
-                              env["ROS_DOMAIN_ID"])
-        text = play.communicate(timeout=120)[0]
-        assert play.returncode == 0, text
-        rec.wait(timeout=60)
+        rosbag2.resume_player({t: ["mcap_recorder"] + (readers or {}).get(t, []) for ts in groups.values() for t in ts},
+                              domain, players=tuple(groups))
+        for play in plays:
+            text = play.communicate(timeout=120)[0]
+            assert play.returncode == 0, text
+        try:
+            rec.wait(timeout=60)
+        except subprocess.TimeoutExpired:  # a SIGINT makes it close the bag and say what it lacks
+            rec.send_signal(signal.SIGINT)
+            rec.wait(timeout=30)
+            pytest.fail("our recorder did not end after the play: " + "".join(lines)[-3000:])
     finally:
-        for p in (play, rec):
+        for p in (*plays, rec):
             if p.poll() is None:
                 p.kill()
     assert rec.returncode == 0, "".join(lines)
@@ -282,7 +313,7 @@ def test_play_into_our_recorder_gives_the_same_analysis(rosbag2, bags, tmp_path)
     recorder lost 292 of 1001 samples at --rate 5 on this machine: doc/rosbag2.md)."""
     copy = tmp_path / "copy"
     _play(rosbag2, bags["run"], copy, ["--rate", "20"], _env())
-    assert _ours(copy) == _ours(bags["run"])
+    _same_copy(copy, bags["run"])
     assert _metrics(copy) == _metrics(bags["run"])
 
 
@@ -297,17 +328,21 @@ def test_play_into_live_controllers_gives_the_same_run(rosbag2, bags, tmp_path):
 
     env = _env()
     scenario = Scenario.load(SCENARIO).path
-    params = {"dt": 0.001, "duration": float(DURATION)}
+    # end_with_run false: a controller ends at its plant's end-of-run report, which in a graph comes after its last
+    # sample (lockstep); a player sends it right after the last samples, which the controllers may still be computing
+    params = {"dt": 0.001, "duration": float(DURATION), "end_with_run": False}
     nodes = {name: start_node(name, scenario, env, params) for name in ("pd_controller", "feedforward_controller")}
     copy = tmp_path / "copy"
-    inputs = ["/desired", "/joint_states", "/joint_accelerations", "/clock", "/diagnostics", "/parameter_events"]
+    writers = {"trajectory_generator": ["/desired"], "pendulum_plant": ["/joint_states", "/joint_accelerations",
+                                                                        "/clock", "/diagnostics", "/parameter_events"]}
     try:
-        _play(rosbag2, bags["run"], copy, ["--rate", "1", "--topics", *inputs], env,
+        _play(rosbag2, bags["run"], copy, ["--rate", "1"], env,
               readers={"/desired": ["pd_controller", "feedforward_controller"],
                        "/joint_states": ["pd_controller", "feedforward_controller"],
-                       "/joint_accelerations": ["feedforward_controller"]})
+                       "/joint_accelerations": ["feedforward_controller"]}, writers=writers)
     finally:
         out = stop(nodes)
+        print({name: text[-3000:] for name, text in out.items()})  # shown when the test fails
     original, again = Bag(bags["run"]), Bag(copy)
     for topic in ("/pd/effort", "/feedforward/effort", "/feedforward/estimates"):  # recomputed, byte for byte
         assert [bytes(m) for _, m in again.topics[topic].messages()] == \
