@@ -329,7 +329,8 @@ def test_play_into_live_controllers_gives_the_same_run(rosbag2, bags, tmp_path):
     env = _env()
     scenario = Scenario.load(SCENARIO).path
     # end_with_run false: a controller ends at its plant's end-of-run report, which in a graph comes after its last
-    # sample (lockstep); a player sends it right after the last samples, which the controllers may still be computing
+    # sample (lockstep); a player only keeps the original's timing, so a controller still behind on the last samples
+    # (a busy machine) would end before them. (With end_with_run true it passed here too, once.)
     params = {"dt": 0.001, "duration": float(DURATION), "end_with_run": False}
     nodes = {name: start_node(name, scenario, env, params) for name in ("pd_controller", "feedforward_controller")}
     copy = tmp_path / "copy"
