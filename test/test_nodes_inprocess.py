@@ -42,27 +42,40 @@ def overrides(scenario: str, extra: dict | None = None) -> tuple[list[Parameter]
     return [Parameter(k, value=v) for k, v in values.items()], Experiment.from_scenario(sc).run()
 
 
+def active(cls, **kwargs):
+    """A managed node stepped to active as `autostart` does (configure, activate)."""
+    node = cls(context=kwargs.pop("context"), **kwargs)
+    why = node.autostart()
+    if why:
+        node.destroy_node()
+        raise StartupError(why)
+    return node
+
+
 def of(sent, topic):
     return [data for t, data in sent if t == topic]
 
 
-def test_pd_controller_publishes_8_and_takes_a_live_kp_at_the_next_sample(ctx, sent):
+def test_pd_controller_publishes_8_and_takes_a_live_kp_lead_samples_after_the_set(ctx, sent):
+    """A set is announced at once and in force `lead` samples on (core/sync/gains.py), in both controllers."""
     from adaptive_pendulum.nodes.pd_controller import PdController
 
-    params, run = overrides("paper_gas_compact")
-    node = PdController(context=ctx, parameter_overrides=params)
+    params, run = overrides("paper_gas_compact", {"duration": 1.0})
+    node = active(PdController, context=ctx, parameter_overrides=params)
     try:
         node.started = True  # no recorder to wait for
         node.on_desired(codecs.Desired(DT).encode(0, run.desired))
         states = codecs.JointStates(DT)
-        for k in range(50):
+        k_from, n = 24 + node.lead, 50 + node.lead
+        for k in range(n):
             if k == 25:
                 assert node.set_parameters([Parameter("kp", value=[30.0, 20.0])])[0].successful
+                node.poll()  # what the executor's timer does between two samples
             node.on_state(states.encode(k, run.state[k], np.zeros(2)))
         got = [codecs.Effort(DT).decode(d) for d in of(sent, T.PD_EFFORT)]
-        assert [k for k, _ in got] == list(range(50))
-        e, de = run.desired[:50, 0:2] - run.state[:50, 0:2], run.desired[:50, 2:4] - run.state[:50, 2:4]
-        kp = np.where(np.arange(50)[:, None] < 25, [25.0, 25.0], [30.0, 20.0])
+        assert [k for k, _ in got] == list(range(n))
+        e, de = run.desired[:n, 0:2] - run.state[:n, 0:2], run.desired[:n, 2:4] - run.state[:n, 2:4]
+        kp = np.where(np.arange(n)[:, None] < k_from, [25.0, 25.0], [30.0, 20.0])
         assert np.array_equal(np.array([u for _, u in got]), kp * e + 10.0 * de)
     finally:
         node.destroy_node()
@@ -74,7 +87,7 @@ def test_feedforward_controller_publishes_the_offline_runs_estimates_for_every_l
     for scenario in ("paper_craig", "paper_gas_compact", "paper_gas_neural"):
         sent.clear()
         params, run = overrides(scenario)
-        node = FeedforwardController(context=ctx, parameter_overrides=params)
+        node = active(FeedforwardController, context=ctx, parameter_overrides=params)
         try:
             node.started = True
             node.on_desired(codecs.Desired(DT).encode(0, run.desired))
@@ -107,12 +120,11 @@ def test_pendulum_plant_integrates_the_summed_contributions_like_the_offline_loo
     from adaptive_pendulum.nodes.pendulum_plant import PendulumPlant
 
     params, run = overrides("paper_gas_neural")
-    node = PendulumPlant(context=ctx, parameter_overrides=params)
+    node = active(PendulumPlant, context=ctx, parameter_overrides=params)
     reports = []
     node.status_pub.publish = lambda msg: reports.extend(status.reports_of(msg))
     try:
-        node.started, node.state = True, status.RUNNING
-        node.publish_sample()
+        node.loop.begin()  # sample 0 (no peers to wait for)
         effort = codecs.Effort(DT)
         for k in range(run.t.size):
             node.on_effort(1, effort.encode(k, (run.torque - run.pd_torque)[k]))  # either order: matched by stamp
@@ -133,7 +145,7 @@ def test_trajectory_generator_publishes_blocks_ahead_of_the_clock(ctx, sent):
     from adaptive_pendulum.nodes.trajectory_generator import TrajectoryGenerator
 
     params, run = overrides("paper_non_pe", {"trajectory.starts": [0.0, 0.1], "learning_stop_time": 0.05})
-    node = TrajectoryGenerator(context=ctx, parameter_overrides=params + [Parameter("block_size", value=20),
+    node = active(TrajectoryGenerator, context=ctx, parameter_overrides=params + [Parameter("block_size", value=20),
                                                                           Parameter("lookahead_blocks", value=2)])
     try:
         assert len(of(sent, T.DESIRED)) == 2  # lookahead_blocks ahead of sample 0
@@ -149,4 +161,4 @@ def test_a_bad_parameter_is_a_startup_error_naming_it(ctx):
     from adaptive_pendulum.nodes.pd_controller import PdController
 
     with pytest.raises(StartupError, match="kd must be >= 0"):
-        PdController(context=ctx, parameter_overrides=[Parameter("kd", value=[10.0, -1.0])])
+        active(PdController, context=ctx, parameter_overrides=[Parameter("kd", value=[10.0, -1.0])])

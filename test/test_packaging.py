@@ -40,7 +40,7 @@ PROVIDED_BY = {
     "lz4": "mcap-ros2-support", "zstandard": "mcap-ros2-support",
     "rclpy": "rclpy", "builtin_interfaces": "builtin_interfaces", "rcl_interfaces": "rcl_interfaces",
     "rosgraph_msgs": "rosgraph_msgs", "std_msgs": "std_msgs", "sensor_msgs": "sensor_msgs",
-    "diagnostic_msgs": "diagnostic_msgs",
+    "diagnostic_msgs": "diagnostic_msgs", "lifecycle_msgs": "lifecycle_msgs",
     "ament_index_python": "ament_index_python", "launch": "launch", "launch_ros": "launch_ros",
     "pytest": "python3-pytest", "psutil": "python3-psutil", "rosbags": "python3-rosbags-pip",
     "PIL": "python3-pil", "dask": "python3-dask", "distributed": "python3-distributed",

@@ -74,7 +74,7 @@ def test_sweep_in_process_rows_are_the_single_runs_and_a_diverging_point_is_a_ro
     p = _cli(ros_env, "sweep", "--scenario", "paper_delta", "--duration", "1.0", "--grid", "dt=0.0001,0.001",
              "--out", str(tmp_path / "s"))
     assert p.returncode == 0, p.stderr[-2000:]
-    assert "2/2 points" in p.stderr and "[####" in p.stderr  # the progress bar
+    assert "2 points in" in p.stderr and "1 diverged" in p.stderr  # the summary line (the tqdm bar is silent off a tty)
     rows = _rows(tmp_path / "s" / "results.csv")
     head = list(rows[0])
     assert head[0] == "dt" and head[-1] == "diverged_at_s" and "I1.settle_2pct_s" in head
@@ -177,4 +177,4 @@ def test_only_cluster_py_imports_dask():
                      [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
             if any(n.split(".")[0] in ("dask", "distributed") for n in names):
                 users.add(path.relative_to(root).as_posix())
-    assert users == {"cluster.py"}
+    assert users == {"core/sim/cluster.py"}

@@ -11,7 +11,6 @@ torques, unexpected publishers (#12), refused parameter sets, and per process: e
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -33,8 +32,9 @@ from ..deploy.security import enclave_args
 from ..deploy.security import environment
 from .manager import Manager
 from .results import finish
-from .processes import Proc, pump, reap, ros_args
-from .watcher import WATCHER, ReportWatcher, claim_line
+from .processes import Proc, param_args, pump, reap, ros_args, run_values, stop_all
+from .claims import claim_line, join, refuse_rivals
+from .watcher import WATCHER, ReportWatcher, progress_line
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 STOP_S = 5.0  # every process gone within this after a signal
@@ -53,8 +53,7 @@ class Bringup:
         live: the live view's ROS arguments (--live), or None.
         secure: an SROS2 keystore (#12): every process in its enclave, Enforce; checked (and the middleware probed)
         before any node starts."""
-        self.sc = sc
-        self.out = out
+        self.sc, self.out = sc, out
         self.nodes = list(nodes) if nodes else list(GRAPH) + ([MCAP_RECORDER] if record else [])
         self.waits = [MCAP_RECORDER] if record else [""]  # the graph waits for a recorder wherever it runs
         unknown = [n for n in self.nodes if n not in GRAPH + (MCAP_RECORDER,)]
@@ -69,9 +68,7 @@ class Bringup:
             raise BadInput(f"sync realtime: dt = {pv['dt']:g} s is shorter than the wall clock can be ticked at here "
                            f"({REALTIME_MIN_DT:g} s at least)")
         check_profiles()  # before any process: each would refuse it too, one line each
-        self.composed = composed
-        self.namespace = namespace
-        self.quiet = quiet
+        self.composed, self.namespace, self.quiet = composed, namespace, quiet
         self.live = live  # --live: the live view's own ROS arguments (it is off the critical path, run_stats counts it)
         self.procs: list[Proc] = []
         self.env = dict(os.environ)
@@ -81,14 +78,12 @@ class Bringup:
         self.env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{name}]: {message}")
         self.secure = secure
         if secure is not None:
-
             if composed:
                 raise BadInput("--secure and --composed do not go together (one enclave per node process)")
             started = self.nodes + ([LIVE_VIEW] if live is not None else []) + [WATCHER]
             self.env.update(security.secure(secure, started, self.env, namespace))  # the probe's enclave too
         self.signum: int | None = None
-        self.signals = 0
-        self.stop_reason: str | None = None
+        self.signals, self.stop_reason = 0, None
         self.refused = False  # a node refused its configuration (bad input: exit 2)
         self.run_id = status.new_run_id()  # this experiment: every node's reports carry it
 
@@ -147,22 +142,20 @@ class Bringup:
         return codes
 
     def _node_args(self) -> dict[str, list[str]]:
-        """Each node's own arguments (the recorder's bag, the waits, this run's id; managed: autostart false)."""
-        wait = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
-        plant_wait = ["-p", f"wait_for_nodes:={json.dumps([w for w in self.waits if w] + [WATCHER])}"]
-        # managed: this process steps them (#25), and ends them by their shutdown transition
-        run = ["-p", f"run_id:={self.run_id}", "-p", "autostart:=false", "-p", "end_with_run:=false"]
-        rec = ["-p", f"output:={self.out / 'bag'}", "-p", f"scenario:={self.sc.name}"]
-        return {PENDULUM_PLANT: plant_wait + run, MCAP_RECORDER: rec + run,
-                **{c: wait + run for c in CONTROLLERS}, TRAJECTORY_GENERATOR: run}
+        """Each node's own arguments (processes.py run_values), as -p NAME:=VALUE."""
+        return {n: param_args(run_values(n, self.run_id, self.out, self.sc.name, self.waits))
+                for n in (PENDULUM_PLANT, MCAP_RECORDER, *CONTROLLERS, TRAJECTORY_GENERATOR)}
 
     def _start_graph(self) -> None:
         if self.secure is not None:  # the watcher is a participant of this process: in its enclave too
             os.environ.update(environment(self.secure))
         self.watcher = ReportWatcher(self.namespace, self.run_id,
-                                     enclave_args(WATCHER) if self.secure is not None else None)
+                                     enclave_args(WATCHER) if self.secure is not None else None, self.nodes)
         self.t0 = time.monotonic()
-        self._claim(self.watcher)
+        time.sleep(CLAIM_WAIT_S)  # discovery shows another run's claim, or graph nodes already running
+        refuse_rivals(self.watcher, self.nodes, self.namespace)
+        if PENDULUM_PLANT not in self.nodes:  # a part of the graph ("Across machines") joins the plant's run
+            self.run_id = join(self.watcher, self.namespace, self.quiet, lambda: self.signum is not None)
         if self.live is not None:  # its own process in either case, off the critical path; it stops with the nodes
             self.start(LIVE_VIEW, module(LIVE_VIEW), self.live)
         args = self._node_args()
@@ -212,14 +205,8 @@ class Bringup:
             refused = []
             for n in self.managed():
                 values = {k: v for k, v in sc.node_values(n).items() if v is not None}
-                values.update({"run_id": self.run_id, "autostart": False, "end_with_run": False})
-                if n == MCAP_RECORDER:
-                    values.update({"output": str(out / "bag"), "scenario": sc.name})
-                elif n == PENDULUM_PLANT:
-                    values["wait_for_nodes"] = [w for w in self.waits if w] + [WATCHER]
-                elif n in CONTROLLERS:
-                    values["wait_for_nodes"] = self.waits
-                refused += self.manager.set_parameters(n, values)
+                refused += self.manager.set_parameters(n, {**values, **run_values(n, self.run_id, out, sc.name,
+                                                                                  self.waits)})
             if refused:
                 raise BadInput("the next experiment's parameters were refused: " + "; ".join(refused))
         except BadInput as exc:
@@ -229,8 +216,7 @@ class Bringup:
         return True
 
     def _stop_graph(self) -> None:
-        """Every node by its shutdown transition (the plant first); SIGINT, then SIGKILL, for what is left at the
-        deadline: every process gone within STOP_S."""
+        """Every node by its shutdown transition (the plant first), then signals (processes.py stop_all)."""
         if not any(p.alive for p in self.procs):
             return
         if getattr(self, "manager", None) is not None and self.signum is None:
@@ -239,34 +225,8 @@ class Bringup:
                     try:
                         self.manager.transition(n, "shutdown", timeout=STOP_S)
                     except BadInput:
-                        pass  # the signals below
-        deadline = time.monotonic() + STOP_S
-        for p in self.procs:
-            if p.name != LIVE_VIEW:
-                reap(p, max(0.0, deadline - time.monotonic()))
-        for p in self.procs:
-            p.signal(signal.SIGINT)
-        for p in self.procs:
-            reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
-        for p in self.procs:
-            if p.alive:
-                print(f"[{p.name}] did not stop within {STOP_S:g} s: killed", file=sys.stderr)
-                p.signal(signal.SIGKILL)
-                reap(p, 2.0)
-
-    def _claim(self, watcher: ReportWatcher) -> None:
-        """Before any process: refuse to start beside another experiment in this namespace (an older run's claim, or
-        graph nodes already running), in one line naming it (#19)."""
-        time.sleep(CLAIM_WAIT_S)
-        rival = watcher.rival()
-        if rival is not None:
-            raise BadInput(claim_line(rival, self.namespace))
-        running = watcher.running_nodes()
-        if running and not (self.nodes and PENDULUM_PLANT not in self.nodes):  # --nodes: the others run elsewhere
-            mine = [n for n in running if n.rsplit("/", 1)[-1] in self.nodes]
-            if mine:
-                raise BadInput(f"graph nodes are already running in namespace {self.namespace or '/'}: "
-                               f"{', '.join(mine)} (a by-hand graph or another run); stop them, or give --namespace")
+                        pass  # the signals
+        stop_all(self.procs, STOP_S, patient=self.signals <= 1)
 
     def managed(self) -> list[str]:
         """The nodes this process steps, in the order they are configured and activated: the plant last."""
@@ -295,15 +255,9 @@ class Bringup:
         """Until the plant ends (here, or its end is reported from another host), a signal arrives or a node dies;
         progress from the plant's run reports."""
         while True:
-            for r in watcher.take():
-                if r.kind == status.RUN and r.node == PENDULUM_PLANT and not self.quiet:
-                    v = r.values
-                    if v.get("state") == status.RUNNING:
-                        print(f"[{PENDULUM_PLANT}] progress t = {v['t']:.3f}/{(v['samples'] - 1) * v['dt']:.3f} s, "
-                              f"{v['samples_per_s']:.0f} samples/s, real-time factor {v['real_time_factor']:.3f}",
-                              file=sys.stderr, flush=True)
-                    else:
-                        print(f"[{PENDULUM_PLANT}] {r.message}", file=sys.stderr, flush=True)
+            for line in filter(None, map(progress_line, watcher.take())):
+                if not self.quiet:
+                    print(line, file=sys.stderr, flush=True)
             rival = watcher.rival()
             if rival is not None:  # discovery showed an older run only now: this one gives way
                 self.stop_reason = claim_line(rival, self.namespace)

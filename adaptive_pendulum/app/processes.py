@@ -7,10 +7,13 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from ..core.params.scenario import Scenario
+from ..graph import CONTROLLERS, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT, RUN_BRINGUP
 
 
 @dataclass
@@ -73,3 +76,40 @@ def reap(proc: Proc, timeout: float) -> None:
         if time.monotonic() > deadline:
             return
         time.sleep(0.02)
+
+
+def stop_all(procs: list[Proc], within: float, patient: bool = True) -> None:
+    """Every process gone within `within` s: the nodes' own end first (the live view aside), SIGINT, then SIGKILL
+    for what is left at the deadline (named). Not patient (a second signal): no waiting after SIGINT."""
+    deadline = time.monotonic() + within
+    for p in procs:
+        if p.name != LIVE_VIEW:
+            reap(p, max(0.0, deadline - time.monotonic()))
+    for p in procs:
+        p.signal(signal.SIGINT)
+    for p in procs:
+        reap(p, max(0.0, deadline - time.monotonic()) if patient else 0.0)
+    for p in procs:
+        if p.alive:
+            print(f"[{p.name}] did not stop within {within:g} s: killed", file=sys.stderr)
+            p.signal(signal.SIGKILL)
+            reap(p, 2.0)
+
+
+def run_values(node: str, run_id: str, out: Path, scenario: str, waits: list[str]) -> dict:
+    """What `run` gives each node beside the scenario: this run's id, managed (the bring-up steps it, #25: autostart
+    and end_with_run off), the recorder's bag, the waits (the plant also waits for the bring-up's watcher)."""
+    values: dict = {"run_id": run_id, "autostart": False, "end_with_run": False}
+    if node == MCAP_RECORDER:
+        values.update({"output": str(out / "bag"), "scenario": scenario})
+    elif node == PENDULUM_PLANT:
+        values["wait_for_nodes"] = [w for w in waits if w] + [RUN_BRINGUP]
+    elif node in CONTROLLERS:
+        values["wait_for_nodes"] = list(waits)
+    return values
+
+
+def param_args(values: dict) -> list[str]:
+    """-p NAME:=VALUE arguments (lists as YAML flow sequences, booleans as true/false)."""
+    text = lambda v: json.dumps(v) if isinstance(v, list) else str(v).lower() if isinstance(v, bool) else str(v)  # noqa: E731
+    return [a for k, v in values.items() for a in ("-p", f"{k}:={text(v)}")]

@@ -15,11 +15,16 @@ from ..wire.topics import DIAGNOSTICS
 WATCHER = RUN_BRINGUP  # the node reading the reports; the plant waits for it (wait_for_nodes)
 
 
-def claim_line(c: dict, namespace: str | None) -> str:
-    started = time.strftime("%H:%M:%S", time.localtime(int(c.get("started_ns", 0)) / 1e9))
-    return (f"another experiment is running in namespace {namespace or '/'}: run {c.get('run')} (adaptive-pendulum "
-            f"run, pid {c.get('pid')} on {c.get('host')}, started {started}); give --namespace, or another "
-            "ROS_DOMAIN_ID")
+def progress_line(r: status.Report) -> str | None:
+    """The line `run` prints for one of the plant's run reports (progress, or its end), or None."""
+    if r.kind != status.RUN or r.node != PENDULUM_PLANT:
+        return None
+    v = r.values
+    if v.get("state") == status.RUNNING:
+        return (f"[{PENDULUM_PLANT}] progress t = {v['t']:.3f}/{(v['samples'] - 1) * v['dt']:.3f} s, "
+                f"{v['samples_per_s']:.0f} samples/s, real-time factor {v['real_time_factor']:.3f}")
+    return f"[{PENDULUM_PLANT}] {r.message}"
+
 
 class ReportWatcher:
     """An rclpy node in this process reading the graph's reports on diagnostics (TRANSIENT_LOCAL: none is missed).
@@ -28,7 +33,8 @@ class ReportWatcher:
     claims the namespace (a `claim` report: run id, pid, host, start time), so that a second `run` there refuses to
     start, naming this one (#19)."""
 
-    def __init__(self, namespace: str | None, run_id: str, ros_args: list[str] | None = None):
+    def __init__(self, namespace: str | None, run_id: str, ros_args: list[str] | None = None,
+                 nodes: list[str] | None = None):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
@@ -45,6 +51,7 @@ class ReportWatcher:
         self.node = Node(WATCHER, namespace=namespace or "/", context=self.context,
                          enable_rosout=False, start_parameter_services=False)
         self.run_id = run_id
+        self.nodes = set(nodes or GRAPH)  # the graph nodes this run starts (`run --nodes`: a part of the graph)
         self.started_ns = time.time_ns()
         self.reports: list[status.Report] = []
         self.new: list[status.Report] = []
@@ -60,7 +67,7 @@ class ReportWatcher:
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
         self._publish(status.CLAIM, "claim", {"run": run_id, "pid": os.getpid(), "host": socket.gethostname(),
-                                              "started_ns": self.started_ns})
+                                              "started_ns": self.started_ns, "nodes": sorted(self.nodes)})
 
     def _publish(self, kind: str, message: str, values: dict) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -84,12 +91,21 @@ class ReportWatcher:
                     self.reports.append(r)
                     self.new.append(r)
 
+    def _partner(self, c: dict) -> bool:
+        """Another part of this experiment (`run --nodes` on another host): a claim of other nodes than ours."""
+        return "nodes" in c and not self.nodes & set(c["nodes"])
+
     def rival(self) -> dict | None:
         """The claim of an older run in this namespace (this one must give way), or None."""
         with self.lock:
-            older = [c for run, c in self.claims.items()
-                     if (int(c.get("started_ns", 0)), run) < (self.started_ns, self.run_id)]
+            older = [c for run, c in self.claims.items() if run != self.run_id and not self._partner(c)
+                     and (int(c.get("started_ns", 0)), run) < (self.started_ns, self.run_id)]
         return min(older, key=lambda c: int(c.get("started_ns", 0))) if older else None
+
+    def plant_side(self) -> list[dict]:
+        """The claims of the parts with the plant that this part (no plant of its own) may join."""
+        with self.lock:
+            return [c for c in self.claims.values() if self._partner(c) and PENDULUM_PLANT in c["nodes"]]
 
     def running_nodes(self) -> list[str]:
         """Graph nodes already up in this namespace (started by hand, or by a run that does not claim)."""

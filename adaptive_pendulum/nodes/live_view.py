@@ -39,15 +39,13 @@ import time
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..core.params import build as config
 from ..core.errors import BadInput
-from ..core.analysis.live_series import Monitor
 from ..graph import LIVE_VIEW
 from ..graph import CONTROLLERS, PENDULUM_PLANT
 from ..wire import cdr, qos
 from ..wire import topics as T
 from ..wire.definitions import definition
-from ..wire.live import PARAMETERS_SCHEMA, PARAMETERS_TOPIC, TRACKING_SCHEMA, TRACKING_TOPIC, present
+from .live_derived import Derived
 from .live_parameters import SET_TIMEOUT_S, ParameterBridge, SetRequest
 from .process import run_node
 from .messages import message_class
@@ -141,14 +139,10 @@ class LiveView(ParametrizedNode):
         self.requests: queue.SimpleQueue = queue.SimpleQueue()  # from the server's threads
         self.streams: dict[str, _Stream] = {}
         self.skipped: dict[str, str] = {}  # topic -> why it is not served
-        self.derived: dict[str, object] = {}  # derived channel topic -> channel
-        self.derived_clients: dict[str, set] = {}
         self.first_seen: dict[int, float] = {}  # client id -> when it first subscribed (monotonic s; see _due)
-        self.monitor: Monitor | None = None
         self.clock_ns = 0
         self.clock_wall = -1.0  # when the newest /clock was taken (monotonic s)
         self.clock_sent = -1
-        self.derived_count = 0
         self.ticks = 0
         self.cpu0, self.wall0 = time.process_time(), time.monotonic()
         self.taps = Node(f"{self.get_name()}_taps", namespace=self.get_namespace() or "/", context=self.context,
@@ -167,10 +161,9 @@ class LiveView(ParametrizedNode):
         self.port = self.server.port
         self.bridge = ParameterBridge(self, self.server, self.exposed, self.plant)
         self.url = f"ws://{address}:{self.port}"
-        for topic, schema in ((PARAMETERS_TOPIC, PARAMETERS_SCHEMA), (TRACKING_TOPIC, TRACKING_SCHEMA)):
-            full = f"{self.get_fully_qualified_name()}/{topic}"
-            self.derived[full] = foxglove.Channel(full, schema=schema, context=self.context_fx)
-            self.derived_clients[full] = set()
+        self.derived = Derived(self.get_fully_qualified_name(),
+                               lambda topic, schema: foxglove.Channel(topic, schema=schema, context=self.context_fx),
+                               lambda: self.bridge.values_of(self.plant))
         self.events = self._stream(self.resolve_topic_name(T.PARAMETER_EVENTS), T.PARAMETER_EVENT_TYPE)
         self.events.wants.add("cache")  # always: the parameter cache and the monitor follow every change
         self._tap(self.events)
@@ -240,21 +233,21 @@ class LiveView(ParametrizedNode):
         on = op == "subscribe"
         since = self.first_seen.setdefault(client_id, time.monotonic())
         if topic in self.derived:
-            new = on and client_id not in self.derived_clients[topic]
-            (self.derived_clients[topic].add if on else self.derived_clients[topic].discard)(client_id)
-            sources = {f"{self.get_fully_qualified_name()}/{PARAMETERS_TOPIC}": T.ESTIMATES,
-                       f"{self.get_fully_qualified_name()}/{TRACKING_TOPIC}": T.JOINT_STATES}
-            source = self.resolve_topic_name(sources[topic])
+            clients = self.derived.clients[topic]
+            new = on and client_id not in clients
+            (clients.add if on else clients.discard)(client_id)
+            name, typ = self.derived.source[topic]
+            source = self.resolve_topic_name(name)
             if source not in self.streams:
-                self._stream(source, T.MULTI_ARRAY_TYPE if sources[topic] == T.ESTIMATES else T.JOINT_STATE_TYPE)
-            self._want(source, topic, bool(self.derived_clients[topic]))
+                self._stream(source, typ)
+            self._want(source, topic, bool(clients))
             if new:  # a new viewer of the derived channel: its source waits too (see _due)
                 s = self.streams[source]
                 s.since, s.anchor = max(s.since, since), None
         else:
             self._want(topic, client_id, on, since)
         clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants) \
-            or any(self.derived_clients.values())
+            or self.derived.watched()
         if clients and self.clock_topic not in self.streams:
             self._stream(self.clock_topic, T.CLOCK_TYPE)
         self._want(self.clock_topic, "time", clients)
@@ -322,37 +315,12 @@ class LiveView(ParametrizedNode):
             s.forwarded += 1
         if s is self.events:
             if self.bridge.on_parameter_event(data) == self.plant:
-                self.monitor = None  # rebuilt from the new values at the next sample
+                self.derived.reset()
         elif send and s.name in self.sources:
-            self._derive(s, data, t)
-
-    def _derive(self, s: _Stream, data: bytes, t_ns: int) -> None:
-        monitor = self._monitor()
-        if monitor is None:
-            return
-        try:
-            if s.type == T.MULTI_ARRAY_TYPE:
-                topic = f"{self.get_fully_qualified_name()}/{PARAMETERS_TOPIC}"
-                doc = monitor.parameters(*s.read(data))
-            else:
-                topic = f"{self.get_fully_qualified_name()}/{TRACKING_TOPIC}"
-                doc = monitor.tracking(t_ns * 1e-9, s.read(data)[1])
-        except ValueError as exc:  # not the contract's layout: nothing to derive from it
-            self.get_logger().warning(f"{s.name}: {exc}", throttle_duration_sec=10.0)
-            return
-        if doc is not None and self.derived_clients[topic]:
-            self.derived[topic].log(present(doc), log_time=t_ns)
-            self.derived_count += 1
-
-    def _monitor(self) -> Monitor | None:
-        """The run's true values and trajectory, from the plant's parameters (once they are known)."""
-        if self.monitor is None:
-            values = self.bridge.values_of(self.plant)
             try:
-                self.monitor = Monitor(config.pendulum_from(values), config.schedule_from(values), values["dt"])
-            except (KeyError, TypeError, BadInput):
-                return None
-        return self.monitor
+                self.derived.log(s.type == T.MULTI_ARRAY_TYPE, s.read(data), t)
+            except ValueError as exc:  # not the contract's layout: nothing to derive from it
+                self.get_logger().warning(f"{s.name}: {exc}", throttle_duration_sec=10.0)
 
     # --- the service timer: the server's requests, discovery, parameters ----------------------------------------
     def _service(self) -> None:
@@ -383,7 +351,7 @@ class LiveView(ParametrizedNode):
         per = ", ".join(f"{s.name} {s.forwarded}" for s in self.streams.values() if s.forwarded)
         total = sum(s.forwarded for s in self.streams.values())
         wall, cpu = time.monotonic() - self.wall0, time.process_time() - self.cpu0
-        return (f"live_view: forwarded {total} messages ({per or 'none'}), {self.derived_count} derived; "
+        return (f"live_view: forwarded {total} messages ({per or 'none'}), {self.derived.count} derived; "
                 f"{self.ticks} ticks in {wall:.1f} s; CPU {cpu:.2f} s")
 
     def teardown(self) -> None:

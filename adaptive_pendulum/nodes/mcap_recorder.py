@@ -39,8 +39,6 @@ QUIET_S = 0.1  # after the end report, wall s without a message before closing (
 PROGRESS_EVERY = 250  # per-sample messages between two progress reports (about 50 samples)
 
 
-
-
 def _qos_of(profile) -> dict:
     """An rclpy QoSProfile as a rosbag2 v9 offered_qos_profiles entry."""
     def dur(d):
@@ -104,6 +102,24 @@ class _Stream:
                     rec.report_progress()
 
         return callback
+
+
+def _missing_last(rec: "McapRecorder", final: dict) -> list[str]:
+    """The last samples the plant's end report names (`last`) that the bag does not hold yet, one line each."""
+    out = []
+    period = T.dt_ns(float(final["dt"]))
+    for topic, k in (final.get("last") or {}).items():
+        if k < 0:
+            continue
+        stream = rec.subs.get(rec.resolve_topic_name(topic)) or next(  # its remapped name, or by contract name
+            (s for name, s in rec.subs.items() if name == "/" + topic or name.endswith("/" + topic)), None)
+        if stream is None:
+            continue  # not recorded
+        last = None if stream.cid is None else rec.writer.mcap.last_time(stream.cid)
+        if last is None or last < k * period:
+            have = "nothing" if last is None else f"up to sample {last // period}"
+            out.append(f"{stream.name} sample {k} ({have})")
+    return out
 
 
 class McapRecorder(ParametrizedNode):
@@ -279,21 +295,7 @@ class McapRecorder(ParametrizedNode):
         ns = self.get_namespace().rstrip("/")
         up = {f"{n_ns.rstrip('/')}/{n}" for n, n_ns in self.get_node_names_and_namespaces()}
         out = [f"the parameters of {n}" for n in sorted(self.snapshots.wanted) if f"{ns}/{n}" in up]  # those up
-        if self.final is None:
-            return out
-        period = T.dt_ns(float(self.final["dt"]))
-        for topic, k in (self.final.get("last") or {}).items():
-            if k < 0:
-                continue
-            stream = self.subs.get(self.resolve_topic_name(topic)) or next(  # its remapped name, or by contract name
-                (s for name, s in self.subs.items() if name == "/" + topic or name.endswith("/" + topic)), None)
-            if stream is None:
-                continue  # not recorded
-            last = None if stream.cid is None else self.writer.mcap.last_time(stream.cid)
-            if last is None or last < k * period:
-                have = "nothing" if last is None else f"up to sample {last // period}"
-                out.append(f"{stream.name} sample {k} ({have})")
-        return out
+        return out if self.final is None else out + _missing_last(self, self.final)
 
     stopping_since: float | None = None
 

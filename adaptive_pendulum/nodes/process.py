@@ -34,16 +34,26 @@ WAIT_S = 0.05  # the longest one spin waits for an event
 POLL_EVERY_S = 0.005  # the nodes' poll() at least this often while events flow
 
 
+class Stopped(BaseException):
+    """A signal while the nodes are being made and configured (a bag of a million messages is indexed then): the
+    process ends at once instead of after its start-up (not an Exception: no transition turns it into a failure)."""
+
+
 class StopRequest:
-    """Signals turned into a request the spin loop acts on (never an exception inside a callback)."""
+    """Signals turned into a request the spin loop acts on (never an exception inside a callback); before the spin
+    (`starting`), a signal raises Stopped instead."""
 
     def __init__(self):
         self.signum: int | None = None
         self.count = 0
+        self.starting = False
 
     def __call__(self, signum, _frame) -> None:
         self.signum = signum
         self.count += 1
+        if self.starting:
+            self.starting = False
+            raise Stopped()
 
     @property
     def reason(self) -> str:
@@ -177,6 +187,7 @@ def _run_node(factory: Callable[[], object], args, prog: str) -> int:
         return 2
     nodes: list = []
     try:
+        stop.starting = stop.count == 0
         made = factory()
         nodes = list(made) if isinstance(made, (list, tuple)) else [made]
         for n in nodes:  # a managed node that starts itself (autostart): configure, activate, in this order
@@ -184,7 +195,11 @@ def _run_node(factory: Callable[[], object], args, prog: str) -> int:
             if why:
                 print(f"{prog}: error: {why}", file=sys.stderr)
                 return 2
+        stop.starting = False
         spin(nodes, stop)
+    except Stopped:
+        print(f"{prog}: {stop.reason} while starting: stopped", file=sys.stderr)
+        return 0
     except (BadInput, ParameterException) as exc:  # bad parameters and overrides, unusable outputs
         print(f"{prog}: error: {'' if isinstance(exc, BadInput) else 'bad parameter: '}{exc}", file=sys.stderr)
         return 2
@@ -192,6 +207,7 @@ def _run_node(factory: Callable[[], object], args, prog: str) -> int:
         traceback.print_exc()
         return 1
     finally:
+        stop.starting = False
         shutdown(nodes)
         for s in SIGNALS:  # the process is ending anyway: a late stop request must not turn into a kill
             signal.signal(s, signal.SIG_IGN)

@@ -11,6 +11,8 @@ from ...graph import LIVE_VIEW, module
 from ...nodes.bag_player import replay
 from ..options import live_args, live_options
 
+VIEW_STOP_S = 10.0  # the live view's own end after SIGINT (its server stops, its summary line)
+
 
 def add_arguments(p) -> None:
     p.add_argument("bag")
@@ -38,8 +40,12 @@ def main(args) -> int:
         if view.poll() is None:
             view.send_signal(signal.SIGINT)
         try:
-            view.wait(timeout=5)
+            view.wait(timeout=VIEW_STOP_S)
         except subprocess.TimeoutExpired:
             view.kill()
             view.wait()
+            print(f"adaptive-pendulum replay: {LIVE_VIEW} did not stop within {VIEW_STOP_S:g} s: killed",
+                  file=sys.stderr)
+    if view.returncode == -signal.SIGKILL:
+        return code or 1
     return code or (view.returncode if view.returncode not in (0, -signal.SIGINT) else 0)
