@@ -50,7 +50,8 @@ def test_bag_has_the_graph_topics_layouts_and_counts(sims):
     d = sims["paper_gas_neural"]
     n = 2501
     bag = Bag(d / "bag")
-    want = {"/" + k: v for k, v in T.TYPES.items()} | {"/parameter_events": "rcl_interfaces/msg/ParameterEvent"}
+    want = {"/" + k: v for k, v in T.TYPES.items() if k != T.PROGRESS} | {"/parameter_events": T.PARAMETER_EVENT_TYPE}
+    assert sorted(want) == sorted("/" + t.lstrip("/") for t in T.recorded())  # what the graph's recorder records
     assert bag.types == want
     counts = {k: t.count for k, t in bag.topics.items()}
     from adaptive_pendulum.core.params.table import BY_NAME

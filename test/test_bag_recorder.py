@@ -61,7 +61,7 @@ def publish(n: int, rate: float) -> None:
     pubs = {name: node.create_publisher(JointState if "JointState" in typ
                                         else Clock if "Clock" in typ else Float64MultiArray,
                                         name, latched if name == T.DESIRED else qos) for name, typ in T.TYPES.items()
-            if name != T.DIAGNOSTICS}
+            if name not in (T.DIAGNOSTICS, T.PROGRESS)}  # the recorder's own progress is not recorded
     deadline = time.monotonic() + 20
     while pubs[T.JOINT_STATES].get_subscription_count() < 1 or pubs[T.DESIRED].get_subscription_count() < 1:
         rclpy.spin_once(node, timeout_sec=0.05)
@@ -216,7 +216,7 @@ def test_round_trip_every_published_message_is_in_the_bag(ros_env, tmp_path):
     counts, types = _rosbags_counts(out)
     assert {k: v for k, v in counts.items() if k in published} == published
     for name, typ in T.TYPES.items():
-        if name != T.DIAGNOSTICS:  # the stand-in publishes no reports
+        if name not in (T.DIAGNOSTICS, T.PROGRESS):  # the stand-in publishes no reports; progress is not recorded
             assert types["/" + name] == typ
     assert types["/parameter_events"] == "rcl_interfaces/msg/ParameterEvent"
     with open(bag.file, "rb") as f:

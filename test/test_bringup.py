@@ -64,6 +64,7 @@ def test_a_final_report_the_watcher_missed_is_read_from_the_bag(ros_env, tmp_pat
     then comes from the plant's report in the bag (the recorder waits for it), not 'stopped early'."""
     from adaptive_pendulum.app.bringup import Bringup
     from adaptive_pendulum.app.processes import Proc
+    from adaptive_pendulum.app.results import finish
     from adaptive_pendulum.core.params.scenario import Scenario
 
     sc = Scenario.load("paper_gas_compact", {"duration": 0.05, "dt": 0.001})
@@ -71,6 +72,8 @@ def test_a_final_report_the_watcher_missed_is_read_from_the_bag(ros_env, tmp_pat
                 "--out", str(tmp_path)], ros_env).returncode == 0  # a bag with the plant's final report
 
     class Missed:  # a watcher that heard nothing
+        foreign: dict = {}
+
         def final(self):
             return None
 
@@ -80,9 +83,9 @@ def test_a_final_report_the_watcher_missed_is_read_from_the_bag(ros_env, tmp_pat
     b = Bringup(sc, tmp_path, record=True, composed=True, quiet=True)
     plant = Proc("composed", None, returncode=0)
     b.procs = [plant]
-    assert b.finish(plant, Missed(), 1.0) == 0
+    assert finish(b, plant, Missed(), 1.0) == 0
     stats = json.loads((tmp_path / "run_stats.json").read_text())
     assert stats["completed"] and stats["state"] == "complete" and stats["stopped_early"] is None, stats
     assert json.loads((tmp_path / "metrics.json").read_text())["stopped_early"] is None
     b.record = False  # without a bag nothing can stand in: the run is not known to have completed
-    assert b.finish(plant, Missed(), 1.0) == 1
+    assert finish(b, plant, Missed(), 1.0) == 1

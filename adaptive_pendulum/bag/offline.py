@@ -87,7 +87,7 @@ def _write_run(run, scenario, directory, namespace: str, progress, writers: list
     writers.append(w)
     topic = {name: w.add_topic(("/" if name in (T.CLOCK, T.DIAGNOSTICS) and not namespace else ns) + name
                                if name != T.CLOCK else "/clock", typ, _offered(name, lookahead))
-             for name, typ in T.TYPES.items()}
+             for name, typ in T.TYPES.items() if name != T.PROGRESS}  # the topics the recorder records
     events = w.add_topic(T.PARAMETER_EVENTS, T.PARAMETER_EVENT_TYPE, _offered(T.PARAMETER_EVENTS, lookahead))
     for node in GRAPH:
         w.write(events, 0, cdr.encode(T.PARAMETER_EVENT_TYPE,

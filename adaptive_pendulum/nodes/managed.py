@@ -33,6 +33,7 @@ class Managed:
 
     lc = UNCONFIGURED  # the lifecycle state this node is in
     transition_error: str | None = None  # why the last transition failed
+    _autostarting = False
     _made: list | None = None  # entities created while configuring
     _owned: list = []
 
@@ -91,7 +92,8 @@ class Managed:
 
     def _failed(self, name: str, why: str) -> TransitionCallbackReturn:
         self.transition_error = why
-        self.get_logger().error(f"{name} failed, still {self.lc}: {why}")
+        if not self._autostarting:  # autostart: the process says it, in its one line (nodes/process.py)
+            self.get_logger().error(f"{name} failed, still {self.lc}: {why}")
         self.report(status.LIFECYCLE, status.ERROR, f"{name} failed: {why}",
                     {"state": self.lc, "transition": name, "reason": why})
         return FAILURE
@@ -140,7 +142,11 @@ class Managed:
 
     def autostart(self) -> str | None:
         """Step to active by itself (`autostart`): None, or why it could not (one line)."""
-        for trigger in (self.trigger_configure, self.trigger_activate):
-            if trigger() != SUCCESS:
-                return self.transition_error or f"{trigger.__name__} failed"
+        self._autostarting = True
+        try:
+            for trigger in (self.trigger_configure, self.trigger_activate):
+                if trigger() != SUCCESS:
+                    return self.transition_error or f"{trigger.__name__} failed"
+        finally:
+            self._autostarting = False
         return None
