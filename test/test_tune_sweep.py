@@ -74,7 +74,7 @@ def test_sweep_in_process_rows_are_the_single_runs_and_a_diverging_point_is_a_ro
     p = _cli(ros_env, "sweep", "--scenario", "paper_delta", "--duration", "1.0", "--grid", "dt=0.0001,0.001",
              "--out", str(tmp_path / "s"))
     assert p.returncode == 0, p.stderr[-2000:]
-    assert "2 points in" in p.stderr and "1 diverged" in p.stderr  # the summary line (the tqdm bar is silent off a tty)
+    assert "2 points in" in p.stdout and "1 diverged" in p.stdout  # the summary line (the tqdm bar is silent off a tty)
     rows = _rows(tmp_path / "s" / "results.csv")
     head = list(rows[0])
     assert head[0] == "dt" and head[-1] == "diverged_at_s" and "I1.settle_2pct_s" in head
@@ -163,6 +163,26 @@ def test_sweep_on_a_dask_scheduler_with_two_workers_and_a_local_cluster(ros_env,
     assert p.returncode == 0, p.stderr[-3000:]
     assert _rows(tmp_path / "local" / "results.csv") == want
     assert "Dask LocalCluster of 2 processes" in p.stderr
+
+
+def test_sweep_through_the_graph_gives_the_in_process_rows_from_one_graph(ros_env, tmp_path):
+    """sweep --graph (#25): every point an experiment of one running graph (its own bag and metrics.json), the rows
+    equal to the in-process sweep's; the node processes start once for all points."""
+    grid = ["--scenario", "paper_gas_compact", "--duration", "0.2", "-p", "dt:=0.001",
+            "--grid", "gas_compact.gamma[0]=1,5"]
+    g = _cli(ros_env, "sweep", *grid, "--graph", "--out", str(tmp_path / "g"), timeout=400)
+    assert g.returncode == 0, g.stderr[-3000:]
+    assert "through the node graph" in g.stderr
+    p = _cli(ros_env, "sweep", *grid, "--out", str(tmp_path / "p"))
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert _rows(tmp_path / "g" / "results.csv") == _rows(tmp_path / "p" / "results.csv")
+    stats = [json.loads((tmp_path / "g" / f"point_{i:03d}" / "run_stats.json").read_text()) for i in range(2)]
+    assert all(s["completed"] for s in stats)
+    assert stats[0]["run_id"] != stats[1]["run_id"]
+    pids = [{n: s.get("pid") for n, s in st["processes"].items()} for st in stats]
+    assert pids[0] == pids[1]  # one graph: the same processes ran both points
+    _one_line_error(_cli(ros_env, "sweep", *grid, "--graph", "--workers", "2", "--out", str(tmp_path / "x")),
+                    "--graph", "--workers")
 
 
 def test_only_cluster_py_imports_dask():

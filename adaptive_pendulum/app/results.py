@@ -74,8 +74,8 @@ def finish(b, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
              "refused_parameters": watcher.refused(), "run_id": b.run_id,
              "other_runs_reports": dict(watcher.foreign),
              "stalls": final.get("stalls"), "overload": final.get("overload"),
-             "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
-                           for p in b.procs}}
+             "processes": {p.name: {"pid": p.popen.pid if p.popen else None, "exit_code": p.returncode,
+                                    "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb} for p in b.procs}}
     stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in b.procs) / pv["duration"]
     problems += write_all([(b.out / "run_stats.json", stats)], kept)
     if m is not None:

@@ -187,6 +187,11 @@ def _with(scenario, overrides: dict):
     return type(scenario)(scenario.name, scenario.path, scenario.sections, dict(overrides))
 
 
+def scenario_of(scenario, point: dict):
+    """One grid point's scenario (grid_points): to run it elsewhere, e.g. through the node graph."""
+    return _with(scenario, point["overrides"])
+
+
 def _batch_key(scenario, over: dict) -> tuple:
     """Points that differ only in the law's gains and initial estimates share one experiment (one batch)."""
 
