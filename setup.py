@@ -63,7 +63,9 @@ setup(
                       "matplotlib>=3.6", "tqdm>=4.64", "dask>=2022.12", "distributed>=2022.12", "setuptools",
                       "foxglove-sdk>=0.30"],
     extras_require={"test": ["pytest", "pytest-timeout", "rosbags>=0.10", "psutil", "colcon-common-extensions",
-                            "ruff", "websocket-client>=1.7"]},
+                            "ruff", "websocket-client>=1.7",
+                            # the documentation site (doc/): built by test/test_docs.py with warnings as errors
+                            "sphinx>=7.2", "myst-parser>=2.0"]},
     zip_safe=True,
     maintainer="adaptive_pendulum developers",
     maintainer_email="dev@adaptive-pendulum.org",

@@ -1,0 +1,105 @@
+"""Sphinx configuration of the adaptive_pendulum site (Sphinx + myst-parser, the stack rosdoc2 uses).
+
+Build it with `python -m sphinx -W doc/ OUT` (the suite does, test/test_docs.py), or on a ROS machine with
+`rosdoc2 build --package-path .`: rosdoc2 copies doc/ into its build directory and execs this file from its own
+conf.py (so `__file__` may be rosdoc2's file, not this one; rosdoc2 puts the package on sys.path itself). Everything
+this site adds to Sphinx is registered by `setup()` below, not as an extension module, so that rosdoc2, which keeps
+only the extensions it knows, keeps it too.
+
+Generated at build time, never committed: the parameter and topic tables of reference.md (the `{parameter-table}`
+and `{topic-table}` directives, from adaptive_pendulum/app/reference.py, what `adaptive-pendulum parameters` prints).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from pathlib import Path
+
+# This checkout's package first (an older copy may be installed in the venv), when this file sits in its doc/.
+_here = Path(globals().get("__file__", "conf.py")).resolve().parent
+if (_here.parent / "adaptive_pendulum" / "graph.py").is_file():
+    sys.path.insert(0, str(_here.parent))
+
+project = "adaptive_pendulum"
+author = "adaptive_pendulum developers"
+copyright = "adaptive_pendulum developers, Apache-2.0"  # noqa: A001 - Sphinx's name
+release = version = "0.1.0"
+
+extensions = ["myst_parser", "sphinx.ext.autodoc"]
+source_suffix = {".md": "markdown"}
+root_doc = master_doc = "index"
+exclude_patterns = ["_build", "Thumbs.db", ".DS_Store"]
+# The docs' code spans in docstrings are `code`, as in the Markdown pages.
+default_role = "code"
+
+myst_enable_extensions = ["dollarmath"]
+# `page.md#some-heading` links resolve to headings three levels deep (GitHub's anchors).
+myst_heading_anchors = 3
+
+autodoc_member_order = "bysource"
+autodoc_typehints = "description"
+autodoc_default_options = {"members": True, "show-inheritance": False}
+
+html_theme = "alabaster"
+html_title = "adaptive_pendulum"
+html_static_path: list[str] = []
+
+
+def _table_directive(make):
+    """A directive whose content is the Markdown `make(options)` returns, parsed where the directive stands."""
+    from docutils import nodes
+    from docutils.parsers.rst import directives
+    from docutils.statemachine import StringList
+    from sphinx.util.docutils import SphinxDirective
+
+    class Table(SphinxDirective):
+        has_content = False
+        option_spec = {"node": directives.unchanged}
+
+        def run(self):
+            box = nodes.container()
+            text = make(self.options.get("node"))
+            self.state.nested_parse(StringList(text.splitlines(), source="adaptive_pendulum.app.reference"),
+                                    self.content_offset, box)
+            return box.children
+
+    return Table
+
+
+def _guide_toctree():
+    """A toctree that lists the pages of its content that exist: the guide names every page it will hold, in
+    order, and shows the ones there are (a page still being written elsewhere is simply absent, not a warning)."""
+    from docutils.statemachine import StringList
+    from sphinx.directives.other import TocTree
+
+    class GuideTree(TocTree):
+        def run(self):
+            here = os.path.dirname(self.env.docname)
+            keep = [line for line in self.content
+                    if not line.strip() or os.path.normpath(os.path.join(here, line.strip())).replace(os.sep, "/")
+                    in self.env.found_docs]
+            self.content = StringList(keep, source=self.content.source(0) if self.content else "")
+            return super().run()
+
+    return GuideTree
+
+
+#: An HTML anchor alone on its line, `<a id="17"></a>`: GitHub's anchor of doc/paper-notes.md#17 (the code cites the
+#: notes so), which Sphinx does not see; the page keeps it and gets a MyST target of the same name beside it.
+_ANCHOR = re.compile(r'^<a id="([^"]+)"></a>[ \t]*$', re.M)
+
+
+def _anchors_as_targets(_app, _docname, source):
+    source[0] = _ANCHOR.sub(lambda m: f"({m.group(1)})=\n{m.group(0)}", source[0])
+
+
+def setup(app):
+    from adaptive_pendulum.app import reference
+
+    app.connect("source-read", _anchors_as_targets)
+    app.add_directive("parameter-table", _table_directive(lambda node: reference.parameter_table(node)))
+    app.add_directive("topic-table", _table_directive(lambda _node: reference.topic_table()))
+    app.add_directive("guide-toctree", _guide_toctree())
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
