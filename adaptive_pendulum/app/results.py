@@ -8,12 +8,13 @@ from __future__ import annotations
 import sys
 
 from ..bag import BagError
+from ..core.errors import BadInput
 from ..bag.analysis import metrics_from_bag
 from ..bag.reader import Bag
 from ..core.params import build as config
 from ..graph import PENDULUM_PLANT
 from ..wire import status
-from .output import write_json
+from .output import bag_kept, error_line, write_all
 from .processes import Proc
 from .report import table
 from .watcher import ReportWatcher
@@ -49,10 +50,12 @@ def finish(b, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
     for p in failed:
         last = next((line for line in reversed(p.lines) if line.strip()), "")
         print(f"{p.name} failed ({p.how()}): {last}", file=sys.stderr)
-    m = None
+    m, bag = None, b.out / "bag"
+    problems = [f"{p.name}: {error_line(p)}" for p in failed if p.returncode == 2]  # bad input, a full disk
+    cut, kept = bag_kept(bag, b.record, said=bool(problems))
     if b.record:
         try:
-            m = metrics_from_bag(b.out / "bag")
+            m = metrics_from_bag(bag, salvage=cut)
         except BagError as exc:
             print(f"no metrics.json: {exc}", file=sys.stderr)
     stopped = None
@@ -74,11 +77,14 @@ def finish(b, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
              "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
                            for p in b.procs}}
     stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in b.procs) / pv["duration"]
-    write_json(b.out / "run_stats.json", stats)
+    problems += write_all([(b.out / "run_stats.json", stats)], kept)
     if m is not None:
         if stopped is not None and m.get("diverged_at_s") is None:
             m["stopped_early"] = stopped
-        write_json(b.out / "metrics.json", m)
+        problems += write_all([(b.out / "metrics.json", m)], kept)
+    if problems:  # a full disk: one line naming what failed and what is kept
+        raise BadInput("; ".join(problems) + "; kept " + (", ".join(kept) or "nothing"))
+    if m is not None:
         if not b.quiet:
             print(table(m))
         print(f"wrote {b.out / 'metrics.json'} and {b.out / 'bag'}", file=sys.stderr)
