@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  Fast DDS (2.14, as in ROS 2 Jazzy) profile for the graph across a lossy link: README "Across machines".
+  Fast DDS (2.14, as in ROS 2 Jazzy) profile for the graph across a lossy link: doc/across-machines.md.
   export FASTRTPS_DEFAULT_PROFILES_FILE=<share>/adaptive_pendulum/config/fastdds_lossy.xml on every host.
 
   With Fast DDS's defaults a RELIABLE sample lost on the wire waits for the writer's next heartbeat (period 3 s),

@@ -1,11 +1,17 @@
-"""Reference tables generated from the code (core/parameters.py, wire/topics.py): `adaptive-pendulum parameters`.
+"""Reference tables generated from the code (core/params/table.py, wire/topics.py, the CLI's parser):
+`adaptive-pendulum parameters`, and the site's reference page (doc/reference.md, built by doc/conf.py).
 
 A trajectory segment's parameters appear once each, as their templates (`trajectory.segment<n>.file`)."""
 
 from __future__ import annotations
 
+import argparse
+import os
+
 from ..core.params.table import SPECS, Spec
 from ..wire.topics import DIAGNOSTICS, NODE_TOPICS, TYPES
+from .cli import verb
+from .verbs import VERBS
 
 
 def _range(s: Spec) -> str:
@@ -41,3 +47,22 @@ def topic_table() -> str:
         fmt = lambda ts: "<br>".join(f"`{t}` ({TYPES[t].replace('/msg/', '/')})" for t in ts)  # noqa: E731
         rows.append(f"| `{node}` | {fmt(pubs + (DIAGNOSTICS,))} | {fmt(subs)} |")
     return "\n".join(rows)
+
+
+def cli_reference(width: int = 100) -> str:
+    """Every verb of `adaptive-pendulum` with its `--help` text (Markdown, `width` columns), in `--help`'s order.
+    Each verb's parser is made by its own `add_arguments`, as the CLI makes it (this imports every verb's module)."""
+    saved = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = str(width)  # argparse's help width
+    try:
+        blocks = []
+        for name, text in VERBS.items():
+            vp = argparse.ArgumentParser(prog=f"adaptive-pendulum {name}", description=text)
+            verb(name).add_arguments(vp)
+            blocks.append(f"**`adaptive-pendulum {name}`**: {text}\n\n```text\n{vp.format_help().rstrip()}\n```")
+    finally:
+        if saved is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = saved
+    return "\n\n".join(blocks)

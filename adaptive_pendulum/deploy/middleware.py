@@ -1,4 +1,4 @@
-"""What the middleware reads besides the parameters: the Fast DDS XML profile file (README, "Across machines").
+"""What the middleware reads besides the parameters: the Fast DDS XML profile file (doc/across-machines.md).
 
 Fast DDS reports a profile file it cannot open or parse on stderr and then carries on with its defaults, so a
 typo in the lossy-link profile would silently bring back the multi-second heartbeat stalls. Every node process

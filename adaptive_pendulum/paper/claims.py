@@ -3,7 +3,7 @@ own gains (Table II), on the metrics of the five paper scenarios and on a few fu
 
 Each claim quotes the paper, says how we read it as a check (the thresholds are our readings, not the paper's
 numbers: doc/paper-notes.md#metrics) and reports the figures. A claim that does not hold with Table II's gains is a
-finding, stated as such (`holds` False); `documented` is what the project found and documents in the README, so a
+finding, stated as such (`holds` False); `documented` is what the project found and documents in doc/claims.md, so a
 change of any result is visible (`adaptive-pendulum paper` exits 1 when a result differs from it).
 """
 

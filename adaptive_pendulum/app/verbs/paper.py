@@ -65,7 +65,7 @@ def main(args) -> int:
     print(text)
     changed = [c.id for c in found if c.holds is not None and c.documented is not None and c.holds != c.documented]
     held = sum(c.holds is True for c in found)
-    print(f"{held} of {len(found)} claims hold, {sum(c.holds is False for c in found)} do not (findings, README)"
+    print(f"{held} of {len(found)} claims hold, {sum(c.holds is False for c in found)} do not (findings: doc/claims.md)"
           + (f"; DIFFERENT FROM THE DOCUMENTED RESULT: {', '.join(changed)}" if changed else ""))
     print(f"wrote {root}/claims.md, metrics, bags and {len(figures)} figures under {root}")
     return 1 if changed else 0

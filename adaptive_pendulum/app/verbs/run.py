@@ -23,10 +23,10 @@ def add_arguments(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--nodes", metavar="A,B,...",
                    help="only these nodes on this host (graph nodes and mcap_recorder; default: all); the others run "
-                        "on another host (README: Across machines)")
+                        "on another host (doc/across-machines.md)")
     p.add_argument("--secure", metavar="KEYSTORE",
                    help="DDS Security (SROS2, Enforce): every node in its enclave /adaptive_pendulum/<node> of this "
-                        "keystore; refused where the middleware has no security (README: Integrity and secure mode)")
+                        "keystore; refused where the middleware has no security (doc/integrity.md)")
     live_options(p)
 
 
