@@ -7,12 +7,12 @@ this site adds to Sphinx is registered by `setup()` below, not as an extension m
 only the extensions it knows, keeps it too.
 
 Generated at build time, never committed: the parameter and topic tables of reference.md (the `{parameter-table}`
-and `{topic-table}` directives, from adaptive_pendulum/app/reference.py, what `adaptive-pendulum parameters` prints).
+and `{topic-table}` directives, from adaptive_pendulum/app/reference.py, what `adaptive-pendulum parameters` prints)
+and the command line's verbs (`{cli-reference}`: each verb's `--help`).
 """
 
 from __future__ import annotations
 
-import os
 import re
 import sys
 from pathlib import Path
@@ -40,7 +40,7 @@ myst_heading_anchors = 3
 
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
-autodoc_default_options = {"members": True, "show-inheritance": False}
+autodoc_default_options: dict[str, object] = {}  # each directive of api.md names its members
 
 html_theme = "alabaster"
 html_title = "adaptive_pendulum"
@@ -68,24 +68,6 @@ def _table_directive(make):
     return Table
 
 
-def _guide_toctree():
-    """A toctree that lists the pages of its content that exist: the guide names every page it will hold, in
-    order, and shows the ones there are (a page still being written elsewhere is simply absent, not a warning)."""
-    from docutils.statemachine import StringList
-    from sphinx.directives.other import TocTree
-
-    class GuideTree(TocTree):
-        def run(self):
-            here = os.path.dirname(self.env.docname)
-            keep = [line for line in self.content
-                    if not line.strip() or os.path.normpath(os.path.join(here, line.strip())).replace(os.sep, "/")
-                    in self.env.found_docs]
-            self.content = StringList(keep, source=self.content.source(0) if self.content else "")
-            return super().run()
-
-    return GuideTree
-
-
 #: An HTML anchor alone on its line, `<a id="17"></a>`: GitHub's anchor of doc/paper-notes.md#17 (the code cites the
 #: notes so), which Sphinx does not see; the page keeps it and gets a MyST target of the same name beside it.
 _ANCHOR = re.compile(r'^<a id="([^"]+)"></a>[ \t]*$', re.M)
@@ -101,5 +83,5 @@ def setup(app):
     app.connect("source-read", _anchors_as_targets)
     app.add_directive("parameter-table", _table_directive(lambda node: reference.parameter_table(node)))
     app.add_directive("topic-table", _table_directive(lambda _node: reference.topic_table()))
-    app.add_directive("guide-toctree", _guide_toctree())
+    app.add_directive("cli-reference", _table_directive(lambda _node: reference.cli_reference()))
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -29,6 +29,11 @@ def _type(s: Spec) -> str:
     return f"{base}[{s.length or ''}]" if s.is_array else base
 
 
+def _cell(text: str) -> str:
+    """Text for a Markdown table cell: `|angle|` stays in its cell."""
+    return text.replace("|", "\\|")
+
+
 def parameter_table(node: str | None = None) -> str:
     rows = ["| parameter | type | default | range | live | nodes | meaning |", "|---|---|---|---|---|---|---|"]
     for s in SPECS:
@@ -37,7 +42,7 @@ def parameter_table(node: str | None = None) -> str:
         default = s.default if not isinstance(s.default, list) else "[" + ", ".join(map(str, s.default)) + "]"
         default = "required" if s.required else f"`{default}`"
         rows.append(f"| `{s.name}` | {_type(s)} | {default} | {_range(s)} | {'no' if s.read_only else 'yes'} | "
-                    f"{', '.join(s.nodes)} | {s.description} |")
+                    f"{', '.join(s.nodes)} | {_cell(s.description)} |")
     return "\n".join(rows)
 
 
