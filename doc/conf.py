@@ -33,6 +33,8 @@ root_doc = master_doc = "index"
 exclude_patterns = ["_build", "Thumbs.db", ".DS_Store"]
 # The docs' code spans in docstrings are `code`, as in the Markdown pages.
 default_role = "code"
+# Quotes stay as typed: the pages quote error messages and code ('bogus', "it's"), which must read verbatim.
+smartquotes = False
 
 myst_enable_extensions = ["dollarmath"]
 # `page.md#some-heading` links resolve to headings three levels deep (GitHub's anchors).

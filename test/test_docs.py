@@ -103,11 +103,12 @@ def test_the_reference_page_has_every_parameter_topic_and_verb(site):
     assert len(rows) >= len(SPECS) + 1 + len(NODE_TOPICS) + 1
     for s in SPECS:
         assert f"{s.name}" in text, f"parameter {s.name} is not on the reference page"
-        assert s.description.replace("`", "").split(" (")[0][:40] in text, f"{s.name}'s meaning is not on the reference page"
+        meaning = s.description.replace("`", "").split(" (")[0][:40]
+        assert meaning in text, f"{s.name}'s meaning is not on the reference page"
     for node, (pubs, subs) in NODE_TOPICS.items():
         for t in pubs + subs:
             assert f"{t} ({TYPES[t].replace('/msg/', '/')})" in text, f"{node}'s topic {t} is not on the page"
-    for name, help_text in VERBS.items():
+    for name in VERBS:
         assert f"usage: adaptive-pendulum {name}" in text, f"verb {name} is not on the reference page"
 
 
@@ -196,7 +197,8 @@ def test_the_architecture_pages_layers_are_the_packages_imports():
     code.setdefault("top", (set(), set()))
     assert set(page) == set(code), f"layers on the page {sorted(page)}, in the code {sorted(code)}"
     for layer, (pkg, outside) in code.items():
-        assert page[layer][0] == pkg, f"{layer} imports the layers {sorted(pkg)}; the page says {sorted(page[layer][0])}"
+        assert page[layer][0] == pkg, (f"{layer} imports the layers {sorted(pkg)}; the page says "
+                                       f"{sorted(page[layer][0])}")
         assert page[layer][1] == outside, (f"{layer} imports {sorted(outside)} from outside; the page says "
                                            f"{sorted(page[layer][1])}")
 
