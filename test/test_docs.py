@@ -203,6 +203,45 @@ def test_the_architecture_pages_layers_are_the_packages_imports():
                                            f"{sorted(page[layer][1])}")
 
 
+#: Folders the page describes by a template (`verbs/<verb>.py`): their modules are the verbs and the laws.
+TEMPLATED = {"app/verbs": "`verbs/<verb>.py`", "core/laws": "`<law>.py`", "core/laws/kernels": "`kernels/<law>.py`"}
+
+
+def test_the_architecture_page_names_every_module():
+    text = (DOC / "architecture.md").read_text()
+    missing = []
+    for path in sorted(PKG.rglob("*.py")):
+        rel = path.relative_to(PKG)
+        folder = rel.parent.as_posix()
+        if path.name == "__init__.py" or rel.parts[0] == "__main__.py":
+            continue
+        if folder in TEMPLATED and TEMPLATED[folder] in text and (
+                path.stem in VERBS or path.stem in {"craig", "gas_compact", "gas_neural", "delta"}):
+            continue
+        names = (f"`{path.name}`", f"`{path.stem}`", f"{rel.parent.name}/{path.name}")
+        if not any(n in text for n in names):
+            missing.append(rel.as_posix())
+    assert not missing, f"modules the architecture page does not name: {missing}"
+
+
+def test_the_architecture_pages_equations_are_where_it_says():
+    """Each module the equation table names cites one of its row's equations, and each equation is cited by one of
+    the row's modules."""
+    text = (DOC / "architecture.md").read_text()
+    table = text.split("<!-- equations: checked by test/test_docs.py -->", 1)[1].split("\n\n", 1)[0]
+    rows = table.strip().splitlines()[2:]
+    assert len(rows) >= 10
+    for row in rows:
+        eq_cell, _, modules_cell = (c.strip() for c in row.strip("|").split("|"))
+        equations = re.findall(r"\(\d+\)", eq_cell)
+        sources = {m: (PKG / m).read_text() for m in re.findall(r"`([^`]+\.py)`", modules_cell)}
+        assert equations and sources, row
+        for m, src in sources.items():
+            assert any(e in src for e in equations), f"{m} cites none of {equations}"
+        for e in equations:
+            assert any(e in src for src in sources.values()), f"none of {sorted(sources)} cites {e}"
+
+
 # --- the API page's example runs as written -----------------------------------------------------------------
 
 @pytest.mark.slow
