@@ -7,6 +7,7 @@ from __future__ import annotations
 import ast
 import html
 import importlib.util
+import os
 import re
 import subprocess
 import sys
@@ -248,8 +249,9 @@ def test_the_architecture_pages_equations_are_where_it_says():
 def test_the_api_pages_example_runs(tmp_path):
     blocks = re.findall(r"```python\n(.*?)```", (DOC / "api.md").read_text(), re.S)
     assert blocks, "doc/api.md has no worked example"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     proc = subprocess.run([sys.executable, "-c", blocks[0]], capture_output=True, text=True, timeout=900,
-                          cwd=tmp_path)
+                          cwd=tmp_path, env=env)  # this checkout's package, not a copy installed in the venv
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout.splitlines()
     assert out[0] == "20001 (20001, 4) ('I1', 'I2', 'b', 'k')"
