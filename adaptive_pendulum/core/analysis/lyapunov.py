@@ -7,6 +7,11 @@ G = M^-1 (D + Kd), H = M^-1 (K + Kp). P is the matrix of the SPR conditions (18)
 P B = C^T: PB = C^T fixes P = [[P11, Psi], [Psi, I]], and P11 = sym(Psi G + H^T) cancels the cross terms of
 A^T P + P A, leaving Q = diag(Psi H + H^T Psi, G + G^T - 2 Psi). If that P or Q is not definite, P11 is searched
 numerically; if none is found, V is not defined (the reason says why).
+
+Under a robust modification (core/laws/robust.py) V keeps its formula; what it says changes (`STATEMENTS`): with
+projection (the true parameters inside the box) V' <= -X^T Q X still; with sigma and e_mod only
+V' <= -X^T Q X - l |Phi|^2 + l |Pi - est0|^2 (V may rise, ultimately bounded); with the dead zone (26) does not
+hold and V is not defined for the run (`why` says so).
 """
 
 from __future__ import annotations
@@ -22,6 +27,15 @@ from ..model.signals import DTH, DTH_D, TH, TH_D
 GAS_LAWS = ("gas_compact", "gas_neural")
 LABELS = ("V", "V_error", "V_parameters")  # V = X^T P X + Phi^T Gamma^-1 Phi, and its two terms
 DEFAULT_RATE = 100.0
+#: What (20) guarantees under each robust modification (doc/robustness.md); the dead zone: nothing.
+STATEMENTS = {
+    "none": "V' = -X^T Q X (26): V does not rise",
+    "projection": "V' <= -X^T Q X (26) with the true parameters inside the box: V does not rise",
+    "sigma": "V' <= -X^T Q X - sigma |Phi|^2 + sigma |Pi - est0|^2: V may rise only while X^T Q X + sigma |Phi|^2 "
+             "< sigma |Pi - est0|^2 (ultimately bounded, not monotone)",
+    "e_mod": "V' <= -X^T Q X - nu |E_f| (|Phi|^2 - |Pi - est0|^2): V may rise only while |Phi| < |Pi - est0| or "
+             "X^T Q X is small (ultimately bounded, not monotone)",
+}
 
 
 @dataclass(frozen=True)
@@ -136,6 +150,18 @@ class Function:
 
     def __init__(self, law, pendulum):
         self.ginv, self.why = gamma_inverse(law)
+        robust = getattr(law, "robust", None)
+        self.modification = robust.modification if robust is not None else "none"
+        if self.ginv is not None and self.modification == "dead_zone":
+            self.ginv, self.why = None, ("robust.modification dead_zone: inside the zone the law does not adapt and "
+                                         "the error term of (26) is not cancelled, so V of (20) is no Lyapunov "
+                                         "function of this run")
+        if self.ginv is not None and self.modification == "projection":
+            lo, hi = robust.bounds(len(law.labels), pendulum.length, pendulum.mgl)
+            true = law.true_estimates()
+            if np.any(true < lo) or np.any(true > hi):
+                self.ginv, self.why = None, ("robust.modification projection with the true parameters outside "
+                                             "robust.lower..upper: (26) does not hold")
         self.spr = None
         if self.ginv is not None:
             self.spr = spr(pendulum, law.kp, law.kd, law.psi)

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, weight_mappings, weights_to_compact
 from ..model.trajectory import first_sample_at
+from . import drift
 from .monitors import summaries
 from .windows import excitation_windows, report_times, rms_windows, time_key
 
@@ -106,7 +107,7 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
             pendulum: Pendulum, learning_stop_time: float = -1.0, starts=(0.0,), diverged_at=None,
             segments: list[dict] | None = None, stopped_early: dict | None = None, events: dict | None = None,
             timing: dict | None = None, trajectory: list[dict] | None = None, model=None, acceleration=None,
-            excitation_window=None) -> dict:
+            excitation_window=None, true_state=None) -> dict:
     """metrics.json: the same dict for an offline run, a graph run and a bag.
 
     The arrays hold the samples that were computed (t[-1] may be short of `duration`); `segments` are dicts with
@@ -114,7 +115,8 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
     `labels`, their own `labels` and `estimates` (start_k .. end_k rows). `model` is the law that ran (a
     LearningLaw, None for a run that switched laws), for the monitors: "excitation" (50) over the windows of
     tracking_rms (and the training window 0 .. learning_stop_time) and "lyapunov" (20); `acceleration` the
-    measured accelerations (Craig's W (42))."""
+    measured accelerations (Craig's W (42)). "drift" is core/analysis/drift.py's; `true_state`, an offline run's
+    plant state under sensor noise (`state` is then what was measured), adds "tracking_rms_true"."""
     t_end = float(t[-1]) if t.size else 0.0
     times = report_times(duration, learning_stop_time)
     windows = [(a, b, b >= duration - 1e-9) for a, b in rms_windows(duration, learning_stop_time, starts)]
@@ -123,8 +125,9 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
     if trajectory is not None:
         out["trajectory"] = trajectory
     out["parameters"] = {}
-    for name, (true, series) in parameter_series(tuple(labels), estimates, pendulum).items():
-        out["parameters"][name] = _entry(t, series, true, times, windows, t_end)
+    series = parameter_series(tuple(labels), estimates, pendulum)
+    for name, (true, s) in series.items():
+        out["parameters"][name] = _entry(t, s, true, times, windows, t_end)
     if tuple(labels) == WEIGHT_LABELS:
         true_w = pendulum.weights()
         out["weights"] = {name: _entry(t, estimates[:, j], true_w[j], times, windows, t_end)
@@ -132,6 +135,11 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
     out["tracking_rms"] = {f"{time_key(a)}-{time_key(b)}": (tracking_rms(t, desired, state, a, b, last)
                                                             if b <= t_end + 1e-9 else None)
                            for a, b, last in windows}
+    if true_state is not None:
+        out["tracking_rms_true"] = {f"{time_key(a)}-{time_key(b)}": (tracking_rms(t, desired, true_state, a, b, last)
+                                                                     if b <= t_end + 1e-9 else None)
+                                    for a, b, last in windows}
+    out["drift"] = drift.summary(t, labels, estimates, pendulum, duration, learning_stop_time, series)
     if excitation_window is not None:
         mon_windows = excitation_windows([(a, b) for a, b, _ in windows], learning_stop_time, duration)
         out.update(summaries(model, segments, t, desired, state, estimates, acceleration, mon_windows,
@@ -165,4 +173,5 @@ def of_run(run, gains=None) -> dict:
                    t=run.t[:n], desired=run.desired[:n], state=run.state[:n], estimates=run.estimates[:n],
                    pendulum=ex.pendulum, learning_stop_time=ex.learning_stop_time, starts=ex.schedule.starts,
                    diverged_at=run.diverged_at, segments=segs, trajectory=ex.trajectory, model=ex.law,
-                   acceleration=run.acceleration[:n], excitation_window=ex.excitation_window)
+                   acceleration=run.acceleration[:n], excitation_window=ex.excitation_window,
+                   true_state=None if run.true_state is None else run.true_state[:n])

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import excitation, lyapunov
 from ..laws import LearningLaw
+from ..laws.robust import Robust
 
 
 def window_of(values: dict, dt: float) -> excitation.Window:
@@ -27,11 +28,12 @@ def window_of(values: dict, dt: float) -> excitation.Window:
 
 
 def law_for(law: LearningLaw, gains: dict | None) -> LearningLaw:
-    """A copy of `law` with a segment's recorded gains (its own, kp, kd, psi)."""
+    """A copy of `law` with a segment's recorded gains (its own, kp, kd, psi, the robust modification)."""
     own = copy.copy(law)
     if gains:
         own.configure(**{k: v for k, v in (("gains", gains.get(law.gain_parameter)), ("kp", gains.get("kp")),
-                                           ("kd", gains.get("kd")), ("psi", gains.get("psi"))) if v is not None})
+                                           ("kd", gains.get("kd")), ("psi", gains.get("psi"))) if v is not None},
+                      robust=Robust.of(gains) if law.gain_parameter in gains else law.robust)
     return own
 
 
@@ -40,7 +42,7 @@ def lyapunov_summary(law: LearningLaw, segments, desired, state, estimates) -> d
     (with its gains there); None when V is not defined (not a GAS law, a zero gain, no SPR P)."""
     if law.name not in lyapunov.GAS_LAWS:
         return None
-    total, worst, any_defined = 0, 0.0, False
+    total, worst, any_defined, modification = 0, 0.0, False, "none"
     for seg in segments or [{"start_k": 0, "end_k": desired.shape[0] - 1, "learning_enabled": True, "gains": {}}]:
         if not seg["learning_enabled"] or seg.get("law", law.name) != law.name:
             continue
@@ -48,11 +50,17 @@ def lyapunov_summary(law: LearningLaw, segments, desired, state, estimates) -> d
         if not f.defined:
             continue
         any_defined = True
+        modification = f.modification
         sl = slice(seg["start_k"], seg["end_k"] + 1)
         s = lyapunov.increases(f.of(desired[sl], state[sl], estimates[sl])[:, 0])
         total += s["increases"]
         worst = max(worst, s["max_increase"])
-    return {"increases": total, "max_increase": worst} if any_defined else None
+    if not any_defined:
+        return None
+    out = {"increases": total, "max_increase": worst}
+    if modification != "none":  # what V of (20) says under the modification (lyapunov.STATEMENTS)
+        out.update(modification=modification, statement=lyapunov.STATEMENTS[modification])
+    return out
 
 
 def summaries(law: LearningLaw | None, segments, t, desired, state, estimates, acceleration, windows,

@@ -11,6 +11,7 @@ from ..model.pendulum import COMPACT_LABELS, WEIGHT_LABELS, Pendulum, compact_to
 from ..model.signals import DDTH_D, DTH_D, TH_D
 from . import context
 from .kernels import adapt, control
+from .robust import Robust
 
 #: Initial estimates of Section V (doc/paper-notes.md#7): I1 = I2 = 1 kg m^2, b = k = 0.8.
 PAPER_INITIAL_ESTIMATES = (1.0, 1.0, 0.8, 0.8)
@@ -18,7 +19,7 @@ PAPER_INITIAL_ESTIMATES = (1.0, 1.0, 0.8, 0.8)
 PAPER_KP = (25.0, 25.0)
 PAPER_KD = (10.0, 10.0)
 PAPER_PSI = (1.0, 1.0)
-SETTINGS = ("gains", "kp", "kd", "psi", "lump_inertia", "inertia_min")
+SETTINGS = ("gains", "kp", "kd", "psi", "lump_inertia", "inertia_min", "robust")
 
 
 class LearningLaw:
@@ -39,11 +40,13 @@ class LearningLaw:
     needs_acceleration: ClassVar[bool] = False
 
     def __init__(self, pendulum: Pendulum, dt: float, *, gains=None, kp=PAPER_KP, kd=PAPER_KD, psi=PAPER_PSI,
-                 initial_estimates=PAPER_INITIAL_ESTIMATES, lump_inertia: bool = False, inertia_min: float = 0.05):
+                 initial_estimates=PAPER_INITIAL_ESTIMATES, lump_inertia: bool = False, inertia_min: float = 0.05,
+                 robust: Robust | None = None):
         self.pendulum = pendulum
         self.dt = float(dt)
+        self.initial_compact = np.asarray(initial_estimates, dtype=float).copy()  # est0 of the leakage (robust.py)
         self.configure(gains=self.default_gains if gains is None else gains, kp=kp, kd=kd, psi=psi,
-                       lump_inertia=bool(lump_inertia), inertia_min=float(inertia_min))
+                       lump_inertia=bool(lump_inertia), inertia_min=float(inertia_min), robust=robust or Robust())
         self.estimates = np.zeros(len(self.labels))
         self.set_compact(initial_estimates)
 
@@ -53,7 +56,7 @@ class LearningLaw:
         return f"{self.name}.{self.gain_name}"
 
     def configure(self, **settings) -> None:
-        """Change gains or settings (gains, kp, kd, psi, lump_inertia, inertia_min) between samples."""
+        """Change gains or settings (gains, kp, kd, psi, lump_inertia, inertia_min, robust) between samples."""
         for key, value in settings.items():
             if key not in SETTINGS:
                 raise BadInput(f"{self.name} has no setting {key!r}")
@@ -69,8 +72,18 @@ class LearningLaw:
         if self._context is None:
             minv = np.ones(2) if self.lump_inertia else 1.0 / np.asarray(self.pendulum.inertia, dtype=float)
             self._context = context.pack(self.kp, self.kd, self.psi, self.pendulum.length, self.pendulum.mgl, minv,
-                                         self.inertia_min, self.gains)
+                                         self.inertia_min, self.gains, self._robust_context())
         return self._context
+
+    def _robust_context(self):
+        """The modification in the law's layout (robust.py): est0 = the initial estimates, the box through (37)."""
+        r = self.robust
+        if r.modification == "none":
+            return None
+        n, p = len(self.labels), self.pendulum
+        prior = self.initial_compact if n == 4 else compact_to_weights(self.initial_compact, p.length, p.mgl)
+        lower, upper = r.bounds(n, p.length, p.mgl)
+        return r.mod_id, r.sigma, r.nu, r.dead_zone, prior, lower, upper
 
     # --- one sample --------------------------------------------------------------------------------------
     def adapt(self, d: np.ndarray, x: np.ndarray, acc: np.ndarray | None = None) -> None:

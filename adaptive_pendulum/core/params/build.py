@@ -6,8 +6,10 @@ from __future__ import annotations
 from ...graph import TRAJECTORY_GENERATOR
 from ..errors import BadInput
 from ..laws import LearningLaw, law_class
+from ..laws.robust import Robust
 from .table import dependent_specs, segment_name
 from ..model.pendulum import Pendulum
+from ..model.conditions import Conditions
 from ..model.plant import Plant
 from ..model.trajectory import NAMED, Samples, Schedule, Segment, Sines
 
@@ -69,10 +71,28 @@ def plant_from(values: dict) -> Plant:
     return Plant(pendulum_from(values), values["dt"], values["integrator"], values["rk4_substeps"])
 
 
+def conditions_from(values: dict) -> Conditions:
+    """The plant's real conditions (core/model/conditions.py) of pendulum_plant's values (a bag of an older run has
+    none: the ideal plant)."""
+    d = Conditions()
+    g = values.get
+    return Conditions(angle_std=float(g("noise.angle_std", d.angle_std)),
+                      velocity_std=float(g("noise.velocity_std", d.velocity_std)), seed=int(g("noise.seed", d.seed)),
+                      acceleration=g("noise.acceleration", d.acceleration),
+                      acceleration_cutoff=float(g("noise.acceleration_cutoff", d.acceleration_cutoff)),
+                      torque_limit=tuple(g("saturation.torque", d.torque_limit)),
+                      coulomb=tuple(g("friction.coulomb", d.coulomb)),
+                      gravity_model=g("pendulum.gravity_model", d.gravity_model),
+                      disturbance_amplitude=tuple(g("disturbance.amplitude", d.disturbance_amplitude)),
+                      disturbance_frequency=tuple(g("disturbance.frequency", d.disturbance_frequency)),
+                      substeps=int(g("rk4_substeps", d.substeps)))
+
+
 def law_settings(values: dict, cls: type[LearningLaw]) -> dict:
     """What LearningLaw.configure takes, from feedforward_controller's values for the law `cls`."""
     return {"gains": values[f"{cls.name}.{cls.gain_name}"], "kp": values["kp"], "kd": values["kd"],
-            "psi": values["psi"], "lump_inertia": values["lump_inertia"], "inertia_min": values["craig.inertia_min"]}
+            "psi": values["psi"], "lump_inertia": values["lump_inertia"], "inertia_min": values["craig.inertia_min"],
+            "robust": Robust.of(values)}
 
 
 def law_from(values: dict, pendulum: Pendulum, name: str | None = None) -> LearningLaw:

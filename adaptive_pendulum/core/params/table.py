@@ -26,7 +26,9 @@ from ...graph import PD_CONTROLLER as PD
 from ...graph import PENDULUM_PLANT as PLANT
 from ...graph import TRAJECTORY_GENERATOR as TRAJ
 from ..laws import LAWS
+from ..model.conditions import ACCELERATION_SOURCES, GRAVITY_MODELS
 from ..model.plant import INTEGRATORS
+from ..laws.robust import MODIFICATIONS
 from ..model.trajectory import TYPES
 
 __all__ = ["BY_NAME", "SPECS", "Spec", "defaults", "specs_for", "spec_of", "dependent_specs", "segment_name"]
@@ -175,9 +177,33 @@ SPECS: tuple[Spec, ...] = (
          "for the Lyapunov diagnostic", (PLANT, FF), 0.0, 1e4, read_only=True),
     Spec("pendulum.gravity", 9.81, "g in m/s^2 (doc/paper-notes.md#7), known to the controllers", (PLANT, FF), 0.0,
          100.0, read_only=True),
-    Spec("integrator", "exact", "Per-sample integration of the held input: exact (matrix exponential) or rk4 substeps",
+    Spec("integrator", "exact", "Per-sample integration of the held input: exact (matrix exponential) or rk4 substeps "
+         "(with gravity_model sine, friction or a disturbance the plant is not linear and always uses rk4)",
          (PLANT,), choices=INTEGRATORS, read_only=True),
-    Spec("rk4_substeps", 10, "RK4 substeps per control period (integrator rk4)", (PLANT,), 1, 100000, read_only=True),
+    Spec("rk4_substeps", 10, "RK4 substeps per control period (integrator rk4, and the nonlinear plant)", (PLANT,), 1, 100000, read_only=True),
+    Spec("pendulum.gravity_model", "linear", "Gravity of the plant: linear = mgL theta as in (29) (the paper's), sine "
+         "= mgL sin(theta), the nonlinear pendulum (integrated by RK4, rk4_substeps; the controllers keep the linear "
+         "model; doc/robustness.md)", (PLANT,), choices=GRAVITY_MODELS, read_only=True),
+    Spec("noise.angle_std", 0.0, "Sensor noise: standard deviation in rad of the Gaussian noise on the published "
+         "angles (0: none; doc/robustness.md)", (PLANT,), 0.0, 10.0, read_only=True),
+    Spec("noise.velocity_std", 0.0, "Sensor noise: standard deviation in rad/s of the Gaussian noise on the published "
+         "velocities (0: none)", (PLANT,), 0.0, 100.0, read_only=True),
+    Spec("noise.seed", 0, "Seed of the sensor noise (counter-based: sample k's noise depends only on the seed and k, "
+         "so simulate, run and run --composed draw the same)", (PLANT,), 0, 2**62, read_only=True),
+    Spec("noise.acceleration", "auto", "The acceleration published for Craig's W (42): true = (27) at the start of the "
+         "held sample (doc/paper-notes.md#11), filtered = the low-passed difference of the measured velocity (what a "
+         "robot has), auto = filtered when there is sensor noise, else true", (PLANT,),
+         choices=ACCELERATION_SOURCES, read_only=True),
+    Spec("noise.acceleration_cutoff", 50.0, "Cutoff in Hz of the first-order low-pass on the velocity difference "
+         "(noise.acceleration filtered)", (PLANT,), 0.0, 1e6, low_open=True, read_only=True),
+    Spec("saturation.torque", [0.0, 0.0], "Torque limit per joint in N m: the applied torque is clipped to "
+         "+-limit (0: no limit)", (PLANT,), 0.0, 1e9, length=2, read_only=True),
+    Spec("friction.coulomb", [0.0, 0.0], "Coulomb friction torque per pivot in N m, F_c sign(dtheta_i) against the "
+         "motion (0: none; integrated by RK4)", (PLANT,), 0.0, 1e6, length=2, read_only=True),
+    Spec("disturbance.amplitude", [0.0, 0.0], "External disturbance torque a_i sin(w_i t) per joint: amplitude a_i in "
+         "N m (0: none; integrated by RK4)", (PLANT,), 0.0, 1e6, length=2, read_only=True),
+    Spec("disturbance.frequency", [1.0, 1.0], "External disturbance torque: angular frequency w_i in rad/s per joint",
+         (PLANT,), 0.0, 1e6, length=2, read_only=True),
     Spec("state_bound", 1e3, "Stop the run when |angle| or |velocity| exceeds this (divergence)", (PLANT,), 0.0, 1e12,
          low_open=True),
     Spec("step_timeout", 10.0, "Wall seconds the plant waits for a sample's contributions (it warns every second "
@@ -224,6 +250,21 @@ SPECS: tuple[Spec, ...] = (
     Spec("delta.eta", [0.1] * 8,
          "Per-sample learning rates eta of (46) for [w11..w41, w12..w42] (Table II; Fig. 8 per input)",
          (FF,), 0.0, 1e9, length=8),
+)
+# The robust modifications of every law (core/laws/robust.py; doc/robustness.md), live like the gains.
+SPECS += (
+    Spec("robust.modification", "none", "Robust modification of the adaptation law: none (the paper's), sigma "
+         "(leakage), e_mod (Narendra-Annaswamy), projection (onto robust.lower..upper), dead_zone (Peterson-Narendra) "
+         "(doc/robustness.md)", (FF,), choices=MODIFICATIONS),
+    Spec("robust.sigma", 0.1, "sigma-modification: leakage rate sigma of d(est)/dt = Gamma (W^T s - sigma (est - "
+         "est0)), est0 the initial estimates", (FF,), 0.0, 1e9),
+    Spec("robust.nu", 1.0, "e-modification: gain nu of the leakage nu |E_f| (est - est0)", (FF,), 0.0, 1e9),
+    Spec("robust.lower", [0.05, 0.05, 0.0, 0.0], "projection: lower bounds on [I1, I2, b, k] (mapped to the weights "
+         "by (37))", (FF,), 0.0, 1e9, length=4),
+    Spec("robust.upper", [10.0, 10.0, 10.0, 10.0], "projection: upper bounds on [I1, I2, b, k] (mapped to the weights "
+         "by (37))", (FF,), 0.0, 1e9, length=4),
+    Spec("robust.dead_zone", 1e-3, "dead zone: width d0 in rad/s of |E_f| (43) below which the law does not adapt "
+         "(the continuous dead zone: the training signal scaled by max(0, 1 - d0/|E_f|))", (FF,), 0.0, 1e9),
 )
 # The monitors (observe only: no effect on the numbers of a run).
 SPECS += (

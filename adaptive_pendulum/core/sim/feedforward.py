@@ -81,9 +81,13 @@ class Segment:
 
 
 def law_gains(law: LearningLaw) -> dict[str, list[float]]:
-    """The gains a segment records: the law's own and the PD / filter gains it uses."""
-    return {law.gain_parameter: law.gains.tolist(), "kp": law.kp.tolist(), "kd": law.kd.tolist(),
-            "psi": law.psi.tolist()}
+    """The gains a segment records: the law's own and the PD / filter gains it uses, and its robust modification
+    (core/laws/robust.py) when it has one."""
+    gains = {law.gain_parameter: law.gains.tolist(), "kp": law.kp.tolist(), "kd": law.kd.tolist(),
+             "psi": law.psi.tolist()}
+    if law.robust.modification != "none":
+        gains.update(law.robust.as_values())
+    return gains
 
 
 def segments_of(law: LearningLaw, learn: np.ndarray) -> list[Segment]:

@@ -3,7 +3,11 @@
 Every law has two kernels with one signature: adapt(est, c, d, x, acc, dt) updates the estimates in place with
 one sample's training signal, control(est, c, d, x, out) writes the law's torque contribution. `c` is the packed
 context (context.py), `d` and `x` the desired sample and measured state (core/signals.py), `acc` the measured
-acceleration (Craig's W (42) only).
+acceleration (Craig's W (42) only). Every adapt kernel applies the robust modification packed in `c` (robust.py;
+none: the paper's law).
+
+(numba's cache checks only the caching function's own file: a change in a callee module leaves a cached caller
+stale, so a change to any law kernel must come with a change here, as this note did for robust.py.)
 """
 
 from __future__ import annotations

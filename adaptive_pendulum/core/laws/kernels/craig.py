@@ -8,6 +8,7 @@ from numba import njit
 from ...model.pd import filtered_error, pd_output
 from ...model.signals import DDTH_D, DTH, TH
 from ..context import INERTIA_MIN, KD, KP, PSI
+from . import robust
 from .compact import gradient_step, model_torque
 
 
@@ -23,9 +24,12 @@ def control(est, c, d, x, out):
 
 @njit(cache=True)
 def adapt(est, c, d, x, acc, dt):
-    """(41) dPi/dt = Gamma W^T M-hat^-1 E_f, W (42) of the measured signals; I-hat kept >= inertia_min (#11)."""
+    """(41) dPi/dt = Gamma W^T M-hat^-1 E_f, W (42) of the measured signals; I-hat kept >= inertia_min (#11);
+    with the robust modification of c (kernels/robust.py)."""
     s1 = filtered_error(c[PSI:PSI + 2], d, x, 0) / est[0]
     s2 = filtered_error(c[PSI:PSI + 2], d, x, 1) / est[1]
-    gradient_step(est, c, dt, x[TH], x[TH + 1], x[DTH], x[DTH + 1], acc[0], acc[1], s1, s2)
+    f = robust.before(est, c, d, x, 4, dt)
+    gradient_step(est, c, dt, x[TH], x[TH + 1], x[DTH], x[DTH + 1], acc[0], acc[1], s1 * f, s2 * f)
+    robust.after(est, c, 4)
     est[0] = max(est[0], c[INERTIA_MIN])
     est[1] = max(est[1], c[INERTIA_MIN])

@@ -7,6 +7,7 @@ from numba import njit
 
 from ...model.pd import pd_output
 from ..context import GAINS, KD, KP
+from . import robust
 from .network import network_torque, weight_step
 
 
@@ -18,7 +19,10 @@ def control(est, c, d, x, out):
 
 @njit(cache=True)
 def adapt(est, c, d, x, acc, dt):
-    """(46) Delta w_i = eta_i delta_i x_i per sample (#12), delta_i = the PD output (34); eta per input (Fig. 8)."""
+    """(46) Delta w_i = eta_i delta_i x_i per sample (#12), delta_i = the PD output (34); eta per input (Fig. 8);
+    with the robust modification of c (kernels/robust.py; eta is the per-sample rate, so the leakage's is 1)."""
     delta = np.empty(2)
     pd_output(c[KP:KP + 2], c[KD:KD + 2], d, x, delta)
-    weight_step(est, c[GAINS:GAINS + 8], delta[0], delta[1], d)
+    f = robust.before(est, c, d, x, 8, 1.0)
+    weight_step(est, c[GAINS:GAINS + 8], delta[0] * f, delta[1] * f, d)
+    robust.after(est, c, 8)

@@ -6,6 +6,7 @@ from numba import njit
 
 from ...model.pd import filtered_error
 from ..context import GAINS, MINV, PSI
+from . import robust
 from .network import network_torque, weight_step
 
 
@@ -17,7 +18,10 @@ def control(est, c, d, x, out):
 
 @njit(cache=True)
 def adapt(est, c, d, x, acc, dt):
-    """(45) dw_i/dt = (1/I_i) Gamma_i E_f,i x_i, one Euler step of dt; 1/I_i true or lumped (#9), as in (44)."""
+    """(45) dw_i/dt = (1/I_i) Gamma_i E_f,i x_i, one Euler step of dt; 1/I_i true or lumped (#9), as in (44); with
+    the robust modification of c (kernels/robust.py)."""
     s1 = dt * filtered_error(c[PSI:PSI + 2], d, x, 0) * c[MINV]
     s2 = dt * filtered_error(c[PSI:PSI + 2], d, x, 1) * c[MINV + 1]
-    weight_step(est, c[GAINS:GAINS + 8], s1, s2, d)
+    f = robust.before(est, c, d, x, 8, dt)
+    weight_step(est, c[GAINS:GAINS + 8], s1 * f, s2 * f, d)
+    robust.after(est, c, 8)
