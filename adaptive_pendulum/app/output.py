@@ -11,7 +11,7 @@ from ..core.errors import BadInput
 
 #: What a command may leave in its output directory (`--overwrite` removes these, nothing else).
 OUTPUTS = ("bag", "metrics.json", "run_stats.json", "figures", "claims.md", "claims.json", "tuned.yaml", "tuning.md",
-           "tuning.json", "results.csv", "sweep.png")
+           "tuning.json", "results.csv", "sweep.png", "robustness.md", "robustness.json")
 
 
 def write_json(path: Path, doc) -> None:

@@ -37,6 +37,19 @@ def table(m: dict) -> str:
     for w, r in m["tracking_rms"].items():
         lines.append(f"  [{w}] s   " + ("not covered by the run" if r is None else
                                         f"E1 {r['E1']:.3e}   E2 {r['E2']:.3e}   |E| {r['norm']:.3e}"))
+    tt = m.get("tracking_rms_true")
+    if tt:
+        lines.append("RMS tracking error of the true state (rad; the rows above use the measured one):")
+        for w, r in tt.items():
+            lines.append(f"  [{w}] s   " + ("not covered by the run" if r is None else
+                                            f"E1 {r['E1']:.3e}   E2 {r['E2']:.3e}   |E| {r['norm']:.3e}"))
+    dr = m.get("drift")
+    if dr:
+        lines.append(f"drift over [{dr['window']}] s: |est| {dr['norm_start']:.5g} -> {dr['norm_end']:.5g} "
+                     f"({dr['norm_slope_per_s']:+.2e}/s), |est - true|/|true| {dr['error_start']:.3e} -> "
+                     f"{dr['error_end']:.3e} ({dr['error_slope_per_s']:+.2e}/s)"
+                     + (f", worst {100 * dr['worst_rel_error']:.3g} % ({dr['worst_parameter']})"
+                        if "worst_rel_error" in dr else ""))
     exc = m.get("excitation")
     if exc:
         lines.append(f"persistent excitation (50), rho {exc['rho_s']:g} s: smallest eigenvalue, least-excited "

@@ -1,10 +1,10 @@
 """An offline `Run` (core/experiment.py) as the bag the graph would record (wire/topics.py contract), without ROS.
 
-Per sample k: joint_states (position, velocity; effort = u_{k-1}, 0 at k = 0), pd/effort (u_PD), feedforward/
-effort (u - u_PD), feedforward/estimates, joint_accelerations, /clock every `clock_every` samples, the monitors'
-rows (feedforward/excitation, feedforward/lyapunov, core/monitors.py) at their rates, desired blocks
-of `block_size` rows; per node one ParameterEvent with the parameters the scenario gives it (log time 0), as the
-nodes announce them; and on diagnostics what the nodes report: the generator's trajectory, each configuration
+Per sample k: joint_states (the measured position, velocity; effort = the applied u_{k-1}, 0 at k = 0), pd/effort
+(u_PD), feedforward/effort (u - u_PD), feedforward/estimates, joint_accelerations, /clock every `clock_every`
+samples, the monitors' rows (feedforward/excitation, feedforward/lyapunov, core/monitors.py) at their rates, desired
+blocks of `block_size` rows; per node one ParameterEvent with the parameters the scenario gives it (log time 0), as
+the nodes announce them; and on diagnostics what the nodes report: the generator's trajectory, each configuration
 segment and the plant's end-of-run report. Every value comes from the run's own logs, encoded by the topics' codecs.
 """
 
@@ -80,7 +80,8 @@ def write_run(run, scenario, directory: str | Path, *, namespace: str = "", prog
     for node in GRAPH:
         w.write(events, 0, cdr.encode(T.PARAMETER_EVENT_TYPE,
                                       parameter_event(ns + node, scenario.node_values(node), new=True)))
-    held = np.vstack([np.zeros((1, 2)), u[:-1]]) if n else np.zeros((0, 2))
+    applied = u if run.applied_torque is None else run.applied_torque[:n]  # after the plant's saturation
+    held = np.vstack([np.zeros((1, 2)), applied[:-1]]) if n else np.zeros((0, 2))
     effort = codecs.Effort(ex.dt)
     clock = codecs.Clock(ex.dt)
     parts = [

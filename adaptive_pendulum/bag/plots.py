@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.analysis.metrics import parameter_series
-from ..core.analysis import excitation, lyapunov, monitors
+from ..core.analysis import drift, excitation, lyapunov, monitors
 from ..core.model.pendulum import WEIGHT_LABELS
 from ..graph import FEEDFORWARD_CONTROLLER, TRAJECTORY_GENERATOR
 from .params import node_key
@@ -142,6 +142,7 @@ def plot_run(run, out: Path) -> list[Path]:
     mon = plot_monitors(run, out / "monitors.png")
     if mon is not None:
         files.append(mon)
+    files.append(plot_drift(run, out / "drift.png"))
 
     if is_fig8(run):
         fig, axes = plt.subplots(3, 1, figsize=(6.0, 7.5), sharex=True)
@@ -162,6 +163,27 @@ def plot_run(run, out: Path) -> list[Path]:
         fig.tight_layout()
         files.append(_save(fig, out / "fig8.png"))
     return files
+
+
+def plot_drift(run, path: Path) -> Path:
+    """metrics.json's drift (core/analysis/drift.py): |est| and |est - true| / |true| against time, the drift window
+    shaded."""
+    plt = _plt()
+    true = run.pendulum.compact() if len(run.labels) == 4 else run.pendulum.weights()
+    est = np.asarray(run.estimates, dtype=float)
+    fig, axes = plt.subplots(2, 1, figsize=(6.0, 4.2), sharex=True)
+    axes[0].plot(run.t, np.linalg.norm(est, axis=1), color="black", lw=1.0)
+    axes[1].semilogy(run.t, np.maximum(np.linalg.norm(est - true, axis=1) / np.linalg.norm(true), 1e-12),
+                     color="black", lw=1.0)
+    a, b = drift.window(run.duration, run.learning_stop_time)
+    for ax in axes:
+        ax.axvspan(a, b, color="tab:orange", alpha=0.12, lw=0)
+        _marks(ax, run)
+        ax.set_xlim(0, run.duration)
+    axes[0].set(ylabel=r"$|\hat\pi|$", title=f"{title_of(run)}: drift (window {a:g}-{b:g} s shaded)")
+    axes[1].set(ylabel="|est - true| / |true|", xlabel="Time (s)")
+    fig.tight_layout()
+    return _save(fig, Path(path))
 
 
 def monitor_series(run) -> dict:

@@ -8,6 +8,9 @@ VERBS = {
     "run": "run a scenario through the distributed ROS 2 nodes and write DIR/metrics.json",
     "paper": "the paper's experiments (Figs. 5-8) end to end: runs, the claims of Sections IV-VI, figures (exit 1 "
              "if a claim's result differs from the documented one)",
+    "robustness": "the laws under real conditions (noise, saturation, friction, gravity, disturbance) and with the "
+                  "robust modifications: findings, tables and figures (doc/robustness.md; exit 1 if a finding differs "
+                  "from the documented one)",
     "tune": "per-parameter gains so that every parameter converges at one fast rate: DIR/tuned.yaml (a scenario "
             "file), DIR/tuning.md (before/after)",
     "sweep": "the cartesian product of --grid axes: DIR/results.csv (every metric of every point), DIR/sweep.png; "

@@ -4,8 +4,8 @@ The pure Lyapunov laws guarantee E -> 0, not bounded estimates under noise or di
 persistently exciting (Ioannou & Kokotovic 1983; Anderson 1985). metrics.json's "drift" measures it over the
 second half of the learning span, [T/2, T] with T = learning_stop_time (or the end of the run): the norm of the
 estimate vector |est| (in the law's own layout: Pi-hat, or the eight weights) and of its error |est - true| relative
-to |true|, at the window's ends and as a least-squares slope per second, and each physical parameter's change of
-relative error over the window.
+to |true|, at the window's ends and as a least-squares slope per second, each physical parameter's change of
+relative error over the window, and the worst |relative error| of any of them inside the window.
 """
 
 from __future__ import annotations
@@ -52,4 +52,7 @@ def summary(t: np.ndarray, labels, estimates: np.ndarray, pendulum, duration: fl
            "error_slope_per_s": _slope(tw, err)}
     if series:
         out["rel_error_change"] = {name: float((s[ib] - s[ia]) / tr) for name, (tr, s) in series.items()}
+        worst = {name: float(np.max(np.abs(s[ia:ib + 1] - tr)) / abs(tr)) for name, (tr, s) in series.items()}
+        name = max(worst, key=worst.get)
+        out["worst_rel_error"], out["worst_parameter"] = worst[name], name
     return out

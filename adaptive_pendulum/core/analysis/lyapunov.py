@@ -10,7 +10,7 @@ numerically; if none is found, V is not defined (the reason says why).
 
 Under a robust modification (core/laws/robust.py) V keeps its formula; what it says changes (`STATEMENTS`): with
 projection (the true parameters inside the box) V' <= -X^T Q X still; with sigma and e_mod only
-V' <= -X^T Q X - l |Phi|^2 + l |Pi - est0|^2 (V may rise, ultimately bounded); with the dead zone (26) does not
+V' <= -X^T Q X - l |Phi|_G^2 + l |Pi - est0|_G^2 (V may rise, ultimately bounded); with the dead zone (26) does not
 hold and V is not defined for the run (`why` says so).
 """
 
@@ -31,10 +31,10 @@ DEFAULT_RATE = 100.0
 STATEMENTS = {
     "none": "V' = -X^T Q X (26): V does not rise",
     "projection": "V' <= -X^T Q X (26) with the true parameters inside the box: V does not rise",
-    "sigma": "V' <= -X^T Q X - sigma |Phi|^2 + sigma |Pi - est0|^2: V may rise only while X^T Q X + sigma |Phi|^2 "
-             "< sigma |Pi - est0|^2 (ultimately bounded, not monotone)",
-    "e_mod": "V' <= -X^T Q X - nu |E_f| (|Phi|^2 - |Pi - est0|^2): V may rise only while |Phi| < |Pi - est0| or "
-             "X^T Q X is small (ultimately bounded, not monotone)",
+    "sigma": "V' <= -X^T Q X - sigma |Phi|_G^2 + sigma |Pi - est0|_G^2 (|v|_G^2 = v^T Gamma^-1 v): V may rise only "
+             "while X^T Q X + sigma |Phi|_G^2 < sigma |Pi - est0|_G^2 (ultimately bounded, not monotone)",
+    "e_mod": "V' <= -X^T Q X - nu |E_f| (|Phi|_G^2 - |Pi - est0|_G^2) (|v|_G^2 = v^T Gamma^-1 v): V may rise only "
+             "while |Phi|_G < |Pi - est0|_G or X^T Q X is small (ultimately bounded, not monotone)",
 }
 
 

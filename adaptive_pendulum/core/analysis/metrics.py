@@ -159,9 +159,9 @@ def compute(*, scenario: str, law: str, dt: float, duration: float, labels, t, d
     return out
 
 
-def of_run(run, gains=None) -> dict:
-    """metrics.json of an offline run; `gains`: the law's gains this run had, when not the experiment's own (a
-    sweep's run)."""
+def of_run(run, gains=None, robust=None) -> dict:
+    """metrics.json of an offline run; `gains`, `robust`: the law's gains and robust modification this run had,
+    when not the experiment's own (a sweep's run)."""
     ex = run.experiment
     n = run.samples
     segs = [{"law": s.law, "start_k": s.start_k, "end_k": min(s.end_k, n - 1), "learning_enabled": s.learning,
@@ -169,6 +169,11 @@ def of_run(run, gains=None) -> dict:
     if gains is not None:
         for seg in segs:
             seg["gains"] = {**seg["gains"], ex.law.gain_parameter: [float(v) for v in gains]}
+    if robust is not None:
+        for seg in segs:
+            seg["gains"] = {k: v for k, v in seg["gains"].items() if not k.startswith("robust.")}
+            if robust.modification != "none":
+                seg["gains"].update(robust.as_values())
     return compute(scenario=ex.scenario, law=ex.law.name, dt=ex.dt, duration=ex.duration, labels=ex.law.labels,
                    t=run.t[:n], desired=run.desired[:n], state=run.state[:n], estimates=run.estimates[:n],
                    pendulum=ex.pendulum, learning_stop_time=ex.learning_stop_time, starts=ex.schedule.starts,

@@ -10,9 +10,12 @@ Kokotovic 1983; Anderson 1985, "bursting"). The modifications, each applied to a
 
 - `sigma`, the fixed sigma-modification (leakage; Ioannou & Kokotovic, *Adaptive Systems with Reduced Models*,
   1983; Ioannou & Sun, *Robust Adaptive Control*, 1996, Sec. 8.5.2, with the a-priori estimate est0):
-      d(est)/dt = Gamma (g - sigma (est - est0)),  est0 = the initial estimates (`initial_estimates`);
-- `e_mod`, the e-modification (Narendra & Annaswamy, IEEE TAC 32(2), 1987):
-      d(est)/dt = Gamma (g - nu |E_f| (est - est0));
+      d(est)/dt = Gamma g - sigma (est - est0),  est0 = the initial estimates (`initial_estimates`);
+  sigma is a rate in 1/s that does not scale with Gamma (Ioannou & Sun write sigma Gamma est), so one sigma means
+  the same for every law: (46)'s Gamma = eta / dt is 10^3-10^4 times the GAS gains (doc/paper-notes.md#8), and
+  the Gamma-scaled leakage would be that much faster there;
+- `e_mod`, the e-modification (Narendra & Annaswamy, IEEE TAC 32(2), 1987), likewise not scaled by Gamma:
+      d(est)/dt = Gamma g - nu |E_f| (est - est0);
 - `projection` (Ioannou & Sun Sec. 4.4.1, 8.5.3): est kept in the box [lower, upper] given on [I1, I2, b, k]
   (`robust.lower`, `robust.upper`) and mapped to each weight by (37); for a diagonal Gamma and a box the
   projected law is the unconstrained step clipped component by component;
@@ -20,15 +23,16 @@ Kokotovic 1983; Anderson 1985, "bursting"). The modifications, each applied to a
       d(est)/dt = Gamma g max(0, 1 - d0 / |E_f|),
   no adaptation while the training error is inside the zone d0 (`robust.dead_zone`, rad/s).
 
-Discrete form (the kernels' Euler step of dt, or (46)'s own per-sample step): the leakage is taken at the
-estimates of the start of the sample, the projection after the step. Craig's I-hat keeps its lower bound
-`craig.inertia_min` (doc/paper-notes.md#11) under every modification.
+Discrete form (the kernels' Euler step of dt, or (46)'s own per-sample step, with the leakage's Euler step of
+dt): the leakage is taken at the estimates of the start of the sample, the projection after the step. Craig's I-hat
+keeps its lower bound `craig.inertia_min` (doc/paper-notes.md#11) under every modification.
 
 What (20) says under each (V = X^T P X + Phi^T Gamma^-1 Phi, Phi = Pi - est; the GAS laws (44), (45)):
 none and projection (with the true Pi inside the box): V' <= -X^T Q X (26), V does not rise; sigma and e_mod:
-V' <= -X^T Q X - l |Phi|^2 + l |Pi - est0|^2 with l = sigma or nu |E_f|, so V may rise, but only while
-X^T Q X + l |Phi|^2 < l |Pi - est0|^2: ultimately bounded, not monotone; dead_zone: inside the zone the error
-term is not cancelled, (26) does not hold and V of (20) is not a Lyapunov function of the run (the monitor says so).
+V' = -X^T Q X + 2 l Phi^T Gamma^-1 (est - est0) <= -X^T Q X - l |Phi|_G^2 + l |Pi - est0|_G^2 with l = sigma or
+nu |E_f| and |v|_G^2 = v^T Gamma^-1 v, so V may rise, but only while X^T Q X + l |Phi|_G^2 < l |Pi - est0|_G^2:
+ultimately bounded, not monotone; dead_zone: inside the zone the error term is not cancelled, (26) does not hold
+and V of (20) is not a Lyapunov function of the run (the monitor says so).
 """
 
 from __future__ import annotations
@@ -50,11 +54,11 @@ class Robust:
     """One modification and its gains (the feedforward controller's robust.* parameters)."""
 
     modification: str = "none"
-    sigma: float = 0.1
-    nu: float = 1.0
+    sigma: float = 0.05
+    nu: float = 2.0
     lower: tuple[float, ...] = (0.05, 0.05, 0.0, 0.0)
     upper: tuple[float, ...] = (10.0, 10.0, 10.0, 10.0)
-    dead_zone: float = 1e-3
+    dead_zone: float = 0.02
 
     def __post_init__(self):
         if self.modification not in MODIFICATIONS:

@@ -10,7 +10,8 @@ from pathlib import Path
 import yaml
 
 from ... import SOURCE_CONFIG
-from ...graph import GRAPH
+from ...graph import FEEDFORWARD_CONTROLLER, GRAPH
+from ..laws.robust import Robust
 from ..errors import BadInput
 from .table import SEGMENT_PREFIX, SPECS, dependent_specs, spec_of, specs_for
 from . import build as config
@@ -175,6 +176,9 @@ class Scenario:
                 reason = spec.check(spec.coerce(value))
                 if reason:
                     raise ScenarioError(f"{where}: {reason}")
+        reason = Robust.of(self.node_values(FEEDFORWARD_CONTROLLER)).check()  # the projection box's two bounds
+        if reason:
+            raise ScenarioError(f"{where}: {reason}")
         self._validate_trajectory(where)
 
     def _validate_trajectory(self, where: str) -> None:

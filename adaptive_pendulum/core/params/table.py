@@ -180,7 +180,8 @@ SPECS: tuple[Spec, ...] = (
     Spec("integrator", "exact", "Per-sample integration of the held input: exact (matrix exponential) or rk4 substeps "
          "(with gravity_model sine, friction or a disturbance the plant is not linear and always uses rk4)",
          (PLANT,), choices=INTEGRATORS, read_only=True),
-    Spec("rk4_substeps", 10, "RK4 substeps per control period (integrator rk4, and the nonlinear plant)", (PLANT,), 1, 100000, read_only=True),
+    Spec("rk4_substeps", 10, "RK4 substeps per control period (integrator rk4, and the nonlinear plant)", (PLANT,), 1,
+         100000, read_only=True),
     Spec("pendulum.gravity_model", "linear", "Gravity of the plant: linear = mgL theta as in (29) (the paper's), sine "
          "= mgL sin(theta), the nonlinear pendulum (integrated by RK4, rk4_substeps; the controllers keep the linear "
          "model; doc/robustness.md)", (PLANT,), choices=GRAVITY_MODELS, read_only=True),
@@ -256,14 +257,15 @@ SPECS += (
     Spec("robust.modification", "none", "Robust modification of the adaptation law: none (the paper's), sigma "
          "(leakage), e_mod (Narendra-Annaswamy), projection (onto robust.lower..upper), dead_zone (Peterson-Narendra) "
          "(doc/robustness.md)", (FF,), choices=MODIFICATIONS),
-    Spec("robust.sigma", 0.1, "sigma-modification: leakage rate sigma of d(est)/dt = Gamma (W^T s - sigma (est - "
-         "est0)), est0 the initial estimates", (FF,), 0.0, 1e9),
-    Spec("robust.nu", 1.0, "e-modification: gain nu of the leakage nu |E_f| (est - est0)", (FF,), 0.0, 1e9),
+    Spec("robust.sigma", 0.05, "sigma-modification: leakage rate sigma in 1/s of d(est)/dt = Gamma W^T s - sigma "
+         "(est - est0), est0 the initial estimates", (FF,), 0.0, 1e9),
+    Spec("robust.nu", 2.0, "e-modification: gain nu in 1/rad of the leakage nu |E_f| (est - est0)", (FF,), 0.0,
+         1e9),
     Spec("robust.lower", [0.05, 0.05, 0.0, 0.0], "projection: lower bounds on [I1, I2, b, k] (mapped to the weights "
          "by (37))", (FF,), 0.0, 1e9, length=4),
     Spec("robust.upper", [10.0, 10.0, 10.0, 10.0], "projection: upper bounds on [I1, I2, b, k] (mapped to the weights "
          "by (37))", (FF,), 0.0, 1e9, length=4),
-    Spec("robust.dead_zone", 1e-3, "dead zone: width d0 in rad/s of |E_f| (43) below which the law does not adapt "
+    Spec("robust.dead_zone", 0.02, "dead zone: width d0 in rad/s of |E_f| (43) below which the law does not adapt "
          "(the continuous dead zone: the training signal scaled by max(0, 1 - d0/|E_f|))", (FF,), 0.0, 1e9),
 )
 # The monitors (observe only: no effect on the numbers of a run).

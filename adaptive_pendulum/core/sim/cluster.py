@@ -18,14 +18,14 @@ from . import sweep
 TASKS_PER_WORKER = 4
 
 
-def _task(scenario, points: list[dict], memory_mb: float) -> tuple[list[dict], float]:
+def _task(scenario, points: list[dict], memory_mb: float, monitors: bool = True) -> tuple[list[dict], float]:
     """One task in a worker: the points' metrics flattened, and the task's compute time in s."""
     import numba
 
 
     numba.set_num_threads(1)  # one thread per Dask worker thread: the workers share the cores
     t0 = time.perf_counter()
-    rows = [sweep.flatten(m) for m in sweep.evaluate(scenario, points, memory_mb)]
+    rows = [sweep.flatten(m) for m in sweep.evaluate(scenario, points, memory_mb, monitors=monitors)]
     return rows, time.perf_counter() - t0
 
 
@@ -53,9 +53,11 @@ def connect(workers: int | None, scheduler: str | None):
 
 
 def evaluate(scenario, points: list[dict], *, workers: int | None = None, scheduler: str | None = None,
-             memory_mb: float = 256.0, progress=None, connection=None) -> tuple[list[dict], dict]:
+             memory_mb: float = 256.0, progress=None, connection=None, monitors: bool = True,
+             close: bool = True) -> tuple[list[dict], dict]:
     """Flat metric rows of every point, in order, and the engine's figures (workers, tasks, compute s);
-    `connection` a (client, cluster) of connect() to use (and close), else one is made."""
+    `connection` a (client, cluster) of connect() to use (and close, unless close is False), else one is made;
+    `monitors` as in sweep.evaluate."""
     from distributed import as_completed
 
     client, cluster = connection or connect(workers, scheduler)
@@ -65,7 +67,8 @@ def evaluate(scenario, points: list[dict], *, workers: int | None = None, schedu
         size = math.ceil(len(points) / n_tasks)
         chunks = [list(range(a, min(a + size, len(points)))) for a in range(0, len(points), size)]
         sc = client.scatter(scenario, broadcast=True)
-        futures = {client.submit(_task, sc, [points[i] for i in idx], memory_mb, pure=False): idx for idx in chunks}
+        futures = {client.submit(_task, sc, [points[i] for i in idx], memory_mb, monitors, pure=False): idx
+                   for idx in chunks}
         rows: list[dict | None] = [None] * len(points)
         done, compute = 0, 0.0
         for fut in as_completed(futures):
@@ -78,6 +81,7 @@ def evaluate(scenario, points: list[dict], *, workers: int | None = None, schedu
                 progress(done, len(points))
         return rows, {"workers": n_workers, "tasks": len(chunks), "compute_s": compute}
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        if close:
+            client.close()
+            if cluster is not None:
+                cluster.close()

@@ -21,6 +21,8 @@ from ..analysis import metrics
 from ..errors import BadInput
 from .experiment import Experiment
 from ..laws import law_class
+from ..laws.robust import PARAMETERS as ROBUST_PARAMETERS
+from ..laws.robust import Robust
 from ..params.scenario import SCENARIO_PARAMETERS
 from ..params.table import BY_NAME
 from ...graph import FEEDFORWARD_CONTROLLER
@@ -28,18 +30,21 @@ from ...graph import FEEDFORWARD_CONTROLLER
 DEFAULT_MEMORY_MB = 256.0
 
 
-def batch_inputs(experiment: Experiment, gains=None, initial_estimates=None) -> tuple[np.ndarray, np.ndarray]:
+def batch_inputs(experiment: Experiment, gains=None, initial_estimates=None,
+                 robust: Sequence[Robust] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(estimates (B, r), contexts (B, nc)) for run_batch: one row per run.
 
     gains: the law's adaptation gains per run (Gamma diagonal or eta, as `<law>.<gain_name>`);
-    initial_estimates: Pi-hat = [I1, I2, b, k] per run (mapped through (37) for the 8-weight laws).
-    Give either or both (then of equal length); what is omitted is the experiment's own.
+    initial_estimates: Pi-hat = [I1, I2, b, k] per run (mapped through (37) for the 8-weight laws);
+    robust: the robust modification per run (core/laws/robust.py).
+    Give any of them (then of equal length); what is omitted is the experiment's own.
     """
-    if gains is None and initial_estimates is None:
+    given = [len(v) for v in (gains, initial_estimates, robust) if v is not None]
+    if not given:
         raise BadInput("sweep needs gains or initial_estimates (a list with one entry per run)")
-    n = len(gains) if gains is not None else len(initial_estimates)
-    if gains is not None and initial_estimates is not None and len(initial_estimates) != n:
-        raise BadInput(f"sweep got {len(gains)} gain sets but {len(initial_estimates)} initial estimates")
+    n = given[0]
+    if any(g != n for g in given):
+        raise BadInput(f"sweep got {' / '.join(map(str, given))} gain sets / initial estimates / modifications")
     if n == 0:
         raise BadInput("sweep got no runs")
     law = copy.deepcopy(experiment.law)
@@ -47,8 +52,10 @@ def batch_inputs(experiment: Experiment, gains=None, initial_estimates=None) -> 
     own_estimates = experiment.law.estimates.copy()
     est = np.empty((n, own_estimates.size))
     ctx = np.empty((n, law.context().size))
+    own_robust = law.robust
     for i in range(n):
-        law.configure(gains=own_gains if gains is None else gains[i])
+        law.configure(gains=own_gains if gains is None else gains[i],
+                      robust=own_robust if robust is None else robust[i])
         if initial_estimates is None:
             law.estimates[:] = own_estimates
         else:
@@ -60,19 +67,21 @@ def batch_inputs(experiment: Experiment, gains=None, initial_estimates=None) -> 
 
 def chunk_size(experiment: Experiment, memory_mb: float = DEFAULT_MEMORY_MB) -> int:
     """Runs per run_batch call so that the chunk's logs fit in memory_mb (at least one run)."""
-    per_run = experiment.n_samples * (experiment.law.estimates.size + 10) * 8  # est, x, u, u_PD, acc
+    extra = 6 if experiment.conditions.active else 0  # the true state and the applied torque
+    per_run = experiment.n_samples * (experiment.law.estimates.size + 10 + extra) * 8  # est, x, u, u_PD, acc
     return max(1, int(memory_mb * 2**20 // per_run))
 
 
 def sweep(experiment: Experiment, gains: Sequence | None = None, initial_estimates: Sequence | None = None,
-          memory_mb: float = DEFAULT_MEMORY_MB) -> list[dict]:
+          memory_mb: float = DEFAULT_MEMORY_MB, robust: Sequence[Robust] | None = None) -> list[dict]:
     """One metrics dict (metrics.of_run) per run, in order; each also holds the run's `sweep` inputs."""
-    est, ctx = batch_inputs(experiment, gains, initial_estimates)
+    est, ctx = batch_inputs(experiment, gains, initial_estimates, robust)
     chunk = chunk_size(experiment, memory_mb)
     out = []
     for a in range(0, est.shape[0], chunk):
         for i, run in enumerate(experiment.run_batch(est[a:a + chunk], ctx[a:a + chunk]), start=a):
-            m = metrics.of_run(run, None if gains is None else gains[i])  # the gains this run had
+            m = metrics.of_run(run, None if gains is None else gains[i],  # the gains this run had
+                               None if robust is None else robust[i])
             m["sweep"] = {"gains": None if gains is None else [float(v) for v in gains[i]],
                           "initial_estimates": (None if initial_estimates is None
                                                 else [float(v) for v in initial_estimates[i]])}
@@ -188,15 +197,19 @@ def _with(scenario, overrides: dict):
 
 
 def _batch_key(scenario, over: dict) -> tuple:
-    """Points that differ only in the law's gains and initial estimates share one experiment (one batch)."""
+    """Points that differ only in the law's gains, initial estimates and robust modification share one experiment
+    (one batch)."""
 
     cls = law_class(_with(scenario, over).node_values(FEEDFORWARD_CONTROLLER)["learning_law"])
     gain = f"{cls.name}.{cls.gain_name}"
-    return tuple(sorted((k, repr(v)) for k, v in over.items() if k not in (gain, "initial_estimates")))
+    return tuple(sorted((k, repr(v)) for k, v in over.items()
+                        if k not in (gain, "initial_estimates") + ROBUST_PARAMETERS))
 
 
-def evaluate(scenario, points: Sequence[dict], memory_mb: float = DEFAULT_MEMORY_MB, progress=None) -> list[dict]:
-    """metrics.of_run of every point, in order; points sharing an experiment run batched (sweep())."""
+def evaluate(scenario, points: Sequence[dict], memory_mb: float = DEFAULT_MEMORY_MB, progress=None,
+             monitors: bool = True) -> list[dict]:
+    """metrics.of_run of every point, in order; points sharing an experiment run batched (sweep()). monitors
+    False: without metrics.json's excitation and lyapunov (the monitors' summaries cost more than a short run)."""
     groups: dict[tuple, list[int]] = {}
     for i, p in enumerate(points):
         groups.setdefault(_batch_key(scenario, p["overrides"]), []).append(i)
@@ -205,9 +218,12 @@ def evaluate(scenario, points: Sequence[dict], memory_mb: float = DEFAULT_MEMORY
     for idx in groups.values():
 
         ex = Experiment.from_scenario(_with(scenario, points[idx[0]]["overrides"]))
+        if not monitors:
+            ex.excitation_window = None
         values = [_with(scenario, points[i]["overrides"]).node_values(FEEDFORWARD_CONTROLLER) for i in idx]
         res = sweep(ex, gains=[v[ex.law.gain_parameter] for v in values],
-                    initial_estimates=[v["initial_estimates"] for v in values], memory_mb=memory_mb)
+                    initial_estimates=[v["initial_estimates"] for v in values], memory_mb=memory_mb,
+                    robust=[Robust.of(v) for v in values])
         for i, m in zip(idx, res):
             m.pop("sweep", None)
             out[i] = m

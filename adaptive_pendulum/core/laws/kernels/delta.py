@@ -20,9 +20,9 @@ def control(est, c, d, x, out):
 @njit(cache=True)
 def adapt(est, c, d, x, acc, dt):
     """(46) Delta w_i = eta_i delta_i x_i per sample (#12), delta_i = the PD output (34); eta per input (Fig. 8);
-    with the robust modification of c (kernels/robust.py; eta is the per-sample rate, so the leakage's is 1)."""
+    with the robust modification of c (kernels/robust.py)."""
     delta = np.empty(2)
     pd_output(c[KP:KP + 2], c[KD:KD + 2], d, x, delta)
-    f = robust.before(est, c, d, x, 8, 1.0)
+    f = robust.before(est, c, d, x, 8, dt)
     weight_step(est, c[GAINS:GAINS + 8], delta[0] * f, delta[1] * f, d)
     robust.after(est, c, 8)

@@ -13,7 +13,7 @@ import math
 from numba import njit
 
 from ...model.pd import filtered_error
-from ..context import DEAD_ZONE_WIDTH, GAINS, LOWER, NU, PRIOR, PSI, ROBUST, SIGMA_GAIN, UPPER
+from ..context import DEAD_ZONE_WIDTH, LOWER, NU, PRIOR, PSI, ROBUST, SIGMA_GAIN, UPPER
 
 NONE, SIGMA, E_MOD, PROJECTION, DEAD_ZONE = 0, 1, 2, 3, 4
 
@@ -27,24 +27,24 @@ def error_norm(c, d, x):
 
 
 @njit(cache=True)
-def leak(est, c, n, rate, lam):
-    """est_j -= rate Gamma_j lam (est_j - est0_j): the leakage's Euler step (rate = dt, or 1 for (46)'s eta)."""
+def leak(est, c, n, dt, lam):
+    """est_j -= dt lam (est_j - est0_j): the leakage's Euler step, lam in 1/s."""
     for j in range(n):
-        est[j] -= rate * c[GAINS + j] * lam * (est[j] - c[PRIOR + j])
+        est[j] -= dt * lam * (est[j] - c[PRIOR + j])
 
 
 @njit(cache=True)
-def before(est, c, d, x, n, rate):
+def before(est, c, d, x, n, dt):
     """The modification's part before the law's step: returns the factor of the training signal."""
     mod = int(c[ROBUST])
     if mod == NONE or mod == PROJECTION:
         return 1.0
     if mod == SIGMA:
-        leak(est, c, n, rate, c[SIGMA_GAIN])
+        leak(est, c, n, dt, c[SIGMA_GAIN])
         return 1.0
     e = error_norm(c, d, x)
     if mod == E_MOD:
-        leak(est, c, n, rate, c[NU] * e)
+        leak(est, c, n, dt, c[NU] * e)
         return 1.0
     w = c[DEAD_ZONE_WIDTH]  # DEAD_ZONE
     return 0.0 if e <= w else 1.0 - w / e
