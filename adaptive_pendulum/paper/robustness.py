@@ -47,7 +47,9 @@ CONDITIONS: dict[str, dict] = {
     "sine gravity": {"pendulum.gravity_model": "sine"},
     "disturbance": {"disturbance.amplitude": [2.0, 2.0], "disturbance.frequency": [6.0, 6.0]},
 }
-QUICK_CONDITIONS = ("ideal", "filtered acceleration", "noise 0.0001", "noise 0.01", "sine gravity")
+CONDITION_TEXT = {"saturation": "80 and 100 N m, about 90 % of (47)/(48)'s peak torques",
+                  "friction": "Coulomb 1 N m at each pivot", "disturbance": "2 N m sin(6 t) on each joint"}
+QUICK_CONDITIONS = ("ideal", "filtered acceleration", "noise 0.0001", "noise 0.01", "sine gravity", "saturation")
 DRIFT_NOISE = (0.0, 1e-4, 1e-3, 1e-2)
 DRIFT_DURATION, QUICK_DRIFT_DURATION = 120.0, 40.0
 DRIFT_TRAJECTORIES = {  # name: (scenario, overrides)
@@ -76,7 +78,7 @@ def sections(quick: bool = False) -> list[Section]:
     out = []
     conds = QUICK_CONDITIONS if quick else tuple(CONDITIONS)
     pts = [_point(law, c, m, CONDITIONS[c]) for law in LAWS for c in conds for m in MODIFICATIONS
-           if not quick or m == "none" or c == "ideal"]
+           if not quick or m == "none" or c == "ideal" or (c == "saturation" and m == "projection")]
     out.append(Section("conditions", "paper_gas_compact", 12.0, pts))
     duration = QUICK_DRIFT_DURATION if quick else DRIFT_DURATION
     for name, (scenario, over) in DRIFT_TRAJECTORIES.items():
@@ -94,9 +96,10 @@ def sections(quick: bool = False) -> list[Section]:
 
 def _quick_drift(trajectory: str, law: str, level: float, modification: str) -> bool:
     if trajectory == "fig8 pair":
-        return level in (0.0, 1e-2) and modification == "none"
+        return level in (0.0, 1e-2) and (modification == "none" or (level and modification == "e_mod"
+                                                                     and law in ("craig", "gas_compact")))
     if law == "craig":
-        return level in (0.0, 1e-3, 1e-2) and (modification == "none" or level == 1e-2)
+        return level in (0.0, 1e-3, 1e-2) and (modification == "none" or level in (0.0, 1e-2))
     return law == "gas_compact" and level in (0.0, 1e-2) and modification == "none"
 
 
@@ -273,16 +276,37 @@ def findings(rows: list[dict]) -> list[Claim]:
             and all(lin[x][0]["rms"] > 100 * lin[x][1]["rms"] for x in ("craig", "gas_compact"))),
         ", ".join(f"{law} final {_p(a['final_error'])}, RMS {_r(a['rms'])} rad (ideal {_r(b['rms'])})"
                   for law, (a, b) in lin.items() if a and b), True))
-    for rid, cond, expected in (("R.9", "saturation", True), ("R.10", "friction", True),
-                                ("R.11", "disturbance", True)):
+    pure = {law: cell(rows, "conditions", law, "saturation") for law in LAWS}
+    proj = {law: cell(rows, "conditions", law, "saturation", "projection") for law in LAWS}
+    have = all(pure.values()) and all(proj.values())
+    out.append(Claim(
+        "R.9", f"Torque saturation ({CONDITION_TEXT['saturation']}): do the laws wind up, and what bounds it?",
+        "every pure law's final error above 100 %, and with projection every law's final error at most 100 % and its "
+        "RMS tracking error below 0.05 rad", None if not have else (
+            all(r["final_error"] > 1.0 for r in pure.values())
+            and all(r["final_error"] <= 1.0 and r["rms"] < 0.05 for r in proj.values())),
+        ", ".join(f"{law} final {_p(pure[law]['final_error'])}, RMS {_r(pure[law]['rms'])} rad; projection "
+                  f"{_p(proj[law]['final_error'])}, {_r(proj[law]['rms'])} rad" for law in LAWS if pure[law] and
+                  proj[law]), True))
+    for rid, cond, bound in (("R.10", "friction", 1e-2), ("R.11", "disturbance", 2e-2)):
         pairs = {law: (cell(rows, "conditions", law, cond), cell(rows, "conditions", law, "ideal")) for law in LAWS}
         have = all(a and b for a, b in pairs.values())
         out.append(Claim(
-            rid, f"{cond}: {CONDITIONS[cond]}", "every law stays stable, with an RMS tracking error below 1e-2 rad",
-            None if not have else all(a["diverged_at_s"] is None and a["rms"] is not None and a["rms"] < 1e-2
-                                      for a, _ in pairs.values()),
+            rid, f"{cond} ({CONDITION_TEXT[cond]}), which the linear model does not have", "every pure law stays "
+            f"stable with an RMS tracking error below {bound:g} rad, its estimates more than 5 % off",
+            None if not have else all(a["diverged_at_s"] is None and a["rms"] is not None and a["rms"] < bound
+                                      and a["final_error"] > 0.05 for a, _ in pairs.values()),
             ", ".join(f"{law} final {_p(a['final_error'])} (ideal {_p(b['final_error'])}), RMS {_r(a['rms'])} rad"
-                      for law, (a, b) in pairs.items() if a and b), expected))
+                      for law, (a, b) in pairs.items() if a and b), True))
+    pairs = {law: (cell(rows, "drift fig8 pair", law, f"noise {top:g}", "e_mod"),
+                   cell(rows, "drift fig8 pair", law, f"noise {top:g}")) for law in ("craig", "gas_compact")}
+    have = all(a and b for a, b in pairs.values())
+    out.append(Claim(
+        "R.12", "The e-modification's leakage under sensor noise", f"on Fig. 8's pair (PE for (41), (44)) at noise "
+        f"{top:g}: e_mod's final error more than 10x the pure law's for (41) and (44) (the E_f it scales with is then mostly noise)",
+        None if not have else all(a["final_error"] > 10 * b["final_error"] for a, b in pairs.values()),
+        ", ".join(f"{law} e_mod {_p(a['final_error'])} (pure {_p(b['final_error'])})" for law, (a, b) in pairs.items()
+                  if a and b), True))
     return out
 
 
