@@ -174,12 +174,14 @@ def _r(v) -> str:
 
 
 def _excess(rows, section: str, law: str, level: float, modification: str = "none") -> float | None:
-    """The noise-induced drift: the drift rate at this noise level less that of the same cell without noise."""
+    """The noise-induced drift: the drift rate at this noise level, less that of the same cell without noise where
+    that one grows too (a modification's own pull toward est0 on an unexcited direction), else the rate itself (a
+    noise-free run still converging is no credit)."""
     a = cell(rows, section, law, f"noise {level:g}", modification)
     b = cell(rows, section, law, "ideal", modification)
     if not a or not b or a["drift_rate"] is None or b["drift_rate"] is None:
         return None
-    return a["drift_rate"] - b["drift_rate"]
+    return a["drift_rate"] - max(b["drift_rate"], 0.0)
 
 
 def _growth(rows, law: str, level: float) -> float | None:
@@ -230,7 +232,7 @@ def findings(rows: list[dict]) -> list[Claim]:
     fig8 = {k: v for k, v in fig8.items() if v is not None}
     out.append(Claim(
         "R.4", "At what noise level do the pure laws drift on Fig. 8's non-PE pair?", "noise-induced drift (the "
-        f"drift rate less the noise-free run's) below {DRIFT_RATE:g}/s for every law and noise level up to "
+        f"drift rate, less the noise-free run's where that grows too) below {DRIFT_RATE:g}/s for every law and noise level up to "
         f"{max(DRIFT_NOISE):g}", _all(v < DRIFT_RATE for v in fig8.values()) if fig8 else None,
         "largest noise-induced drift per law: " + ", ".join(
             f"{law} {_r(max((v for (x, _), v in fig8.items() if x == law), default=None))}/s" for law in LAWS)

@@ -38,6 +38,11 @@ def _v(x):
     return FLOOR if x is None or not np.isfinite(x) or abs(x) < FLOOR else abs(x)
 
 
+def _g(x):
+    """A growth rate on a log axis: a shrinking (or missing) one at the floor."""
+    return FLOOR if x is None or not np.isfinite(x) or x < FLOOR else x
+
+
 def plot_noise(rows, path: Path) -> Path | None:
     plt = _plt()
     levels = [lv for lv in study.NOISE_LEVELS if study.cell(rows, "conditions", "craig", f"noise {lv:g}")]
@@ -92,13 +97,13 @@ def plot_drift(rows, path: Path) -> Path | None:
             pts = [(lv, study.cell(rows, sec, law, f"noise {lv:g}")) for lv in study.DRIFT_NOISE if lv]
             pts = [(lv, r["drift_rate"]) for lv, r in pts if r]
             if pts:
-                ax.loglog([p[0] for p in pts], [_v(p[1]) for p in pts], "o-", color=COLORS[law], label=NAMES[law],
+                ax.loglog([p[0] for p in pts], [_g(p[1]) for p in pts], "o-", color=COLORS[law], label=NAMES[law],
                           lw=1.0, ms=3)
         ax.axhline(study.DRIFT_RATE, color="0.4", lw=0.8, ls="--")
-        ax.set(title=sec.replace("drift ", ""), xlabel="noise level", ylabel="|d(error)/dt| (1/s), 2nd half")
+        ax.set(title=sec.replace("drift ", ""), xlabel="noise level", ylabel="growth of the error (1/s), 2nd half")
     axes[0][0].legend(fontsize=7, frameon=False)
-    fig.suptitle("Drift of |est - true| / |true| while learning, no modification (dashed: the drift threshold)",
-                 fontsize=9)
+    fig.suptitle("Drift: growth rate of |est - true| / |true| while learning, no modification (at the floor: not "
+                 "growing; dashed: the drift threshold)", fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -113,9 +118,10 @@ def plot_modifications(rows, path: Path) -> Path | None:
     fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.2))
     x = np.arange(len(MODIFICATIONS))
     if all(drift):
-        axes[0].bar(x, [_v(r["drift_rate"]) for r in drift], color=[MOD_COLORS[m] for m in MODIFICATIONS])
+        axes[0].bar(x, [_g(r["drift_rate"]) for r in drift], color=[MOD_COLORS[m] for m in MODIFICATIONS])
         axes[0].axhline(study.DRIFT_RATE, color="0.4", lw=0.8, ls="--")
-        axes[0].set(yscale="log", title=f"Craig (41), single sine, noise {top:g}: drift", ylabel="|d(error)/dt| (1/s)")
+        axes[0].set(yscale="log", title=f"Craig (41), single sine, noise {top:g}: drift",
+                    ylabel="growth of the error (1/s)")
     width = 0.8 / len(study.LAWS)
     for i, law in enumerate(study.LAWS):
         if all(bias[law]):
@@ -152,10 +158,11 @@ def plot_drift_series(path: Path, quick: bool = False) -> Path:
     t, series = drift_series(quick)
     step = max(1, t.size // 3000)
     fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.2), sharex=True)
-    for m, s in series.items():
-        for ax, name in zip(axes, ("k", "I1")):
-            ax.plot(t[::step], 100 * s[name][::step], color=MOD_COLORS[m], lw=1.0, label=m)
-    for ax, name in zip(axes, ("k", "I1")):
+    for m in list(MODIFICATIONS[1:]) + ["none"]:  # the pure law last and dashed: projection's box is not reached
+        for ax, name in zip(axes, ("k", "b")):
+            ax.plot(t[::step], 100 * series[m][name][::step], color=MOD_COLORS[m], lw=1.0, label=m,
+                    ls="--" if m == "none" else "-")
+    for ax, name in zip(axes, ("k", "b")):
         ax.axhline(0.0, color="0.3", lw=0.6)
         ax.set(xlabel="Time (s)", ylabel=f"{name} error (%)", xlim=(0, t[-1]))
     axes[0].legend(fontsize=7, frameon=False)
