@@ -1,7 +1,7 @@
 # config/robust_real_plant.yaml (doc/robustness.md, scenario 1): Craig's law (41) on (47)/(48) with what a real
 # plant adds: sensor noise of 1e-3 rad and 1e-3 rad/s (seeded), the acceleration as the low-passed difference of the
 # measured velocity (50 Hz), torque limits of 80 and 100 N m, Coulomb friction of 0.5 N m at each pivot; and the
-# e-modification against drift.
+# projection of the estimates onto a box of +-50 % around the nominal 1, against the windup under saturation.
 /**:
   ros__parameters:
     dt: 0.0001
@@ -22,5 +22,6 @@
     friction:
       coulomb: [0.5, 0.5]
     robust:
-      modification: e_mod
-      nu: 2.0
+      modification: projection
+      lower: [0.5, 0.5, 0.5, 0.5]
+      upper: [2.0, 2.0, 2.0, 2.0]
