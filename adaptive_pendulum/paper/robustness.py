@@ -232,8 +232,8 @@ def findings(rows: list[dict]) -> list[Claim]:
     fig8 = {k: v for k, v in fig8.items() if v is not None}
     out.append(Claim(
         "R.4", "At what noise level do the pure laws drift on Fig. 8's non-PE pair?", "noise-induced drift (the "
-        f"drift rate, less the noise-free run's where that grows too) below {DRIFT_RATE:g}/s for every law and noise level up to "
-        f"{max(DRIFT_NOISE):g}", _all(v < DRIFT_RATE for v in fig8.values()) if fig8 else None,
+        f"drift rate, less the noise-free run's where that grows too) below {DRIFT_RATE:g}/s for every law and "
+        f"noise level up to {max(DRIFT_NOISE):g}", _all(v < DRIFT_RATE for v in fig8.values()) if fig8 else None,
         "largest noise-induced drift per law: " + ", ".join(
             f"{law} {_r(max((v for (x, _), v in fig8.items() if x == law), default=None))}/s" for law in LAWS)
         + " (the network's regressor is the desired trajectory: noise cannot reach its unexcited directions)", True))
@@ -305,7 +305,8 @@ def findings(rows: list[dict]) -> list[Claim]:
     have = all(a and b for a, b in pairs.values())
     out.append(Claim(
         "R.12", "The e-modification's leakage under sensor noise", f"on Fig. 8's pair (PE for (41), (44)) at noise "
-        f"{top:g}: e_mod's final error more than 10x the pure law's for (41) and (44) (the E_f it scales with is then mostly noise)",
+        f"{top:g}: e_mod's final error more than 10x the pure law's for (41) and (44) (the E_f it scales with is "
+        "then mostly noise)",
         None if not have else all(a["final_error"] > 10 * b["final_error"] for a, b in pairs.values()),
         ", ".join(f"{law} e_mod {_p(a['final_error'])} (pure {_p(b['final_error'])})" for law, (a, b) in pairs.items()
                   if a and b), True))
