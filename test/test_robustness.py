@@ -41,7 +41,7 @@ def test_the_quick_study_gives_the_documented_findings(ros_env, tmp_path):
     assert all(f["holds"] == f["documented"] for f in ran.values()), [f for f in ran.values()
                                                                       if f["holds"] != f["documented"]]
     assert found["R.1"]["holds"] is False and found["R.4"]["holds"] and found["R.9"]["holds"]
-    assert all(k in DOC for k in found), "a finding the page does not state"
+    assert all(f"**{k.split()[0]} " in DOC for k in found), "a finding the page does not state"
     figures = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert len(figures) == 5 and all((out / "figures" / f).stat().st_size < 150_000 for f in figures)
     assert "| R.6 projection |" in (out / "robustness.md").read_text()
