@@ -6,8 +6,9 @@ command doc/robustness.md gives.
     python bench/robustness.py --study               # and `adaptive-pendulum robustness` (in process)
     python bench/robustness.py --study --workers 2   # and on a Dask LocalCluster of 2 workers
 
-Configurations are interleaved within each repetition and the medians compared, so the ratios hold on a shared
-machine; the absolute figures move with its load (printed). Writes bench/robustness_results.json.
+Configurations are interleaved within each repetition and the medians compared; times are the process's CPU time
+(time.process_time, numba on one thread), which a shared machine's load disturbs far less than wall time (the load
+is printed). Writes bench/robustness_results.json.
 """
 
 from __future__ import annotations
@@ -46,7 +47,11 @@ CORE = {  # name: overrides on the law's paper scenario
 
 
 def core(laws, duration: float, reps: int) -> dict:
-    """ns per sample of Experiment.run() (the numba closed loop, one run) per configuration and law."""
+    """CPU ns per sample of Experiment.run() (the numba closed loop, one run, one thread) per configuration and
+    law."""
+    import numba
+
+    numba.set_num_threads(1)
     exps = {(law, name): Experiment.from_scenario(Scenario.load(f"paper_{law}", {"duration": duration, **over}))
             for law in laws for name, over in CORE.items()}
     for ex in exps.values():
@@ -54,15 +59,17 @@ def core(laws, duration: float, reps: int) -> dict:
     times = {key: [] for key in exps}
     for _ in range(reps):
         for key, ex in exps.items():
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             ex.run()
-            times[key].append(time.perf_counter() - t0)
+            times[key].append(time.process_time() - t0)
     out = {}
     for law in laws:
         n = exps[(law, "plain")].n_samples
-        base = statistics.median(times[(law, "plain")])
+        base, best = statistics.median(times[(law, "plain")]), min(times[(law, "plain")])
         out[law] = {name: {"ns_per_sample": 1e9 * statistics.median(times[(law, name)]) / n,
-                           "ratio": statistics.median(times[(law, name)]) / base} for name in CORE}
+                           "ns_per_sample_best": 1e9 * min(times[(law, name)]) / n,
+                           "ratio": statistics.median(times[(law, name)]) / base,
+                           "ratio_best": min(times[(law, name)]) / best} for name in CORE}
     return out
 
 
@@ -114,27 +121,36 @@ def node_paths(reps: int, samples: int = 20000) -> dict:
     times = {name: [] for name in cases}
     for _ in range(reps):
         for name, go in cases.items():
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             go()
-            times[name].append(time.perf_counter() - t0)
+            times[name].append(time.process_time() - t0)
     med = {name: statistics.median(v) / samples * 1e6 for name, v in times.items()}
-    base = {"plant": med["plant: acceleration + step (today's node)"],
-            "feedforward": med["feedforward: Feedforward.step, none"]}
-    return {name: {"us_per_sample": v, "ratio": v / base[name.split(":")[0]]} for name, v in med.items()}
+    best = {name: min(v) / samples * 1e6 for name, v in times.items()}
+    base = {"plant": "plant: acceleration + step (today's node)", "feedforward": "feedforward: Feedforward.step, none"}
+    ref = {name: base[name.split(":")[0]] for name in med}
+    return {name: {"us_per_sample": v, "us_per_sample_best": best[name], "ratio": v / med[ref[name]],
+                   "ratio_best": best[name] / best[ref[name]]} for name, v in med.items()}
 
 
-def study(workers: int | None) -> dict:
-    """`adaptive-pendulum robustness` as doc/robustness.md gives it, timed from outside (start-up included)."""
-    cmd = [sys.executable, "-m", "adaptive_pendulum", "robustness", "--no-figures"]
+def study(workers: int | None, quick: bool = False) -> dict:
+    """`adaptive-pendulum robustness` as doc/robustness.md gives it, timed from outside (start-up included), with the
+    CPU time it and its worker processes used."""
+    import resource
+
+    cmd = [sys.executable, "-m", "adaptive_pendulum", "robustness", "--no-figures"] + (["--quick"] if quick else [])
     if workers:
         cmd += ["--workers", str(workers)]
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE.parent), os.environ.get("PYTHONPATH", "")]))
         t0 = time.perf_counter()
         r = subprocess.run(cmd + ["--out", tmp], env=env, capture_output=True, text=True, timeout=7200)
         wall = time.perf_counter() - t0
         doc = json.loads((Path(tmp) / "robustness.json").read_text()) if r.returncode in (0, 1) else {}
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu1.ru_utime + cpu1.ru_stime) - (cpu0.ru_utime + cpu0.ru_stime)
     return {"command": " ".join(cmd[1:]), "exit": r.returncode, "wall_s": wall, "study_s": doc.get("wall_s"),
+            "cpu_s": cpu, "load": os.getloadavg(),
             "cells": len(doc.get("rows", [])),
             "tail": r.stdout.strip().splitlines()[-2:] if r.stdout else r.stderr[-500:]}
 
@@ -146,30 +162,35 @@ def main() -> int:
     ap.add_argument("--laws", default="craig,gas_neural")
     ap.add_argument("--study", action="store_true", help="also time the whole study")
     ap.add_argument("--workers", type=int, help="the study on a Dask LocalCluster of this many workers")
+    ap.add_argument("--quick", action="store_true", help="the study's --quick subset")
+    ap.add_argument("--no-kernels", action="store_true", help="only the study")
     a = ap.parse_args()
     res = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "load_before": os.getloadavg()}}
-    res["core"] = core(a.laws.split(","), a.duration, a.reps)
-    res["node"] = node_paths(a.reps)
+    if not a.no_kernels:
+        res["core"] = core(a.laws.split(","), a.duration, a.reps)
+        res["node"] = node_paths(a.reps)
     if a.study:
-        res["study"] = study(None)
+        res["study"] = study(None, a.quick)
         if a.workers:
-            res["study_workers"] = study(a.workers)
+            res["study_workers"] = study(a.workers, a.quick)
     res["machine"]["load_after"] = os.getloadavg()
     (HERE / "robustness_results.json").write_text(json.dumps(res, indent=2))
     print(f"load {res['machine']['load_before'][0]:.1f} -> {res['machine']['load_after'][0]:.1f} on "
           f"{res['machine']['cpus']} cpus")
-    for law, rows in res["core"].items():
-        print(f"\ncore, {law}, {a.duration:g} s at 0.1 ms (Experiment.run, medians of {a.reps}):")
+    for law, rows in res.get("core", {}).items():
+        print(f"\ncore, {law}, {a.duration:g} s at 0.1 ms (Experiment.run, CPU time, medians of {a.reps}):")
         for name, r in rows.items():
-            print(f"  {name:<36} {r['ns_per_sample']:8.0f} ns/sample  {r['ratio']:5.2f}x plain")
-    print("\nnode paths, per sample (Python call included):")
-    for name, r in res["node"].items():
-        print(f"  {name:<60} {r['us_per_sample']:7.2f} us  {r['ratio']:5.2f}x")
+            print(f"  {name:<36} {r['ns_per_sample']:8.0f} ns/sample  {r['ratio']:5.2f}x plain   (best of "
+                  f"{a.reps}: {r['ns_per_sample_best']:6.0f} ns, {r['ratio_best']:5.2f}x)")
+    print("\nnode paths, per sample (Python call included; CPU time):" if "node" in res else "")
+    for name, r in res.get("node", {}).items():
+        print(f"  {name:<60} {r['us_per_sample']:7.2f} us  {r['ratio']:5.2f}x   "
+              f"(best {r['us_per_sample_best']:6.2f} us, {r['ratio_best']:5.2f}x)")
     for key in ("study", "study_workers"):
         if key in res:
             s = res[key]
             print(f"\n{s['command']}: exit {s['exit']}, {s['cells']} cells, {s['wall_s']:.0f} s wall "
-                  f"({s['study_s'] or 0:.0f} s in the study)")
+                  f"({s['study_s'] or 0:.0f} s in the study), {s['cpu_s']:.0f} CPU s, load {s['load'][0]:.1f}")
     return 0
 
 

@@ -239,9 +239,11 @@ class PlantConditions:
         return self.y.copy()
 
     def step(self, k: int, x: np.ndarray, u: np.ndarray) -> Sample:
+        """Sample k from the true state x_k and the commanded torque u_k (float arrays); new arrays each call, so
+        the caller may keep them."""
         p = self.plant
         out = Sample(np.empty(4), np.empty(4), np.empty(2), np.empty(2))
-        advance(k, np.asarray(x, dtype=float), self.y, np.asarray(u, dtype=float), self.c, self.key, p.ad, p.bd,
-                p.minv, p.dmat, p.kmat, self.filt, out.state, out.measured, out.acceleration, out.applied)
-        self.y = out.measured.copy()
+        advance(k, x, self.y, u, self.c, self.key, p.ad, p.bd, p.minv, p.dmat, p.kmat, self.filt, out.state,
+                out.measured, out.acceleration, out.applied)
+        self.y = out.measured  # never written again: the next sample gets new arrays
         return out
