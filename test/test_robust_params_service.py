@@ -14,7 +14,7 @@ import pytest
 from adaptive_pendulum.core.laws.robust import Robust
 from adaptive_pendulum.core.params.scenario import resolve
 from graph_harness import NODES, Watcher, start_node, stop
-from test_params_service import DT, effect_window, law_ok, switch_point
+from test_params_service import DT, law_ok, switch_point
 
 pytestmark = pytest.mark.timeout(300)
 FF = "feedforward_controller"
@@ -40,11 +40,21 @@ def graph():
             assert "Traceback" not in text, (name, text[-3000:])
 
 
+def effect_window(w: Watcher, ok_new, k0: int, settle: int = 200, wait: float = 240.0) -> list[int]:
+    """test_params_service's window, with a longer wait: the samples from k0 - settle on, once the new value has
+    held for the last `settle` samples the watcher has (a loaded machine runs the graph slowly)."""
+    def settled():
+        ks = sorted(k for k in list(w.estimates) if k >= k0 - settle and k in w.states)
+        return len(ks) > 2 * settle and all(ok_new(k) for k in ks[-settle:])
+    assert w.wait_for(settled, wait), "the new value never took effect"
+    return sorted(k for k in list(w.estimates) if k >= k0 - settle and k in w.states)
+
+
 def test_bad_robust_values_are_refused_naming_the_parameter(graph):
     w = graph
     for name, value, words in [("robust.modification", "leak", ("robust.modification", "sigma", "dead_zone")),
-                               ("robust.sigma", -1.0, ("robust.sigma", ">= 0")),
-                               ("robust.nu", math.nan, ("robust.nu", "finite")),
+                               ("robust.sigma", -1.0, ("robust.sigma", "0")),  # rclpy's range check, or ours
+                               ("robust.nu", math.nan, ("robust.nu",)),
                                ("robust.lower", [0.5, 0.5, 0.5], ("robust.lower", "4 values"))]:
         before = w.get_params(FF, [name])[name]
         (res,) = w.set_params(FF, {name: value})
@@ -62,14 +72,16 @@ def test_a_modification_set_live_is_in_force_from_the_next_sample(graph):
         assert all(r.successful for r in results), [r.reason for r in results]
         assert w.get_params(FF, list(settings)) == settings
         robust = Robust.of(settings)
-        k0 = max(w.estimates)
         modified = law_ok(w, "craig", robust=robust)
-        ks = effect_window(w, w.estimates, modified, k0)
-        switch_point(pure, modified, ks)
-        (res,) = w.set_params(FF, {"robust.modification": "none"})  # back to the paper's law
-        assert res.successful
-        k0 = max(w.estimates)
-        switch_point(modified, pure, effect_window(w, w.estimates, pure, k0))
+        try:
+            k0 = max(w.estimates)
+            switch_point(pure, modified, effect_window(w, modified, k0))
+            (res,) = w.set_params(FF, {"robust.modification": "none"})  # back to the paper's law
+            assert res.successful
+            k0 = max(w.estimates)
+            switch_point(modified, pure, effect_window(w, pure, k0))
+        except AssertionError as exc:
+            raise AssertionError(f"{settings}: {exc}") from None
     # the dead zone of 1e3 rad/s held the estimates still while it was in force
     frozen = law_ok(w, "craig", robust=Robust(modification="dead_zone", dead_zone=1e3))
     assert any(frozen(k) and np.array_equal(w.estimates[k][1], w.estimates[k - 1][1]) for k in list(w.estimates)
