@@ -39,12 +39,13 @@ def batch_inputs(experiment: Experiment, gains=None, initial_estimates=None,
     robust: the robust modification per run (core/laws/robust.py).
     Give any of them (then of equal length); what is omitted is the experiment's own.
     """
-    given = [len(v) for v in (gains, initial_estimates, robust) if v is not None]
-    if not given:
+    if gains is None and initial_estimates is None and robust is None:
         raise BadInput("sweep needs gains or initial_estimates (a list with one entry per run)")
-    n = given[0]
-    if any(g != n for g in given):
-        raise BadInput(f"sweep got {' / '.join(map(str, given))} gain sets / initial estimates / modifications")
+    n = len(next(v for v in (gains, initial_estimates, robust) if v is not None))
+    if gains is not None and initial_estimates is not None and len(initial_estimates) != n:
+        raise BadInput(f"sweep got {len(gains)} gain sets but {len(initial_estimates)} initial estimates")
+    if robust is not None and len(robust) != n:
+        raise BadInput(f"sweep got {n} runs but {len(robust)} robust modifications")
     if n == 0:
         raise BadInput("sweep got no runs")
     law = copy.deepcopy(experiment.law)
