@@ -18,6 +18,7 @@ import pytest
 
 from adaptive_pendulum.core.model.pendulum import Pendulum
 from adaptive_pendulum.core.model.trajectory import Schedule
+from adaptive_pendulum.nodes.live_view import VIEWER_HOLD_S
 from adaptive_pendulum.wire import topics as T
 from foxglove_client import FoxgloveClient, port_of
 from graph_harness import Watcher, start_node, stop
@@ -80,7 +81,7 @@ def test_a_live_run_serves_every_topic_raw_with_its_schema_and_equal_to_the_bag(
     from rosbags.typesys import Stores, get_typestore
 
     out = tmp_path / "run"
-    run = RunProcess(["run", *FAST, "--duration", "4", "--out", str(out), "--live", "--live-port", "0"], ros_env)
+    run = RunProcess(["run", *FAST, "--duration", "10", "--out", str(out), "--live", "--live-port", "0"], ros_env)
     client = FoxgloveClient(_port(lambda: run.text))
     assert client.ws.subprotocol == "foxglove.sdk.v1"
     while run.popen.poll() is None:
@@ -164,13 +165,16 @@ def _rate(client: FoxgloveClient, topic: str, seconds: float) -> float:
 
 def test_replay_live_decimates_to_max_hz_and_max_hz_is_live(ros_env, tmp_path):
     sim = tmp_path / "sim"
-    subprocess.run([sys.executable, "-m", "adaptive_pendulum", "simulate", *FAST, "--duration", "20",
+    subprocess.run([sys.executable, "-m", "adaptive_pendulum", "simulate", *FAST, "--duration", "30",
                     "--out", str(sim)], env=ros_env, check=True, capture_output=True)
     replay = RunProcess(["replay", str(sim / "bag"), "--rate", "1", "--live", "--live-port", "0"], ros_env)
     watcher = Watcher(ros_env, 1e-3, data="none")
     try:
         client = FoxgloveClient(_port(lambda: replay.text))
         client.subscribe(["/joint_states", "/feedforward/estimates", "/pd/effort", "/live_view/parameters"])
+        # the first messages of a new subscription come VIEWER_HOLD_S later (Lichtblick's rate count: live_view._due)
+        assert client.wait_for(lambda: all(client.messages[t] for t in ("/joint_states", "/pd/effort")),
+                               VIEWER_HOLD_S + 15), replay.text[-2000:]
         assert client.set_parameters({"/live_view.max_hz": 5}, "hz5") == {"/live_view.max_hz": 5.0}
         assert watcher.get_params("/live_view", ["max_hz"]) == {"max_hz": 5.0}  # set through the node's service
         time.sleep(1.0)
@@ -349,14 +353,14 @@ def _walk(doc, fields: str):
 def test_the_foxglove_layout_plots_what_the_live_view_serves():
     from adaptive_pendulum.core.analysis.live_series import Monitor
     from adaptive_pendulum.core.model.pendulum import COMPACT_LABELS, WEIGHT_LABELS
-    from adaptive_pendulum.nodes.live_view import PARAMETERS_TOPIC, TRACKING_TOPIC
+    from adaptive_pendulum.wire.live import PARAMETERS_TOPIC, TRACKING_TOPIC
 
     layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())
     panels = layout["configById"]
     assert sorted(_leaves(layout["layout"])) == sorted(panels)  # every panel placed, once
     derived = {f"/live_view/{PARAMETERS_TOPIC}", f"/live_view/{TRACKING_TOPIC}"}
     served = {"/" + t for t in T.TYPES} | derived
-    announced = {"/feedforward/excitation", "/feedforward/lyapunov"}  # plotted when present, empty otherwise
+    announced = {"/feedforward/excitation"}  # published by default (excitation.rate 10 Hz) for every law
     m = Monitor(Pendulum(), Schedule(), 1e-3)
     params = m.parameters(("t",) + COMPACT_LABELS, [0.0, 1.0, 1.0, 0.8, 0.8])
     params["estimate"].update(m.parameters(("t",) + WEIGHT_LABELS, [0.0] + [1.0] * 8)["estimate"])
@@ -373,3 +377,14 @@ def test_the_foxglove_layout_plots_what_the_live_view_serves():
     assert {"/joint_states", "/pd/effort", "/feedforward/effort", "/diagnostics"} | derived | announced <= plotted
     kinds = {p.split("!")[0] for p in panels}
     assert {"Plot", "Parameters", "DiagnosticSummary"} <= kinds
+    # what a viewer shows: each panel's own title in both apps' keys, named series, legends beside the curves
+    titles = [c.get("foxglovePanelTitle") for c in panels.values()]
+    assert all(titles) and len(set(titles)) == len(titles)
+    assert all(c["lichtblickPanelTitle"] == c["foxglovePanelTitle"] for c in panels.values())
+    for name, c in panels.items():
+        labels = [p.get("label") for p in c.get("paths", [])]
+        assert all(labels) and len(set(labels)) == len(labels), name
+        assert not any("[" in label or label.startswith("/") for label in labels), name
+        if name.startswith("Plot!"):  # beside or above the curves, never floating over them
+            assert c["legendDisplay"] in ("left", "top"), name
+    assert all(panels[p]["showPlotValuesInLegend"] for p in ("Plot!estimates", "Plot!relerrors"))

@@ -18,169 +18,30 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..core.params import build as config
 from ..core.params.table import BY_NAME
 from ..core.errors import BadInput
 from ..core.params.scenario import Scenario
-from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT, RUN_BRINGUP, module
+from ..graph import (CONTROLLERS, FEEDFORWARD_CONTROLLER, GRAPH, LIVE_VIEW, MCAP_RECORDER, PD_CONTROLLER,
+                     PENDULUM_PLANT, TRAJECTORY_GENERATOR, module)
 from ..deploy.middleware import check_profiles
 from ..core.sync.timing import REALTIME_MIN_DT
 from ..wire import status
-from ..bag import BagError
-from ..bag.analysis import metrics_from_bag
-from ..bag.reader import Bag
 from ..deploy import security
 from ..deploy.security import enclave_args
 from ..deploy.security import environment
-from ..wire import qos
-from ..wire.topics import DIAGNOSTICS
-from .output import write_json
-from .report import table
+from .manager import Manager
+from .results import finish
+from .processes import Proc, pump, reap, ros_args
+from .watcher import WATCHER, ReportWatcher, claim_line
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-WATCHER = RUN_BRINGUP  # this process's node reading the reports; the plant waits for it (wait_for_nodes)
 STOP_S = 5.0  # every process gone within this after a signal
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
-
-@dataclass
-class Proc:
-    name: str
-    popen: subprocess.Popen
-    returncode: int | None = None
-    cpu_s: float = 0.0
-    peak_rss_mb: float = 0.0
-    lines: list[str] = field(default_factory=list)
-
-    @property
-    def alive(self) -> bool:
-        return self.returncode is None
-
-    def how(self) -> str:
-        c = self.returncode
-        return f"killed by {signal.Signals(-c).name}" if c is not None and c < 0 else f"exit code {c}"
-
-    def signal(self, sig: int) -> None:
-        if self.alive:
-            try:
-                self.popen.send_signal(sig)
-            except ProcessLookupError:
-                pass
-
-
-def ros_args(sc: Scenario, namespace: str | None, extra: list[str] | None = None) -> list[str]:
-    args = ["--ros-args", "--params-file", str(sc.path), "-p", "use_sim_time:=true"]
-    for k, v in sc.ros_overrides().items():
-        args += ["-p", f"{k}:={json.dumps(v) if isinstance(v, list) else v}"]
-    if namespace:
-        args += ["-r", f"__ns:={namespace}", "-r", "/clock:=clock"]
-    return args + (extra or [])
-
-
-def _pump(proc: Proc, echo) -> None:
-    for raw in proc.popen.stdout:
-        line = raw.rstrip("\n")
-        proc.lines.append(line)
-        del proc.lines[:-200]
-        echo(proc.name, line)
-
-
-def _reap(proc: Proc, timeout: float) -> None:
-    """Wait for one child with wait4, so its own CPU time and peak RSS are known."""
-    deadline = time.monotonic() + timeout
-    while proc.returncode is None:
-        try:
-            pid, wstatus, ru = os.wait4(proc.popen.pid, os.WNOHANG)
-        except ChildProcessError:
-            proc.returncode = proc.popen.returncode if proc.popen.returncode is not None else -9
-            return
-        if pid:
-            proc.returncode = os.waitstatus_to_exitcode(wstatus)
-            proc.popen.returncode = proc.returncode
-            proc.cpu_s = ru.ru_utime + ru.ru_stime
-            proc.peak_rss_mb = ru.ru_maxrss / 1024.0
-            return
-        if time.monotonic() > deadline:
-            return
-        time.sleep(0.02)
-
-
-class ReportWatcher:
-    """An rclpy node in this process reading the graph's reports on diagnostics (TRANSIENT_LOCAL: none is missed)."""
-
-    def __init__(self, namespace: str | None, ros_args: list[str] | None = None):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from rclpy.signals import SignalHandlerOptions
-
-
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(args=["--ros-args", *ros_args] if ros_args else None, context=self.context,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node(WATCHER, namespace=namespace or "/", context=self.context,
-                         enable_rosout=False, start_parameter_services=False)
-        self.reports: list[status.Report] = []
-        self.new: list[status.Report] = []
-        self.lock = threading.Lock()
-        self.sub = self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, qos.profile(qos.STATUS))
-        self.pub = self.node.create_publisher(DiagnosticArray, DIAGNOSTICS, qos.profile(qos.STATUS))
-        self.ready_sent = False
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = False
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _on(self, msg) -> None:
-        got = status.reports_of(msg)
-        with self.lock:
-            self.reports += got
-            self.new += got
-
-    def _spin(self) -> None:
-        while not self._stop and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
-            if not self.ready_sent:
-                self._ready()
-
-    def _ready(self) -> None:
-        """Ready (status.READY) once every report writer the graph shows, the plant's among them, is matched: the
-        plant (wait_for_nodes) starts only then, so no report of even the shortest run is missed."""
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-
-        writers = self.node.get_publishers_info_by_topic(self.sub.topic_name)
-        if any(i.node_name == PENDULUM_PLANT for i in writers) and self.sub.get_publisher_count() >= len(writers):
-            self.ready_sent = True
-            name = f"{self.node.get_fully_qualified_name()}: {status.READY}"
-            self.pub.publish(DiagnosticArray(status=[DiagnosticStatus(name=name, message="ready")]))
-
-    def take(self) -> list[status.Report]:
-        with self.lock:
-            new, self.new = self.new, []
-        return new
-
-    def final(self) -> dict | None:
-        with self.lock:
-            return next((r.values for r in reversed(self.reports) if r.kind == status.RUN
-                         and r.values.get("state") in status.FINAL), None)
-
-    def refused(self) -> list[dict]:
-        with self.lock:
-            return [{"node": r.node, "t": round(r.stamp_ns * 1e-9, 9), "name": r.values.get("name"),
-                     "reason": r.values.get("reason")} for r in self.reports if r.kind == status.PARAMETERS]
-
-    def close(self) -> None:
-        self._stop = True
-        self.thread.join(timeout=2)
-        self.executor.shutdown(timeout_sec=0.1)
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
+UP_S = 180.0  # the longest the node processes may take to come up (imports; a busy machine)
+CLAIM_WAIT_S = 0.5  # before any process: how long discovery may take to show another run's claim or graph nodes
 
 
 class Bringup:
@@ -216,6 +77,7 @@ class Bringup:
         self.env = dict(os.environ)
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.env["PYTHONUNBUFFERED"] = "1"
+        self.env.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")  # the nodes' log lines as they come
         self.env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{name}]: {message}")
         self.secure = secure
         if secure is not None:
@@ -223,10 +85,12 @@ class Bringup:
             if composed:
                 raise BadInput("--secure and --composed do not go together (one enclave per node process)")
             started = self.nodes + ([LIVE_VIEW] if live is not None else []) + [WATCHER]
-            self.env.update(security.secure(secure, started, self.env))
+            self.env.update(security.secure(secure, started, self.env, namespace))  # the probe's enclave too
         self.signum: int | None = None
         self.signals = 0
         self.stop_reason: str | None = None
+        self.refused = False  # a node refused its configuration (bad input: exit 2)
+        self.run_id = status.new_run_id()  # this experiment: every node's reports carry it
 
     # --- processes -----------------------------------------------------------------------------------------
     def echo(self, name: str, line: str) -> None:
@@ -236,7 +100,6 @@ class Bringup:
 
     def start(self, name: str, mod: str, extra: list[str], pre: list[str] | None = None) -> Proc:
         if self.secure is not None:
-
             extra = extra + enclave_args(name)
         cmd = [sys.executable, "-m", mod] + (pre or []) + ros_args(self.sc, self.namespace, extra)
         # each node asks the kernel for a SIGTERM when this process dies (nodes/lifecycle.py: stop_with_parent)
@@ -253,46 +116,180 @@ class Bringup:
 
     # --- the run -------------------------------------------------------------------------------------------
     def run(self) -> int:
-        bag = self.out / "bag"
-        wait_args = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
-        plant_waits = ["-p", f"wait_for_nodes:={json.dumps([w for w in self.waits if w] + [WATCHER])}"]
-        rec_args = ["-p", f"output:={bag}", "-p", f"scenario:={self.sc.name}"]
-        old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
-        t0 = time.monotonic()
-        watcher = None
-        try:
-            if self.secure is not None:  # the watcher is a participant of this process: in its enclave too
+        return self.run_many([(self.sc, self.out)])[0]
 
-                os.environ.update(environment(self.secure))
-            watcher = ReportWatcher(self.namespace, enclave_args(WATCHER) if self.secure is not None else None)
-            if self.live is not None:  # its own process in either case, off the critical path; it stops with the nodes
-                self.start(LIVE_VIEW, module(LIVE_VIEW), self.live)
-            if self.composed:
-                plant = self.start("composed", module("composed"), wait_args + (rec_args if self.record else []),
-                                   ["--record", "--wait-for", WATCHER] if self.record else ["--wait-for", WATCHER])
-                recorder = plant if self.record else None
-            else:
-                recorder = self.start(MCAP_RECORDER, module(MCAP_RECORDER), rec_args) if self.record else None
-                plant = None
-                for name in (n for n in GRAPH if n in self.nodes):
-                    p = self.start(name, module(name), plant_waits if name == PENDULUM_PLANT else
-                                   wait_args if name in CONTROLLERS else [])
-                    plant = p if name == PENDULUM_PLANT else plant
-            for p in self.procs:
-                threading.Thread(target=_pump, args=(p, self.echo), daemon=True).start()
-            self._watch(plant, recorder, watcher)
-            self._stop(plant, recorder)
-            wall = time.monotonic() - t0
-            return self.finish(plant, watcher, wall)
+    def run_many(self, plan: list[tuple[Scenario, Path]]) -> list[int]:
+        """Experiments one after the other on one graph (#25): the processes start once; between two experiments
+        every node is deactivated and cleaned up, given the next scenario's parameters (read-only ones included) and
+        configured and activated again; the recorder writes a bag per experiment. Each experiment's exit code."""
+        old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
+        codes: list[int] = []
+        self.watcher = None
+        try:
+            self._start_graph()
+            for i, (sc, out) in enumerate(plan):
+                if i and not self._next(sc, out):
+                    codes.append(2 if self.refused else 1)
+                    break
+                codes.append(self._experiment(last=i == len(plan) - 1))
+                if self.stop_reason is not None:
+                    break
         finally:
+            self._stop_graph()
             for p in self.procs:  # never leave one behind
                 if p.alive:
                     p.signal(signal.SIGKILL)
-                    _reap(p, 2.0)
-            if watcher is not None:
-                watcher.close()
+                    reap(p, 2.0)
+            if self.watcher is not None:
+                self.watcher.close()
             for s, h in old.items():
                 signal.signal(s, h)
+        return codes
+
+    def _node_args(self) -> dict[str, list[str]]:
+        """Each node's own arguments (the recorder's bag, the waits, this run's id; managed: autostart false)."""
+        wait = ["-p", f"wait_for_nodes:={json.dumps(self.waits)}"]
+        plant_wait = ["-p", f"wait_for_nodes:={json.dumps([w for w in self.waits if w] + [WATCHER])}"]
+        # managed: this process steps them (#25), and ends them by their shutdown transition
+        run = ["-p", f"run_id:={self.run_id}", "-p", "autostart:=false", "-p", "end_with_run:=false"]
+        rec = ["-p", f"output:={self.out / 'bag'}", "-p", f"scenario:={self.sc.name}"]
+        return {PENDULUM_PLANT: plant_wait + run, MCAP_RECORDER: rec + run,
+                **{c: wait + run for c in CONTROLLERS}, TRAJECTORY_GENERATOR: run}
+
+    def _start_graph(self) -> None:
+        if self.secure is not None:  # the watcher is a participant of this process: in its enclave too
+            os.environ.update(environment(self.secure))
+        self.watcher = ReportWatcher(self.namespace, self.run_id,
+                                     enclave_args(WATCHER) if self.secure is not None else None)
+        self.t0 = time.monotonic()
+        self._claim(self.watcher)
+        if self.live is not None:  # its own process in either case, off the critical path; it stops with the nodes
+            self.start(LIVE_VIEW, module(LIVE_VIEW), self.live)
+        args = self._node_args()
+        if self.composed:
+            self.plant = self.start("composed", module("composed"), sum(args.values(), []),
+                                    ["--record", "--wait-for", WATCHER] if self.record else ["--wait-for", WATCHER])
+            self.recorder = self.plant if self.record else None
+        else:
+            self.recorder = self.start(MCAP_RECORDER, module(MCAP_RECORDER), args[MCAP_RECORDER]) \
+                if self.record else None
+            self.plant = None
+            for name in (n for n in GRAPH if n in self.nodes):
+                p = self.start(name, module(name), args[name])
+                self.plant = p if name == PENDULUM_PLANT else self.plant
+        for p in self.procs:
+            threading.Thread(target=pump, args=(p, self.echo), daemon=True).start()
+        self.manager = Manager(self.watcher.node, self.namespace)
+
+    def _experiment(self, last: bool) -> int:
+        """One experiment on the graph: up in order, watched to its end, its results written (after the last one
+        the graph is stopped first: run_stats holds each process's CPU and memory)."""
+        t0 = time.monotonic()
+        if self._bring_up(self.manager, self.watcher):
+            self._watch(self.plant, self.recorder, self.watcher)
+        if self.stop_reason is None:  # the run's own end: the recorder closes its bag once every last sample is in
+            until = time.monotonic() + float(DRAIN_MAX_S)
+            while self.record and self.watcher.bag_closed() is None and time.monotonic() < until \
+                    and (self.recorder is None or self.recorder.alive) and self.signum is None:
+                time.sleep(0.05)
+        else:
+            self._stop(self.plant, self.recorder)
+        if last or self.stop_reason is not None:
+            self._stop_graph()
+        return finish(self, self.plant, self.watcher, time.monotonic() - t0)
+
+    def _next(self, sc: Scenario, out: Path) -> bool:
+        """The next experiment's parameters: every node deactivated and cleaned up (the plant first), then given
+        them through its own parameter services (#25)."""
+        self.sc, self.out, self.run_id = sc, out, status.new_run_id()
+        self.watcher.new_run(self.run_id)
+        try:
+            for label in ("deactivate", "cleanup"):
+                for n in [PENDULUM_PLANT] + [m for m in self.managed() if m != PENDULUM_PLANT]:
+                    if n in self.nodes and self.manager.state(n) != {"deactivate": "inactive",
+                                                                     "cleanup": "unconfigured"}[label]:
+                        self.manager.transition(n, label)
+            refused = []
+            for n in self.managed():
+                values = {k: v for k, v in sc.node_values(n).items() if v is not None}
+                values.update({"run_id": self.run_id, "autostart": False, "end_with_run": False})
+                if n == MCAP_RECORDER:
+                    values.update({"output": str(out / "bag"), "scenario": sc.name})
+                elif n == PENDULUM_PLANT:
+                    values["wait_for_nodes"] = [w for w in self.waits if w] + [WATCHER]
+                elif n in CONTROLLERS:
+                    values["wait_for_nodes"] = self.waits
+                refused += self.manager.set_parameters(n, values)
+            if refused:
+                raise BadInput("the next experiment's parameters were refused: " + "; ".join(refused))
+        except BadInput as exc:
+            self.stop_reason, self.refused = str(exc), True
+            print(f"{exc}: stopping", file=sys.stderr, flush=True)
+            return False
+        return True
+
+    def _stop_graph(self) -> None:
+        """Every node by its shutdown transition (the plant first); SIGINT, then SIGKILL, for what is left at the
+        deadline: every process gone within STOP_S."""
+        if not any(p.alive for p in self.procs):
+            return
+        if getattr(self, "manager", None) is not None and self.signum is None:
+            for n in self.managed():
+                if any(p.alive for p in self.procs if p.name in (n, "composed")):
+                    try:
+                        self.manager.transition(n, "shutdown", timeout=STOP_S)
+                    except BadInput:
+                        pass  # the signals below
+        deadline = time.monotonic() + STOP_S
+        for p in self.procs:
+            if p.name != LIVE_VIEW:
+                reap(p, max(0.0, deadline - time.monotonic()))
+        for p in self.procs:
+            p.signal(signal.SIGINT)
+        for p in self.procs:
+            reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
+        for p in self.procs:
+            if p.alive:
+                print(f"[{p.name}] did not stop within {STOP_S:g} s: killed", file=sys.stderr)
+                p.signal(signal.SIGKILL)
+                reap(p, 2.0)
+
+    def _claim(self, watcher: ReportWatcher) -> None:
+        """Before any process: refuse to start beside another experiment in this namespace (an older run's claim, or
+        graph nodes already running), in one line naming it (#19)."""
+        time.sleep(CLAIM_WAIT_S)
+        rival = watcher.rival()
+        if rival is not None:
+            raise BadInput(claim_line(rival, self.namespace))
+        running = watcher.running_nodes()
+        if running and not (self.nodes and PENDULUM_PLANT not in self.nodes):  # --nodes: the others run elsewhere
+            mine = [n for n in running if n.rsplit("/", 1)[-1] in self.nodes]
+            if mine:
+                raise BadInput(f"graph nodes are already running in namespace {self.namespace or '/'}: "
+                               f"{', '.join(mine)} (a by-hand graph or another run); stop them, or give --namespace")
+
+    def managed(self) -> list[str]:
+        """The nodes this process steps, in the order they are configured and activated: the plant last."""
+        order = [MCAP_RECORDER, TRAJECTORY_GENERATOR, PD_CONTROLLER, FEEDFORWARD_CONTROLLER, PENDULUM_PLANT]
+        return [n for n in order if n in self.nodes]
+
+    def _bring_up(self, manager: Manager, watcher: ReportWatcher) -> bool:
+        """configure, then activate, every node of this host in order (the plant last); False (and why) when one
+        refuses or does not come up."""
+        nodes = self.managed()
+        alive = lambda: all(p.alive for p in self.procs if p.name != LIVE_VIEW)  # noqa: E731
+        try:
+            manager.wait(nodes, UP_S, alive)
+            for label in ("configure", "activate"):
+                for n in nodes:
+                    if not manager.transition(n, label):
+                        why = watcher.transition_error(n) or "see its log"
+                        raise BadInput(f"{n} could not {label}: {why}")
+        except BadInput as exc:
+            self.stop_reason, self.refused = str(exc), True
+            print(f"{exc}: stopping the run", file=sys.stderr, flush=True)
+            return False
+        return True
 
     def _watch(self, plant: Proc | None, recorder: Proc | None, watcher: ReportWatcher) -> None:
         """Until the plant ends (here, or its end is reported from another host), a signal arrives or a node dies;
@@ -307,16 +304,21 @@ class Bringup:
                               file=sys.stderr, flush=True)
                     else:
                         print(f"[{PENDULUM_PLANT}] {r.message}", file=sys.stderr, flush=True)
+            rival = watcher.rival()
+            if rival is not None:  # discovery showed an older run only now: this one gives way
+                self.stop_reason = claim_line(rival, self.namespace)
+                print(f"{self.stop_reason}: stopping this run", file=sys.stderr, flush=True)
+                return
             if self.signum is not None:
                 self.stop_reason = f"{signal.Signals(self.signum).name} to adaptive-pendulum run"
                 print(f"{self.stop_reason}: stopping every node", file=sys.stderr, flush=True)
                 return
             for p in self.procs:
-                _reap(p, 0.0)
-            if (plant is not None and not plant.alive) or (plant is None and watcher.final() is not None):
+                reap(p, 0.0)
+            if (plant is not None and not plant.alive) or watcher.final() is not None:
                 return
             dead = next((p for p in self.procs if not p.alive and p is not plant and p.name != LIVE_VIEW
-                         and not (p is recorder and watcher.final() is not None)), None)
+                         and not (watcher.final() is not None and p.returncode == 0)), None)  # ended with the run
             if dead is not None:
                 self.stop_reason = f"{dead.name} died ({dead.how()})"
                 print(f"[{dead.name}] {dead.how()} while the run was going on: stopping the run", file=sys.stderr,
@@ -325,100 +327,12 @@ class Bringup:
             time.sleep(0.1)
 
     def _stop(self, plant: Proc | None, recorder: Proc | None) -> None:
-        """The plant first, then the other nodes, the recorder last; SIGKILL what is left at the deadline.
-
-        After a signal every process is gone within STOP_S. After the plant's own end the recorder closes by itself
-        once the bag holds the last sample of every topic: it gets its drain time (drain_max) before a SIGINT."""
-        stopped = self.stop_reason is not None
-        drain = 0.0 if stopped else float(DRAIN_MAX_S)
-        deadline = time.monotonic() + STOP_S + drain
+        """After a signal or a failure: the plant first by SIGINT (it reports where it stopped and delivers what is
+        in flight), the recorder's drain (it closes a whole bag), then _stop_graph for the others."""
+        deadline = time.monotonic() + STOP_S
         if plant is not None:
-            plant.signal(signal.SIGINT)  # no sample after this one; the plant reports where it stopped
-            if not stopped:  # the plant ends by itself once its readers have acknowledged every sample
-                _reap(plant, max(0.0, min(ACK_WAIT_S, deadline - time.monotonic())))
-        for p in self.procs:  # each delivers what is in flight, then leaves
-            if p is not recorder and p is not plant:
-                p.signal(signal.SIGINT)
+            plant.signal(signal.SIGINT)
+            reap(plant, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
         if recorder is not None and recorder is not plant:
-            _reap(recorder, drain)  # after a normal end it closes by itself once every last sample is in
-            recorder.signal(signal.SIGINT)
-        for p in self.procs:
-            _reap(p, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)
-        for p in self.procs:
-            if p.alive:
-                print(f"[{p.name}] did not stop within {STOP_S:g} s: killed", file=sys.stderr)
-                p.signal(signal.SIGKILL)
-                _reap(p, 2.0)
-
-    # --- results -------------------------------------------------------------------------------------------
-    def _final_in_bag(self) -> status.Report | None:
-        """The plant's end-of-run report as the recorder stored it: a short run (a composed one especially) can
-        end before this process's watcher has matched the plant's diagnostics, and the report is gone with the
-        plant; the recorder waits for it before it closes the bag."""
-        if not self.record or not (self.out / "bag" / "metadata.yaml").is_file():
-            return None
-
-        try:
-            reports = Bag(self.out / "bag", ["diagnostics"]).reports()
-        except (BagError, OSError):
-            return None
-        return next((r for r in reversed(reports) if r.kind == status.RUN and r.node == PENDULUM_PLANT
-                     and r.values.get("state") in status.FINAL), None)
-
-    def finish(self, plant: Proc | None, watcher: ReportWatcher, wall: float) -> int:
-        pv = self.sc.node_values(PENDULUM_PLANT)
-        n = config.sample_count(pv["duration"], pv["dt"])
-        final = watcher.final()
-        if final is None and self.record:
-            stored = self._final_in_bag()
-            if stored is not None:
-                final = stored.values
-                if not self.quiet:
-                    print(f"[{PENDULUM_PLANT}] {stored.message} (from the bag)", file=sys.stderr, flush=True)
-        final = final or {}
-        completed = final.get("state") == status.COMPLETE and self.stop_reason is None
-        failed = [p for p in self.procs if p.returncode not in (0, None)]
-        for p in failed:
-            last = next((line for line in reversed(p.lines) if line.strip()), "")
-            print(f"{p.name} failed ({p.how()}): {last}", file=sys.stderr)
-        m = None
-        if self.record:
-
-            try:
-                m = metrics_from_bag(self.out / "bag")
-            except BagError as exc:
-                print(f"no metrics.json: {exc}", file=sys.stderr)
-        stopped = None
-        if not completed:
-            at = (m or {}).get("stopped_early", {}) or {}
-            reason = self.stop_reason or final.get("reason") or (f"{PENDULUM_PLANT} {plant.how()}" if plant else
-                                                                 f"no end-of-run report from {PENDULUM_PLANT}")
-            stopped = {"at_s": at.get("at_s", round((final.get("completed", 1) - 1) * pv["dt"], 9)), "reason": reason}
-        stats = {"scenario": self.sc.name, "samples": n, "dt": pv["dt"], "duration": pv["duration"], "wall_s": wall,
-                 "composed": self.composed, "recorded": self.record, "completed": completed, "nodes": self.nodes,
-                 "state": final.get("state"), "stopped_early": stopped, "diverged_at_s": final.get("diverged_at_s"),
-                 "samples_per_s": final.get("samples_per_s"), "real_time_factor": final.get("real_time_factor"),
-                 "held": final.get("held") or {}, "held_first_s": final.get("held_first_s") or {},
-                 "intruders": final.get("intruders") or {}, "intruders_first_s": final.get("intruders_first_s") or {},
-                 "timing": final.get("timing"),
-                 "refused_parameters": watcher.refused(),
-                 "processes": {p.name: {"exit_code": p.returncode, "cpu_s": p.cpu_s, "peak_rss_mb": p.peak_rss_mb}
-                               for p in self.procs}}
-        stats["cpu_s_per_sim_s"] = sum(p.cpu_s for p in self.procs) / pv["duration"]
-
-        write_json(self.out / "run_stats.json", stats)
-        if m is not None:
-            if stopped is not None and m.get("diverged_at_s") is None:
-                m["stopped_early"] = stopped
-            write_json(self.out / "metrics.json", m)
-            if not self.quiet:
-                print(table(m))
-            print(f"wrote {self.out / 'metrics.json'} and {self.out / 'bag'}", file=sys.stderr)
-        elif not self.record and completed:
-            print("not recorded (--no-record): no metrics.json", file=sys.stderr)
-        rate = final.get("samples_per_s")
-        print(f"run_stats: {self.out / 'run_stats.json'}" + (f"; {rate:.0f} samples/s" if rate else ""),
-              file=sys.stderr)
-        if self.signum is not None:
-            return 128 + self.signum
-        return 0 if completed and not failed else 1
+            recorder.signal(signal.SIGINT)  # it drains what is in flight, closes the bag, and leaves
+            reap(recorder, max(0.0, deadline - time.monotonic()) if self.signals <= 1 else 0.0)

@@ -59,6 +59,19 @@ class BagWriter:
         self.topics: dict[str, tuple[int, str, list[dict]]] = {}  # name -> (channel id, type, offered qos)
         self.custom_data = dict(custom_data or {})
         self.closed = False
+        self._opened: tuple[float, int] | None = None  # (when, chunks written) the open chunk was first seen
+
+    def flush_stale(self, now: float, period: float) -> None:
+        """Write the open chunk once it has been open for `period` s of `now` (a monotonic clock), so a killed writer
+        loses at most that much; call it now and then (the recorder: every 0.25 s)."""
+        chunks = self.mcap.chunk_count
+        if self.mcap.pending == 0:
+            self._opened = None
+        elif self._opened is None or self._opened[1] != chunks:
+            self._opened = (now, chunks)  # a new chunk since the last look
+        elif now - self._opened[0] > period:
+            self.mcap.flush()
+            self._opened = None
 
     def add_topic(self, name: str, type_name: str, offered_qos: list[dict] | None = None) -> int:
         if name in self.topics:
@@ -92,6 +105,21 @@ class BagWriter:
                            "duration": {"nanoseconds": duration}, "message_count": m.message_count}],
                 "custom_data": dict(self.custom_data), "ros_distro": "jazzy"}
 
+    def abandon(self) -> str:
+        """After a failed write (a full disk): keep the .mcap's complete chunks, write no metadata.yaml (nothing
+        half-written looks whole); returns what is kept, in words."""
+        whole = self.mcap.finished
+        chunks, end = self.mcap.abandon()
+        self.closed = True
+        path = self.dir / self.file
+        if whole:
+            return f"kept {path} whole (without metadata.yaml: the .mcap alone is read)"
+        if not chunks:
+            return f"{path} holds no complete chunk: nothing of the run is kept"
+        return (f"kept {path}: its first {chunks} chunk{'s' if chunks > 1 else ''} (messages up to t = "
+                f"{end * 1e-9:.3f} s), without footer or metadata.yaml: "
+                f"`adaptive-pendulum analyze --salvage {self.dir}` reads them")
+
     def close(self) -> dict:
         """Finish the .mcap (rosbag2 metadata record, summary, footer) and write metadata.yaml; returns the metadata."""
         if self.closed:
@@ -101,7 +129,11 @@ class BagWriter:
         self.mcap.add_metadata("rosbag2", {"serialized_metadata": _dump(meta)})
         self.mcap.finish()
         tmp = self.dir / "metadata.yaml.tmp"
-        tmp.write_text(_dump({"rosbag2_bagfile_information": meta}))
-        os.replace(tmp, self.dir / "metadata.yaml")
+        try:
+            tmp.write_text(_dump({"rosbag2_bagfile_information": meta}))
+            os.replace(tmp, self.dir / "metadata.yaml")
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            raise
         self.closed = True
         return meta

@@ -6,7 +6,10 @@ A Foxglove WebSocket server (the Foxglove SDK for Python, subprotocol `foxglove.
   encoding `cdr` and a `ros2msg` schema, the rosbag2-style concatenated definition of the installed .msg files
   (wire/definitions.py); its messages go to the clients raw, as the middleware delivered them;
 - decimated to `max_hz` per topic (live): at each tick the newest message of each data topic is forwarded, if one
-  came; diagnostics, parameter events and logs (rare, and each one matters) pass in full;
+  came, and at most max_hz per second of simulated time on average since the topic's newest subscription (a run
+  slower than real time would otherwise send a viewer more than max_hz per second of its time, /clock: Lichtblick
+  counts rates so, and over 60 Hz it alerts "High frequency topics detected"); diagnostics, parameter events and
+  logs (rare, and each one matters) pass in full. A new client gets its first messages 5 s after it subscribed;
 - a topic is subscribed only while a client subscribes to its channel, BEST_EFFORT with a KEEP_LAST history
   (wire/qos.py TAP), from a second node that is never spun: the middleware keeps the newest sample, the view takes
   it at its own rate, so no Python runs per sample and neither a slow client nor the view itself can hold a writer
@@ -19,7 +22,10 @@ A Foxglove WebSocket server (the Foxglove SDK for Python, subprotocol `foxglove.
   warning with the node's reason, the value left as it was;
 - `live_view/parameters` and `live_view/tracking` (JSON channels) carry what the topics do not: the estimates
   against their true values with the relative errors, and the tracking error (core/monitor.py), from the plant's
-  parameters (asked for, or read from the parameter events of a replayed bag).
+  parameters (asked for, or read from the parameter events of a replayed bag). Their JSON schemas use only what
+  the Foxglove app's and Lichtblick's JSON-schema readers take (objects with `properties`, "number", arrays of
+  numbers; no union types): a value that does not exist (the relative error of a zero true value, a NaN) is left
+  out of the message, never null.
 
 A port in use or a bad parameter (max_hz:=0) is one line and exit code 2.
 """
@@ -28,15 +34,11 @@ from __future__ import annotations
 
 import queue
 import sys
-import threading
 import time
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-from rclpy.serialization import deserialize_message
 
-from ..bag.params import python_value
 from ..core.params import build as config
 from ..core.errors import BadInput
 from ..core.analysis.live_series import Monitor
@@ -45,9 +47,12 @@ from ..graph import CONTROLLERS, PENDULUM_PLANT
 from ..wire import cdr, qos
 from ..wire import topics as T
 from ..wire.definitions import definition
+from ..wire.live import PARAMETERS_SCHEMA, PARAMETERS_TOPIC, TRACKING_SCHEMA, TRACKING_TOPIC, present
+from .live_parameters import SET_TIMEOUT_S, ParameterBridge, SetRequest
 from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode, StartupError
+from .qos import profile
 
 try:
     import foxglove
@@ -58,22 +63,13 @@ except ImportError:  # the node says so at start; everything else of the package
 EVENT_TYPES = (T.DIAGNOSTIC_TYPE, T.PARAMETER_EVENT_TYPE, "rcl_interfaces/msg/Log")
 SERVICE_PERIOD_S = 0.02  # requests from the server's threads, parameter replies: handled this often
 DISCOVERY_PERIOD_S = 1.0  # the graph's topics and nodes are looked at this often
-SET_TIMEOUT_S = 5.0  # a set from a client gives up after this (the node's service did not answer)
-PARAMETERS_TOPIC, TRACKING_TOPIC = "parameters", "tracking"  # the derived channels, under the node's name
-_VALUES = {"type": "object", "additionalProperties": {"type": ["number", "null"]}}
-_ESTIMATES = {"type": "object", "properties": {"estimate": _VALUES, "true": _VALUES, "rel_error": _VALUES}}
-PARAMETERS_SCHEMA = {"type": "object", "title": "adaptive_pendulum live parameters",
-                     "properties": {"t": {"type": "number"}, **_ESTIMATES["properties"], "physical": _ESTIMATES}}
-TRACKING_SCHEMA = {"type": "object", "title": "adaptive_pendulum live tracking error",
-                   "properties": {k: {"type": ["number", "null"]} for k in ("t", "E1", "E2", "norm")}
-                   | {"desired": {"type": "array", "items": {"type": "number"}},
-                      "actual": {"type": "array", "items": {"type": "number"}}}}
-
-
+VIEWER_HOLD_S = 5.0  # a new viewer gets a topic's messages from this many wall seconds on (see LiveView._due)
+EVENT_HOLD = 10  # and its events from this many 1/max_hz of simulated time after that
 class _Stream:
     """One topic: its channel, its tap (a subscription of the taps node, while anyone wants it), its counts."""
 
-    __slots__ = ("name", "type", "channel", "tap", "wants", "event", "time_of", "forwarded", "last", "read")
+    __slots__ = ("name", "type", "channel", "tap", "wants", "event", "time_of", "forwarded", "last", "read",
+                 "since", "anchor", "count")
 
     def __init__(self, name: str, typ: str, channel):
         self.name, self.type, self.channel = name, typ, channel
@@ -84,6 +80,9 @@ class _Stream:
         self.forwarded = 0
         self.last = None  # the newest raw message taken
         self.read = cdr.multi_array_reader() if typ == T.MULTI_ARRAY_TYPE else cdr.joint_state_reader()
+        self.since = 0.0  # when the newest viewer first subscribed to anything (monotonic s; see LiveView._due)
+        self.anchor: int | None = None  # the simulated time (ns) it counts from (-1: no limit), and the count
+        self.count = 0
 
 
 class _Listener(ServerListener):
@@ -100,66 +99,22 @@ class _Listener(ServerListener):
         self.view.requests.put(("unsubscribe", client.id, channel.topic))
 
     def on_get_parameters(self, client, param_names, request_id=None):
-        with self.view.lock:
-            return [p for p in self.view._fox_parameters() if not param_names or p.name in param_names]
+        bridge = self.view.bridge
+        with bridge.lock:
+            return [p for p in bridge.fox_parameters() if not param_names or p.name in param_names]
 
     def on_set_parameters(self, client, parameters, request_id=None):
         """Waits (in the server's thread) until the nodes' parameter services have answered."""
-        view = self.view
-        req = _SetRequest(parameters)
-        view.requests.put(("set", req))
+        bridge = self.view.bridge
+        req = SetRequest(parameters)
+        self.view.requests.put(("set", req))
         if req.done.wait(SET_TIMEOUT_S):
             return req.reply
         names = {p.name for p in parameters}
-        view._status(f"no answer to the set of {', '.join(sorted(names))} within {SET_TIMEOUT_S:g} s",
+        bridge.status(f"no answer to the set of {', '.join(sorted(names))} within {SET_TIMEOUT_S:g} s",
                      StatusLevel.Error)
-        with view.lock:
-            return [p for p in view._fox_parameters() if p.name in names]
-
-
-class _SetRequest:
-    """A set from a client, waiting in the server's thread for the node's services to answer."""
-
-    def __init__(self, params):
-        self.params = params
-        self.reply: list = []
-        self.done = threading.Event()
-        self.pending = 0
-
-
-def _fox_parameter(name: str, ptype: int, value):
-    """A ROS parameter value as a Foxglove Parameter (doubles keep their type, also when whole)."""
-    from foxglove import Parameter as FoxParameter, ParameterType
-
-    t = Parameter.Type
-    if value is None:
-        return FoxParameter(name)
-    if ptype == t.DOUBLE:
-        return FoxParameter(name, value=float(value), type=ParameterType.Float64)
-    if ptype == t.DOUBLE_ARRAY:
-        return FoxParameter(name, value=[float(v) for v in value], type=ParameterType.Float64Array)
-    if ptype == t.BYTE_ARRAY:
-        return FoxParameter(name, value=bytes(value), type=ParameterType.ByteArray)
-    return FoxParameter(name, value=list(value) if isinstance(value, (list, tuple)) else value)
-
-
-def _ros_parameter(name: str, value, ptype: int | None) -> Parameter:
-    """A value from a client as an rclpy Parameter, in the parameter's declared type where the value is one:
-    JSON does not tell 2 from 2.0. Anything else goes to the node as it is, and the node decides."""
-    t = Parameter.Type
-    number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)  # noqa: E731
-    if ptype == t.DOUBLE and number(value):
-        return Parameter(name, t.DOUBLE, float(value))
-    if ptype == t.DOUBLE_ARRAY and isinstance(value, list) and all(number(v) for v in value):
-        return Parameter(name, t.DOUBLE_ARRAY, [float(v) for v in value])
-    if ptype == t.INTEGER and isinstance(value, float) and value.is_integer():
-        return Parameter(name, t.INTEGER, int(value))
-    if isinstance(value, list) and not value and ptype is not None:
-        return Parameter(name, t(ptype), [])
-    try:
-        return Parameter(name, value=value)
-    except (TypeError, ValueError):
-        raise BadInput(f"{name}: {value!r} is not a ROS parameter value") from None
+        with bridge.lock:
+            return [p for p in bridge.fox_parameters() if p.name in names]
 
 
 class LiveView(ParametrizedNode):
@@ -170,6 +125,11 @@ class LiveView(ParametrizedNode):
         # /clock TimeSource, and the ticks run on wall time also where the graph's arguments set use_sim_time.
         overrides = [Parameter("use_sim_time", value=False)] + list(kwargs.pop("parameter_overrides", None) or [])
         super().__init__(parameter_overrides=overrides, **kwargs)
+
+    server = taps = None
+
+    def setup(self) -> None:
+        """configure: the Foxglove server on its port, the taps node, the timers."""
         if foxglove is None:
             raise StartupError("live_view needs the Foxglove SDK for Python: pip install foxglove-sdk")
         self.ns = self.get_namespace().rstrip("/")
@@ -178,18 +138,15 @@ class LiveView(ParametrizedNode):
         exposed = [n for n in self.param("parameter_nodes") if n] or [*CONTROLLERS, self.get_name()]
         self.exposed = [n if n.startswith("/") else f"{self.ns}/{n}" for n in exposed]
         self.plant = f"{self.ns}/{PENDULUM_PLANT}"
-        self.lock = threading.Lock()  # the parameter cache, read by the server's threads
-        self.cache: dict[str, dict[str, tuple[int, object]]] = {}  # node fqn -> name -> (ROS type, value)
-        self.fetching: dict[str, float] = {}  # node fqn -> when its parameters were asked for
-        self.fetched: set[str] = set()
-        self.param_clients: dict[str, AsyncParameterClient] = {}
         self.requests: queue.SimpleQueue = queue.SimpleQueue()  # from the server's threads
         self.streams: dict[str, _Stream] = {}
         self.skipped: dict[str, str] = {}  # topic -> why it is not served
         self.derived: dict[str, object] = {}  # derived channel topic -> channel
         self.derived_clients: dict[str, set] = {}
+        self.first_seen: dict[int, float] = {}  # client id -> when it first subscribed (monotonic s; see _due)
         self.monitor: Monitor | None = None
         self.clock_ns = 0
+        self.clock_wall = -1.0  # when the newest /clock was taken (monotonic s)
         self.clock_sent = -1
         self.derived_count = 0
         self.ticks = 0
@@ -208,6 +165,7 @@ class LiveView(ParametrizedNode):
             why = str(exc).split(": ", 1)[-1]
             raise StartupError(f"cannot serve the live view on {address}:{port}: {why}") from None
         self.port = self.server.port
+        self.bridge = ParameterBridge(self, self.server, self.exposed, self.plant)
         self.url = f"ws://{address}:{self.port}"
         for topic, schema in ((PARAMETERS_TOPIC, PARAMETERS_SCHEMA), (TRACKING_TOPIC, TRACKING_SCHEMA)):
             full = f"{self.get_fully_qualified_name()}/{topic}"
@@ -262,23 +220,27 @@ class LiveView(ParametrizedNode):
     def _tap(self, s: _Stream) -> None:
         """Subscribe (raw) while anyone wants the topic, not otherwise."""
         if s.wants and s.tap is None:
-            profile = qos.profile(qos.TAP_EVENTS if s.event else qos.TAP)
-            s.tap = self.taps.create_subscription(message_class(s.type), s.name, _never, profile, raw=True)
+            tap_qos = profile(qos.TAP_EVENTS if s.event else qos.TAP)
+            s.tap = self.taps.create_subscription(message_class(s.type), s.name, _never, tap_qos, raw=True)
         elif not s.wants and s.tap is not None:
             self.taps.destroy_subscription(s.tap)
             s.tap = None
             s.last = None
 
-    def _want(self, topic: str, who, on: bool) -> None:
+    def _want(self, topic: str, who, on: bool, since: float | None = None) -> None:
         s = self.streams.get(topic)
         if s is None:
             return
+        if on and who not in s.wants and since is not None:
+            s.since, s.anchor = max(s.since, since), None  # a new viewer: count from its time (see _due)
         (s.wants.add if on else s.wants.discard)(who)
         self._tap(s)
 
     def _on_client(self, op: str, client_id: int, topic: str) -> None:
         on = op == "subscribe"
+        since = self.first_seen.setdefault(client_id, time.monotonic())
         if topic in self.derived:
+            new = on and client_id not in self.derived_clients[topic]
             (self.derived_clients[topic].add if on else self.derived_clients[topic].discard)(client_id)
             sources = {f"{self.get_fully_qualified_name()}/{PARAMETERS_TOPIC}": T.ESTIMATES,
                        f"{self.get_fully_qualified_name()}/{TRACKING_TOPIC}": T.JOINT_STATES}
@@ -286,9 +248,12 @@ class LiveView(ParametrizedNode):
             if source not in self.streams:
                 self._stream(source, T.MULTI_ARRAY_TYPE if sources[topic] == T.ESTIMATES else T.JOINT_STATE_TYPE)
             self._want(source, topic, bool(self.derived_clients[topic]))
+            if new:  # a new viewer of the derived channel: its source waits too (see _due)
+                s = self.streams[source]
+                s.since, s.anchor = max(s.since, since), None
         else:
-            self._want(topic, client_id, on)
-        clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants)\
+            self._want(topic, client_id, on, since)
+        clients = any(isinstance(w, int) for s in self.streams.values() for w in s.wants) \
             or any(self.derived_clients.values())
         if clients and self.clock_topic not in self.streams:
             self._stream(self.clock_topic, T.CLOCK_TYPE)
@@ -302,7 +267,8 @@ class LiveView(ParametrizedNode):
             data = _take(clock.tap, newest=True)
             if data is not None:
                 self.clock_ns = cdr.sample_time_reader(T.CLOCK_TYPE)(data) or self.clock_ns
-                self._forward(clock, data)
+                self.clock_wall = time.monotonic()
+                self._forward(clock, data, self._watched(clock) and self._due(clock))
         if self.clock_ns != self.clock_sent:
             self.server.broadcast_time(self.clock_ns)
             self.clock_sent = self.clock_ns
@@ -311,22 +277,53 @@ class LiveView(ParametrizedNode):
                 continue
             if s.event:
                 while (data := _take(s.tap, newest=False)) is not None:
-                    self._forward(s, data)
+                    self._forward(s, data, self._watched(s) and self._due(s))
             else:
                 data = _take(s.tap, newest=True)
                 if data is not None:
-                    self._forward(s, data)
+                    self._forward(s, data, self._watched(s) and self._due(s))
 
-    def _forward(self, s: _Stream, data: bytes) -> None:
+    def _watched(self, s: _Stream) -> bool:
+        """A client subscribes to the topic's channel, or to a channel derived from it."""
+        return any(isinstance(w, int) or w in self.derived for w in s.wants)
+
+    def _due(self, s: _Stream) -> bool:
+        """Whether the viewers get the message taken now. Lichtblick counts a topic's messages per second of its
+        time (/clock) since its first time, and alerts over 60 Hz; the time it divides by lags the clock by its
+        rendering (seconds, on a busy machine). So: nothing until VIEWER_HOLD_S after a new viewer's first
+        subscription (that lag, in wall time: in simulated time it scales as the run's pace does; a panel added
+        later subscribes with no wait), then, counted from the time A then (a /clock taken since, where the graph
+        has one), the n-th message of a data topic once the time is A + n/max_hz or later, and events from
+        A + EVENT_HOLD/max_hz on (the plant's reports come in twos) at their own rate."""
+        period = 1e9 / self.param("max_hz")
+        if s.anchor is None:
+            if time.monotonic() - s.since < VIEWER_HOLD_S:
+                return False
+            fresh = self.clock_wall > s.since
+            if not fresh and self.count_publishers(self.clock_topic):
+                return False  # wait for the viewer's time
+            s.anchor, s.count = (self.clock_ns if fresh else -1), 0
+        if s.anchor < 0:  # the graph has no /clock: the viewer counts in wall time, one message per tick at most
+            return True
+        if s.event:
+            return self.clock_ns >= s.anchor + EVENT_HOLD * period
+        if self.clock_ns < s.anchor + (s.count + 1) * period:  # the viewer's time, not the message's (ahead)
+            return False
+        s.count += 1
+        return True
+
+    def _forward(self, s: _Stream, data: bytes, send: bool) -> None:
+        """A message taken: to the parameter cache (events), and if `send` to the clients (and derived)."""
         t = s.time_of(data)
         t = self.clock_ns if t is None else t
         s.last = data
-        if s.channel is not None and any(isinstance(w, int) for w in s.wants):
+        if send and s.channel is not None and any(isinstance(w, int) for w in s.wants):
             s.channel.log(data, log_time=t)
             s.forwarded += 1
         if s is self.events:
-            self._on_parameter_event(data)
-        elif s.name in self.sources:
+            if self.bridge.on_parameter_event(data) == self.plant:
+                self.monitor = None  # rebuilt from the new values at the next sample
+        elif send and s.name in self.sources:
             self._derive(s, data, t)
 
     def _derive(self, s: _Stream, data: bytes, t_ns: int) -> None:
@@ -344,14 +341,13 @@ class LiveView(ParametrizedNode):
             self.get_logger().warning(f"{s.name}: {exc}", throttle_duration_sec=10.0)
             return
         if doc is not None and self.derived_clients[topic]:
-            self.derived[topic].log(doc, log_time=t_ns)
+            self.derived[topic].log(present(doc), log_time=t_ns)
             self.derived_count += 1
 
     def _monitor(self) -> Monitor | None:
         """The run's true values and trajectory, from the plant's parameters (once they are known)."""
         if self.monitor is None:
-            with self.lock:
-                values = {k: v for k, (_, v) in self.cache.get(self.plant, {}).items()}
+            values = self.bridge.values_of(self.plant)
             try:
                 self.monitor = Monitor(config.pendulum_from(values), config.schedule_from(values), values["dt"])
             except (KeyError, TypeError, BadInput):
@@ -366,139 +362,21 @@ class LiveView(ParametrizedNode):
             except queue.Empty:
                 break
             if item[0] == "set":
-                self._set(item[1])
+                self.bridge.set(item[1])
             else:
                 self._on_client(*item)
         if "max_hz" in self.changed:
             self.changed.discard("max_hz")
+            for s in self.streams.values():  # counted anew at the new rate (see _due)
+                if s.anchor is not None and s.anchor >= 0:
+                    s.anchor, s.count = self.clock_ns, 0
             self.destroy_timer(self.tick_timer)
             self.tick_timer = self.create_timer(1.0 / self.param("max_hz"), self._tick)
         now = time.monotonic()
         if now >= self.next_discovery:
             self.next_discovery = now + DISCOVERY_PERIOD_S
             self._discover()
-            self._fetch(now)
-
-    def _client(self, fqn: str) -> AsyncParameterClient:
-        if fqn not in self.param_clients:
-            self.param_clients[fqn] = AsyncParameterClient(self, fqn)
-        return self.param_clients[fqn]
-
-    def _fetch(self, now: float) -> None:
-        """Ask every node of interest that is up for its parameters (again after 2 s without an answer)."""
-        up = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
-        wanted = set(self.exposed) | {self.plant}  # the plant: the true values and the trajectory (the monitor)
-        for fqn in sorted(wanted - self.fetched):
-            if fqn not in up or now - self.fetching.get(fqn, -1e9) < 2.0:
-                continue
-            cli = self._client(fqn)
-            if not cli.services_are_ready():
-                continue
-            self.fetching[fqn] = now
-            cli.list_parameters().add_done_callback(lambda f, fqn=fqn, at=now: self._on_list(fqn, f, at))
-
-    def _on_list(self, fqn: str, fut, at: float) -> None:
-        if fut.result() is None or self.fetching.get(fqn) != at:
-            return
-        names = list(fut.result().result.names)
-        self._client(fqn).get_parameters(names).add_done_callback(
-            lambda f: self._on_get(fqn, names, f, at))
-
-    def _on_get(self, fqn: str, names: list[str], fut, at: float) -> None:
-        if fut.result() is None or self.fetching.get(fqn) != at:
-            return
-        with self.lock:
-            known = self.cache.setdefault(fqn, {})
-            for name, v in zip(names, fut.result().values):
-                known.setdefault(name, (v.type, python_value(v)))  # a parameter event that came first wins
-        self.fetched.add(fqn)
-        self._publish_values(fqn, names)
-
-    def _on_parameter_event(self, data: bytes) -> None:
-        from rcl_interfaces.msg import ParameterEvent
-
-        event = deserialize_message(data, ParameterEvent)
-        changed = []
-        with self.lock:
-            known = self.cache.setdefault(event.node, {})
-            for p in list(event.new_parameters) + list(event.changed_parameters):
-                known[p.name] = (p.value.type, python_value(p.value))
-                changed.append(p.name)
-            for p in event.deleted_parameters:
-                known.pop(p.name, None)
-        if event.node == self.plant:
-            self.monitor = None  # rebuilt from the new values at the next sample
-        self._publish_values(event.node, changed)
-
-    def _publish_values(self, fqn: str, names: list[str]) -> None:
-        if fqn not in self.exposed or not names:
-            return
-        with self.lock:
-            known = self.cache.get(fqn, {})
-            params = [_fox_parameter(f"{fqn}.{n}", *known[n]) for n in names if n in known]
-        self.server.publish_parameter_values(params)
-
-    def _fox_parameters(self) -> list:
-        """Every exposed parameter as a Foxglove Parameter (under self.lock)."""
-        return [_fox_parameter(f"{fqn}.{name}", ptype, value) for fqn in self.exposed
-                for name, (ptype, value) in sorted(self.cache.get(fqn, {}).items())]
-
-    def _set(self, req: _SetRequest) -> None:
-        """A client's set: one SetParameters call per node, through the node's own service."""
-        by_node: dict[str, list] = {}
-        for fp in req.params:
-            fqn, _, name = fp.name.partition(".")
-            if fqn not in self.exposed or not name:
-                self._refuse(req, fp.name, f"not a parameter of {', '.join(self.exposed)}")
-                continue
-            with self.lock:
-                ptype = self.cache.get(fqn, {}).get(name, (None, None))[0]
-            try:
-                by_node.setdefault(fqn, []).append(_ros_parameter(name, fp.get_value(), ptype))
-            except BadInput as exc:
-                self._refuse(req, fp.name, str(exc))
-        req.pending = len(by_node)
-        if not by_node:
-            req.done.set()
-        for fqn, params in by_node.items():
-            cli = self._client(fqn)
-            if not cli.services_are_ready():
-                for p in params:
-                    self._refuse(req, f"{fqn}.{p.name}", f"{fqn} is not running (no parameter service)")
-                self._answered(req)
-                continue
-            cli.set_parameters(params).add_done_callback(lambda f, fqn=fqn, params=params:
-                                                         self._on_set_reply(req, fqn, params, f))
-
-    def _on_set_reply(self, req: _SetRequest, fqn: str, params: list, fut) -> None:
-        results = fut.result().results if fut.result() is not None else []
-        for p, r in zip(params, results):
-            if r.successful:
-                msg = p.to_parameter_msg()
-                with self.lock:
-                    self.cache.setdefault(fqn, {})[p.name] = (msg.value.type, python_value(msg.value))
-                    req.reply.append(_fox_parameter(f"{fqn}.{p.name}", *self.cache[fqn][p.name]))
-            else:
-                self._refuse(req, f"{fqn}.{p.name}", r.reason or "refused")
-        self._answered(req)
-
-    def _answered(self, req: _SetRequest) -> None:
-        req.pending -= 1
-        if req.pending <= 0:
-            req.done.set()
-
-    def _refuse(self, req: _SetRequest, full: str, reason: str) -> None:
-        """The value stays as it was: the reply carries the current one, the reason goes to the client."""
-        fqn, _, name = full.partition(".")
-        with self.lock:
-            current = self.cache.get(fqn, {}).get(name)
-            if current is not None:
-                req.reply.append(_fox_parameter(full, *current))
-        self._status(f"refused {full}: {reason}", StatusLevel.Warning)
-        self.get_logger().warning(f"a client's set of {full} was refused: {reason}")
-
-    def _status(self, message: str, level) -> None:
-        self.server.publish_status(message, level)
+            self.bridge.fetch(now)
 
     # --- the end ----------------------------------------------------------------------------------------------------
     def summary(self) -> str:
@@ -508,16 +386,15 @@ class LiveView(ParametrizedNode):
         return (f"live_view: forwarded {total} messages ({per or 'none'}), {self.derived_count} derived; "
                 f"{self.ticks} ticks in {wall:.1f} s; CPU {cpu:.2f} s")
 
-    def destroy_node(self):
-        server = getattr(self, "server", None)
+    def teardown(self) -> None:
+        """cleanup (and the end of the process): the server stopped, the taps node gone."""
+        server, self.server = self.server, None
         if server is not None:
-            self.server = None
             server.stop()
             print(self.summary(), flush=True)
-        taps = getattr(self, "taps", None)
+        taps, self.taps = self.taps, None
         if taps is not None:
             taps.destroy_node()
-        return super().destroy_node()
 
 
 def _never(_msg) -> None:

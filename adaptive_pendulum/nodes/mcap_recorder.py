@@ -14,27 +14,29 @@ SIGTERM or SIGHUP it drains the same way, at most drain_max s, closes, and says 
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from datetime import datetime
 
-from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
+from std_msgs.msg import Float64MultiArray
 
 from ..bag import BagError
-from ..bag.params import apply_event, parameter_event, python_value
+from ..bag.params import parameter_event
 from ..bag.writer import BagWriter, qos_entry
-from ..graph import MCAP_RECORDER
-from ..graph import GRAPH
-from ..wire import cdr, qos, status
+from ..graph import GRAPH, MCAP_RECORDER, PENDULUM_PLANT
+from ..wire import cdr, codecs, qos, status
 from ..wire import topics as T
 from .process import run_node
 from .messages import message_class
 from .params import ParametrizedNode, StartupError
+from .snapshots import Snapshots
+from .qos import profile
 
 QUIET_S = 0.1  # after the end report, wall s without a message before closing (the monitors' last rows)
-SNAPSHOT_TIMEOUT_S = 2.0  # a parameter service call not answered within this is asked again
+PROGRESS_EVERY = 250  # per-sample messages between two progress reports (about 50 samples)
 
 
 
@@ -60,11 +62,48 @@ def _qos_of(profile) -> dict:
 class _Stream:
     """One recorded topic: its name, type and channel, and the subscription callback that writes it."""
 
-    __slots__ = ("name", "type", "cid", "clock_like", "callback")
+    __slots__ = ("name", "type", "cid", "clock_like", "per_sample", "callback")
 
-    def __init__(self, recorder: "McapRecorder", name: str, typ: str, clock_like: bool):
+    def __init__(self, recorder: "McapRecorder", name: str, typ: str, clock_like: bool, contract: str = ""):
         self.name, self.type, self.cid, self.clock_like = name, typ, None, clock_like
-        self.callback = recorder.stream_callback(self)
+        self.per_sample = contract.lstrip("/") in T.PER_SAMPLE  # one message per sample (by contract name)
+        self.callback = self._callback(recorder)
+
+    def _callback(self, rec: "McapRecorder"):
+        """The callback writing this topic's raw messages; log time = the sample time each carries (or the latest).
+
+        The hot path of the recorder: everything is bound once, and the channel is opened at the first message
+        (when its publishers' QoS is known)."""
+        events = self.type == T.PARAMETER_EVENT_TYPE
+        reports = self.type == T.DIAGNOSTIC_TYPE
+        per_sample = self.per_sample
+        time_of = cdr.sample_time_reader(self.type)
+        wall_ns = time.time_ns
+        put = None
+
+        def callback(data: bytes) -> None:
+            nonlocal put
+            if rec.writer.closed:
+                return
+            try:
+                if put is None:
+                    self.cid = rec._channel(self.name, self.type)
+                    put = rec.writer.mcap.appender(self.cid)
+                if events and not rec._note_event(data):
+                    return
+                if reports and not rec._note_reports(data):
+                    return
+                t = time_of(data)
+                put(rec.latest_time() if t is None else t, data, wall_ns())
+            except OSError as exc:  # a full disk
+                rec.write_failed(exc)
+                return
+            if per_sample:
+                rec.progress_count += 1
+                if rec.progress_count >= PROGRESS_EVERY:
+                    rec.report_progress()
+
+        return callback
 
 
 class McapRecorder(ParametrizedNode):
@@ -75,6 +114,12 @@ class McapRecorder(ParametrizedNode):
         # CPU every clock_every samples) even where the graph's common arguments set use_sim_time.
         overrides = [Parameter("use_sim_time", value=False)] + list(kwargs.pop("parameter_overrides", None) or [])
         super().__init__(parameter_overrides=overrides, **kwargs)
+
+    writer = None
+
+    def setup(self) -> None:
+        """configure: a new bag (`output`) and a reader on every topic; one bag per configuration (an experiment of a
+        managed graph, #25)."""
         output = self.param("output") or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         try:
             self.writer = BagWriter(output, chunk_size=self.param("chunk_size"), overwrite=self.param("overwrite"),
@@ -83,22 +128,29 @@ class McapRecorder(ParametrizedNode):
         except (BagError, OSError) as exc:
             raise StartupError(f"cannot write the bag: {exc}") from None
         self.flush_period = self.param("flush_period")
-        self.chunk_opened: tuple[float, int] | None = None  # (wall time, chunks written) when housekeeping saw data
         self.subs: dict[str, _Stream] = {}
         self.pending_types: dict[str, None] = {}
+        remapped = {}
         for name in [t for t in self.param("topics") if t] or T.recorded():
+            full = self.resolve_topic_name(name)
+            if full != self.resolve_topic_name(name, only_expand=True):
+                remapped[name.lstrip("/")] = full  # recorded under its remapped name; analyze reads it back so
             typ = T.type_of(name)
             if typ is None:
                 self.pending_types[name] = None  # subscribed once the graph shows its type
             else:
                 self._subscribe(name, typ)
-        self.to_snapshot = {n for n in self.param("nodes") if n} or set(GRAPH)
-        self.snapshots: dict[str, tuple[str, float]] = {}  # node fqn -> (state, since)
-        self.seen_while_asking: dict[str, dict] = {}  # node fqn -> parameters set while its snapshot is pending
+        if remapped:
+            self.writer.custom_data["topics"] = json.dumps(remapped)
+        self.snapshots = Snapshots(self, {n for n in self.param("nodes") if n} or set(GRAPH))
         self.final: dict | None = None  # the plant's end-of-run report values
         self.stopping_since: float | None = None
         self.ready_reported = False
         self.closed_summary: str | None = None
+        self.progress_pub = self.create_publisher(Float64MultiArray, T.PROGRESS, profile(qos.DATA))
+        self.progress_out = codecs.Progress(self.get_name())
+        self.progress_count, self.progress_sent = 0, -1
+        self.foreign: dict[str, int] = {}  # node -> reports of another run, not recorded
         self.create_timer(0.25, self._housekeeping)
         self.get_logger().info(f"recording {len(self.subs)} topics to {self.writer.dir}"
                                + (f" (waiting for the types of {', '.join(self.pending_types)})"
@@ -106,44 +158,33 @@ class McapRecorder(ParametrizedNode):
 
     # --- subscriptions -----------------------------------------------------------------------------------
     def _subscribe(self, name: str, typ: str) -> None:
-        """RELIABLE, KEEP_ALL; TRANSIENT_LOCAL where every publisher up now offers it (or the contract latches)."""
+        """A member's reader (RELIABLE, KEEP_ALL); TRANSIENT_LOCAL where every publisher up now offers it (or the
+        contract latches)."""
         full = self.resolve_topic_name(name)
         offers = self.get_publishers_info_by_topic(full)
         latched_by_contract = full.endswith("/" + T.DESIRED) or full.endswith("/" + T.DIAGNOSTICS)
         latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in offers) if offers\
             else latched_by_contract
-        profile = qos.profile({**qos.DATA, "durability": "transient_local" if latched else "volatile"})  # KEEP_ALL
-        stream = _Stream(self, full, typ, clock_like=typ not in (T.PARAMETER_EVENT_TYPE, T.DIAGNOSTIC_TYPE)
+        member = profile({**qos.MEMBER, "durability": "transient_local" if latched else "volatile"})
+        stream = _Stream(self, full, typ, contract=name, clock_like=typ not in (T.PARAMETER_EVENT_TYPE,
+                                                                                  T.DIAGNOSTIC_TYPE)
                          and not full.endswith("/" + T.DESIRED))
         self.subs[full] = stream
-        self.create_subscription(message_class(typ), full, stream.callback, profile, raw=True)
+        self.create_subscription(message_class(typ), full, stream.callback, member, raw=True)
 
-    def stream_callback(self, s: _Stream):
-        """The callback writing one topic's raw messages; log time = the sample time each carries (or the latest).
-
-        The hot path of the recorder: everything is bound once, and the channel is opened at the first message
-        (when its publishers' QoS is known)."""
-        events = s.type == T.PARAMETER_EVENT_TYPE
-        reports = s.type == T.DIAGNOSTIC_TYPE
-        time_of = cdr.sample_time_reader(s.type)
-        wall_ns = time.time_ns
-        put = None
-
-        def callback(data: bytes) -> None:
-            nonlocal put
-            if self.writer.closed:
-                return
-            if put is None:
-                s.cid = self._channel(s.name, s.type)
-                put = self.writer.mcap.appender(s.cid)
-            if events and self.seen_while_asking:
-                self._note_event(data)
-            if reports:
-                self._note_reports(data)
-            t = time_of(data)
-            put(self.latest_time() if t is None else t, data, wall_ns())
-
-        return callback
+    def report_progress(self) -> None:
+        """recorder/progress: every per-sample topic recorded through the oldest of their last samples (the plant
+        runs at most wire/qos.py MEMBER_WINDOW samples ahead of it)."""
+        self.progress_count = 0
+        mcap = self.writer.mcap
+        lasts = [None if s.cid is None else mcap.last_time(s.cid) for s in self.subs.values()
+                 if s.per_sample]
+        if not lasts or any(t is None for t in lasts):
+            return
+        through = min(lasts)
+        if through > self.progress_sent:
+            self.progress_sent = through
+            self.progress_pub.publish(self.progress_out.encode(through))
 
     def latest_time(self) -> int:
         """The newest sample time of the clock-like streams: the log time of messages that carry none."""
@@ -153,18 +194,30 @@ class McapRecorder(ParametrizedNode):
     def message_count(self) -> int:
         return self.writer.mcap.message_count
 
-    def _note_event(self, data: bytes) -> None:
-        """A set that lands while a node's snapshot is being asked for: its value wins over the reply's."""
+    def _note_event(self, data: bytes) -> bool:
+        """Whether to record a parameter event: not of a hidden node (`/_ros2cli_28391`, the temporary node of a
+        `ros2 param` call: its parameters are not the run's, #20). A set that lands while a node's snapshot is
+        being asked for: its value wins over the reply's."""
         event = cdr.decode(T.PARAMETER_EVENT_TYPE, data)
-        if event.node in self.seen_while_asking:
-            apply_event(self.seen_while_asking, event)
+        if event.node.rstrip("/").rsplit("/", 1)[-1].startswith("_"):
+            return False
+        self.snapshots.note(event)
+        return True
 
-    def _note_reports(self, data: bytes) -> None:
-        """The plant's end-of-run report: what the bag must hold before it closes."""
-        for r in status.decode(data):
-            if r.kind == status.RUN and r.values.get("state") in status.FINAL:
+    def _note_reports(self, data: bytes) -> bool:
+        """Whether to record a diagnostics message: never another run's (its `run` id, #19; counted by node). The
+        plant's end-of-run report says what the bag must hold before it closes."""
+        got = status.decode(data)
+        foreign = [r for r in got if self.run_id and r.values.get("run") not in (None, self.run_id)]
+        if foreign:
+            for r in foreign:
+                self.foreign[r.node] = self.foreign.get(r.node, 0) + 1
+            return False
+        for r in got:
+            if r.kind == status.RUN and r.values.get("state") in status.FINAL and r.node == PENDULUM_PLANT:
                 self.final = r.values
                 self.get_logger().info(f"the run ended ({r.values['state']}); closing once every last sample is in")
+        return True
 
     def _channel(self, full: str, typ: str) -> int:
         offered = [_qos_of(i.qos_profile) for i in self.get_publishers_info_by_topic(full)]
@@ -175,15 +228,12 @@ class McapRecorder(ParametrizedNode):
         """Every 0.25 s; a chunk is written once housekeeping has seen it open for flush_period."""
         if self.writer.closed:
             return
-        mcap, now = self.writer.mcap, time.monotonic()
-        chunks = mcap.chunk_count
-        if mcap.pending == 0:
-            self.chunk_opened = None
-        elif self.chunk_opened is None or self.chunk_opened[1] != chunks:
-            self.chunk_opened = (now, chunks)  # a new chunk since the last look
-        elif now - self.chunk_opened[0] > self.flush_period:
-            mcap.flush()
-            self.chunk_opened = None
+        now = time.monotonic()
+        try:
+            self.writer.flush_stale(now, self.flush_period)
+        except OSError as exc:  # a full disk
+            self.write_failed(exc)
+            return
         if self.pending_types:
             known = dict(self.get_topic_names_and_types())
             for name in list(self.pending_types):
@@ -191,8 +241,8 @@ class McapRecorder(ParametrizedNode):
                 if known.get(full):
                     del self.pending_types[name]
                     self._subscribe(name, known[full][0])
-        if self.to_snapshot:
-            self._snapshot(now)
+        self.snapshots.poll(now)
+        self.report_progress()
         self._report_ready()
         if self.final is not None and self.param("stop_at_end") and self.stopping_since is None and not self.lacks():
             self.request_stop("the run ended")
@@ -201,59 +251,19 @@ class McapRecorder(ParametrizedNode):
         """Ready (status.READY) once the per-sample topics' readers have matched their writers and every graph node's
         parameters are stored: the plant sends sample 0 only then (a reader that matches after a sample was sent
         never gets it, and a service call may take many tries across a lossy link)."""
-        if self.ready_reported or self.to_snapshot:
+        if self.ready_reported or self.snapshots.wanted:
             return
-        streams = [s for s in self.subs.values() if any(s.name.endswith("/" + t) for t in T.PER_SAMPLE)]
+        streams = [s for s in self.subs.values() if s.per_sample]
         subs = {sub.topic_name: sub for sub in self.subscriptions}
         if streams and all(subs[s.name].get_publisher_count() >= 1 for s in streams if s.name in subs):
             self.ready_reported = True
-            self.report(status.READY, status.OK, "ready", {"topics": [s.name for s in streams]})
+            self.report(status.READY, status.OK, "ready", {"topics": [s.name for s in streams], "progress": True})
 
-    def _snapshot(self, now: float) -> None:
-        ns = self.get_namespace().rstrip("/")
-        up = {f"{n_ns.rstrip('/')}/{n}" for n, n_ns in self.get_node_names_and_namespaces()}
-        for name in list(self.to_snapshot):
-            fqn = f"{ns}/{name}"
-            state = self.snapshots.get(fqn)
-            if state is not None and (state[0] == "done" or now - state[1] < SNAPSHOT_TIMEOUT_S):
-                continue
-            if fqn not in up:
-                continue
-            cli = self.create_client(ListParameters, f"{fqn}/list_parameters")
-            if not cli.service_is_ready():
-                self.destroy_client(cli)
-                continue
-            self.snapshots[fqn] = ("listing", now)
-            self.seen_while_asking.setdefault(fqn, {})
-            fut = cli.call_async(ListParameters.Request(depth=0))
-            fut.add_done_callback(lambda f, fqn=fqn, cli=cli, at=now: self._on_list(fqn, cli, f, at))
-
-    def _current(self, fqn: str, at: float) -> bool:
-        """Whether a reply belongs to the latest request for fqn (a retried one supersedes it)."""
-        state = self.snapshots.get(fqn)
-        return state is not None and state[0] != "done" and state[1] == at
-
-    def _on_list(self, fqn: str, cli, fut, at: float) -> None:
-        self.destroy_client(cli)
-        if not self._current(fqn, at) or fut.result() is None:
-            return
-        names = list(fut.result().result.names)
-        get = self.create_client(GetParameters, f"{fqn}/get_parameters")
-        f2 = get.call_async(GetParameters.Request(names=names))
-        f2.add_done_callback(lambda f, fqn=fqn, get=get, names=names: self._on_get(fqn, get, names, f, at))
-
-    def _on_get(self, fqn: str, cli, names: list[str], fut, at: float) -> None:
-        self.destroy_client(cli)
-        res = fut.result()
-        if not self._current(fqn, at) or res is None or self.writer.closed:
-            return  # superseded, or asked again at the next round
-        values = {n: python_value(v) for n, v in zip(names, res.values)}
-        values.update(self.seen_while_asking.pop(fqn, {}))  # sets that crossed the reply (see _note_event)
+    def store_parameters(self, fqn: str, values: dict) -> None:
+        """One node's parameters (a snapshot, nodes/snapshots.py) as a ParameterEvent in the bag."""
         event = parameter_event(fqn, {k: v for k, v in values.items() if v is not None}, new=True,
                                 stamp_ns=self.latest_time())
         self._events_stream().callback(cdr.encode(T.PARAMETER_EVENT_TYPE, event))
-        self.snapshots[fqn] = ("done", at)
-        self.to_snapshot.discard(fqn.rsplit("/", 1)[-1])
         self.get_logger().info(f"parameters of {fqn}: {len(values)} stored")
 
     def _events_stream(self) -> _Stream:
@@ -268,15 +278,15 @@ class McapRecorder(ParametrizedNode):
         """What the bag does not hold yet of the run's end: each topic's last sample, the parameter snapshots."""
         ns = self.get_namespace().rstrip("/")
         up = {f"{n_ns.rstrip('/')}/{n}" for n, n_ns in self.get_node_names_and_namespaces()}
-        out = [f"the parameters of {n}" for n in sorted(self.to_snapshot) if f"{ns}/{n}" in up]  # nodes that are up
+        out = [f"the parameters of {n}" for n in sorted(self.snapshots.wanted) if f"{ns}/{n}" in up]  # those up
         if self.final is None:
             return out
         period = T.dt_ns(float(self.final["dt"]))
         for topic, k in (self.final.get("last") or {}).items():
             if k < 0:
                 continue
-            stream = next((s for name, s in self.subs.items() if name == "/" + topic or name.endswith("/" + topic)),
-                          None)
+            stream = self.subs.get(self.resolve_topic_name(topic)) or next(  # its remapped name, or by contract name
+                (s for name, s in self.subs.items() if name == "/" + topic or name.endswith("/" + topic)), None)
             if stream is None:
                 continue  # not recorded
             last = None if stream.cid is None else self.writer.mcap.last_time(stream.cid)
@@ -285,15 +295,17 @@ class McapRecorder(ParametrizedNode):
                 out.append(f"{stream.name} sample {k} ({have})")
         return out
 
+    stopping_since: float | None = None
+
     def request_stop(self, reason: str) -> None:
-        if self.stopping_since is None:
+        if self.writer is not None and self.stopping_since is None:
             self.stopping_since = time.monotonic()
             self.last_rx = (self.message_count(), time.monotonic())
 
     def finishing(self) -> bool:
         """Draining: until every last sample is in (the run ended) and nothing arrived for QUIET_S, or nothing
         arrived for drain_idle; then close."""
-        if self.writer.closed or self.stopping_since is None:
+        if self.writer is None or self.writer.closed or self.stopping_since is None:
             return False
         now = time.monotonic()
         count = self.message_count()
@@ -315,19 +327,38 @@ class McapRecorder(ParametrizedNode):
             self.finishing()  # closes the bag once drained, also when the recorder stopped itself (stop_at_end)
 
     def done(self) -> bool:
-        return self.writer.closed or super().done()
+        """The bag is closed (end_with_run; else it waits for its manager's next step)."""
+        return (self.writer is not None and self.writer.closed and self.param("end_with_run")) or super().done()
 
-    def close(self, lacks: list[str] | None = None) -> dict:
+    def close(self, lacks: list[str] | None = None) -> dict | None:
+        if self.writer is None:
+            return None
         if self.writer.closed:
             return self.writer.metadata()
         lacks = self.lacks() if lacks is None else lacks
+        if self.foreign:
+            self.writer.custom_data["other_runs_reports"] = json.dumps(self.foreign)
+            self.get_logger().warning(f"did not record the reports of another run: {self.foreign}")
         if lacks:
             self.writer.custom_data["lacks"] = "; ".join(lacks)
             self.get_logger().warning(f"closing the bag without {'; '.join(lacks)}")
-        meta = self.writer.close()
+        try:
+            meta = self.writer.close()
+        except OSError as exc:  # a full disk
+            self.write_failed(exc)
+            return {}
         self.closed_summary = self.summary()
         print(self.closed_summary, flush=True)
+        self.report(status.BAG, status.WARN if lacks else status.OK, self.closed_summary,
+                    {"path": str(self.writer.dir), "messages": self.message_count(), "lacks": lacks})
         return meta
+
+    def write_failed(self, exc: OSError) -> None:
+        """A write refused (a full disk): keep the bag's complete chunks and no metadata.yaml, say so in one line and
+        end with exit code 2 (bad input: the output), not a traceback."""
+        if not self.writer.closed:
+            self.fail(f"cannot write the bag {self.writer.dir}: {exc.strerror or exc}; {self.writer.abandon()}",
+                      code=2)
 
     def summary(self) -> str:
         counts = self.writer.mcap.counts
@@ -335,9 +366,9 @@ class McapRecorder(ParametrizedNode):
         per = ", ".join(f"{k} {v}" for k, v in per.items())
         return f"mcap_recorder: wrote {sum(counts.values())} messages to {self.writer.dir} ({per})"
 
-    def destroy_node(self):
+    def teardown(self) -> None:
+        """cleanup (and the end of the process): the bag closed."""
         self.close()
-        return super().destroy_node()
 
 
 def main(args=None) -> int:

@@ -43,8 +43,8 @@ import numpy as np
 
 from ..errors import BadInput
 from ..model.pendulum import compact_to_weights
+from ..params.table import MODIFICATIONS
 
-MODIFICATIONS = ("none", "sigma", "e_mod", "projection", "dead_zone")
 NONE, SIGMA, E_MOD, PROJECTION, DEAD_ZONE = range(len(MODIFICATIONS))
 PARAMETERS = ("robust.modification", "robust.sigma", "robust.nu", "robust.lower", "robust.upper", "robust.dead_zone")
 

@@ -10,11 +10,13 @@ from pathlib import Path
 import yaml
 
 from ... import SOURCE_CONFIG
-from ...graph import FEEDFORWARD_CONTROLLER, GRAPH
+from ...graph import FEEDFORWARD_CONTROLLER, GRAPH, PD_CONTROLLER
 from ..laws.robust import Robust
 from ..errors import BadInput
 from .table import SEGMENT_PREFIX, SPECS, dependent_specs, spec_of, specs_for
 from . import build as config
+from . import yaml_input
+from .yaml_input import DuplicateKey
 
 PACKAGE = "adaptive_pendulum"
 #: What a scenario may set: the parameters of the graph's nodes (templates: trajectory.segment<n>.*).
@@ -41,7 +43,7 @@ def parse_override(text: str) -> tuple[str, object]:
     if spec is None:
         raise ScenarioError(f"-p {name}: unknown parameter (see `adaptive-pendulum parameters`)")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
+        value = yaml_input.load(raw) if raw.strip() else ""  # 1e6 is a number, as rcl reads it
     except yaml.YAMLError:
         raise ScenarioError(f"-p {name}:={raw}: the value is not valid YAML") from None
     if value is None:
@@ -55,6 +57,30 @@ def parse_override(text: str) -> tuple[str, object]:
 def parse_overrides(items) -> dict[str, object]:
     """Every -p of a command line, later ones winning."""
     return dict(parse_override(t) for t in items or [])
+
+
+def split_overrides(text: str) -> list[str]:
+    """`dt:=0.001 craig.gamma:=[1.0, 1.0, 2.0, 15.0]` (the launch file's params:=) as -p items: split at the spaces
+    outside brackets and quotes."""
+    items, cur, depth, quote = [], "", 0, ""
+    for ch in text.strip():
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch.isspace() and depth == 0:
+            if cur:
+                items.append(cur)
+            cur = ""
+            continue
+        cur += ch
+    if depth or quote:
+        raise ScenarioError(f"params:={text!r}: unbalanced brackets or quotes")
+    return items + ([cur] if cur else [])
 
 
 def config_dirs() -> list[Path]:
@@ -73,6 +99,8 @@ def resolve(name_or_path: str) -> Path:
     """A scenario name (a file in config/) or a path to a parameter file."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or os.sep in name_or_path:
+        if p.is_dir():
+            raise ScenarioError(f"scenario file {name_or_path} is a directory, not a parameter file")
         if not p.is_file():
             raise ScenarioError(f"scenario file {name_or_path} does not exist")
         return p
@@ -83,14 +111,15 @@ def resolve(name_or_path: str) -> Path:
     raise ScenarioError(f"unknown scenario {name_or_path!r} (known: {', '.join(scenario_names()) or 'none found'})")
 
 
-def _flatten(tree: dict, prefix: str = "") -> dict[str, object]:
+def _flatten(tree: dict, prefix: str = "", where: str = "") -> dict[str, object]:
+    """{'a': {'b': 1}} -> {'a.b': 1}; a name given twice (nested and dotted, `a: {b: 1}` and `a.b: 2`) is refused."""
     out: dict[str, object] = {}
     for key, value in tree.items():
         name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(_flatten(value, name + "."))
-        else:
-            out[name] = value
+        for k, v in (_flatten(value, name + ".", where) if isinstance(value, dict) else {name: value}).items():
+            if k in out:
+                raise ScenarioError(f"{where}: {k} is given twice (as nested keys and as a dotted name)")
+            out[k] = v
     return out
 
 
@@ -126,7 +155,10 @@ class Scenario:
     def load(cls, name_or_path: str, overrides: dict[str, object] | None = None) -> "Scenario":
         path = resolve(name_or_path)
         try:
-            doc = yaml.safe_load(path.read_text())
+            doc = yaml_input.load(yaml_input.read_text(path, "scenario file"))
+        except DuplicateKey as exc:
+            raise ScenarioError(f"{path} line {exc.line}: {exc.key!r} is given twice (first at line {exc.first}); "
+                                "give each parameter once") from None
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             where = f" line {mark.line + 1}" if mark else ""
@@ -139,7 +171,7 @@ class Scenario:
         for section, body in doc.items():
             if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
                 raise ScenarioError(f"{path}: section {section!r} has no ros__parameters mapping")
-            values = _flatten(body["ros__parameters"])
+            values = _flatten(body["ros__parameters"], where=f"{path}: section {section!r}")
             for key, value in values.items():
                 if scenario_spec(key) is None:
                     raise ScenarioError(f"{path}: unknown parameter {key!r} in section {section!r}")
@@ -179,6 +211,12 @@ class Scenario:
         reason = Robust.of(self.node_values(FEEDFORWARD_CONTROLLER)).check()  # the projection box's two bounds
         if reason:
             raise ScenarioError(f"{where}: {reason}")
+        pd, ff = self.node_values(PD_CONTROLLER), self.node_values(FEEDFORWARD_CONTROLLER)
+        for gain in ("kp", "kd"):  # one owner per gain (#20): the feedforward follows pd_controller's
+            if pd[gain] != ff[gain]:
+                raise ScenarioError(f"{where}: {gain} of {FEEDFORWARD_CONTROLLER} ({ff[gain]}) differs from "
+                                    f"{PD_CONTROLLER}'s ({pd[gain]}): {PD_CONTROLLER} owns the PD gains and the "
+                                    f"feedforward follows them; give {gain} once (under /** or {PD_CONTROLLER})")
         self._validate_trajectory(where)
 
     def _validate_trajectory(self, where: str) -> None:

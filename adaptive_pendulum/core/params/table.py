@@ -25,13 +25,12 @@ from ...graph import MCAP_RECORDER as RECORDER
 from ...graph import PD_CONTROLLER as PD
 from ...graph import PENDULUM_PLANT as PLANT
 from ...graph import TRAJECTORY_GENERATOR as TRAJ
-from ..laws import LAWS
 from ..model.conditions import ACCELERATION_SOURCES, GRAVITY_MODELS
 from ..model.plant import INTEGRATORS
-from ..laws.robust import MODIFICATIONS
 from ..model.trajectory import TYPES
 
-__all__ = ["BY_NAME", "SPECS", "Spec", "defaults", "specs_for", "spec_of", "dependent_specs", "segment_name"]
+__all__ = ["BY_NAME", "LAW_NAMES", "MODIFICATIONS", "SPECS", "Spec", "defaults", "specs_for", "spec_of",
+           "dependent_specs", "segment_name"]
 
 SEGMENT_PREFIX = "trajectory.segment"
 
@@ -136,6 +135,10 @@ class Spec:
 
 
 _ALL_LAW = (TRAJ, PLANT, PD, FF)
+#: The four laws of Section V (core/laws/: one class each, `name` one of these; test_core_parameters guards it).
+LAW_NAMES = ("craig", "gas_compact", "gas_neural", "delta")
+#: The robust modifications of core/laws/robust.py (issue 24), "none" the paper's pure laws.
+MODIFICATIONS = ("none", "sigma", "e_mod", "projection", "dead_zone")
 SPECS: tuple[Spec, ...] = (
     Spec("dt", 1e-4, "Control period in s (Table II: 0.1 ms; doc/paper-notes.md#17)", _ALL_LAW, 1e-6, 0.1,
          read_only=True),
@@ -211,7 +214,8 @@ SPECS: tuple[Spec, ...] = (
          "before; a link cut of a few seconds pauses the run)", (PLANT,), 0.0, 3600.0, low_open=True),
     Spec("sync", "lockstep", "lockstep: each sample waits for every contribution (the offline numbers exactly); "
          "realtime: ticks every dt of wall time on absolute deadlines, applies the newest contributions (zero-order "
-         "hold), counts late ones, never waits", (PLANT,), choices=("lockstep", "realtime"), read_only=True),
+         "hold), counts late ones, never waits (the controllers read it for realtime_priority)", (PLANT, PD, FF),
+         choices=("lockstep", "realtime"), read_only=True),
     Spec("on_timeout", "stop", "On a missing contribution: stop the run, or hold the last torque and count the miss",
          (PLANT,), choices=("stop", "hold")),
     Spec("contribution_publishers", [PD, FF], "The one node allowed to publish each contribution (pd/effort, "
@@ -220,6 +224,28 @@ SPECS: tuple[Spec, ...] = (
     Spec("unexpected_publishers", "stop", "Another publisher on a contribution topic (another node, or a second "
          "instance of the expected one): stop the run naming it, or ignore its messages and count them; either way "
          "no message of it enters the sum", (PLANT,), choices=("stop", "ignore")),
+    Spec("on_overload", "stop", "sync realtime: when more than overload_fraction of one second's contributions came "
+         "late or not at all, stop the run as failed (a result under overload is not a result) or warn once and go "
+         "on; either way metrics.json and analyze record it", (PLANT,), choices=("stop", "warn")),
+    Spec("overload_fraction", 0.2, "sync realtime: the fraction of late or missed contributions over one second "
+         "that counts as overload", (PLANT,), 0.0, 1.0, low_open=True),
+    Spec("realtime_priority", 50, "sync realtime: the SCHED_FIFO priority of this process's threads (as "
+         "ros2_control's controller manager runs its loop); 0 = normal scheduling; where the OS refuses, one "
+         "warning line and normal scheduling", (PLANT, PD, FF), 0, 99, read_only=True),
+    Spec("cpu_affinity", [-1], "sync realtime: the CPU numbers this process may run on ([-1]: any)", (PLANT, PD, FF),
+         -1, 4095, read_only=True),
+    Spec("lock_memory", True, "sync realtime: lock this process's memory (mlockall) where permitted, so that no page "
+         "fault delays a tick", (PLANT, PD, FF), read_only=True),
+    Spec("end_with_run", True, "When the run is over, end (the process exits): the plant once its readers have "
+         "every sample, the recorder once its bag is closed, the generator and the controllers when their plant "
+         "reports the end; so a graph started by hand or by the launch file leaves nothing running. False: stay "
+         "for the next experiment (a managed graph, #25)", (TRAJ, PLANT, PD, FF, RECORDER), read_only=True),
+    Spec("autostart", True, "Configure and activate by itself at start (a managed node, #25; false: wait for a "
+         "lifecycle manager, `adaptive-pendulum run` or the launch file, or `ros2 lifecycle set`)",
+         (TRAJ, PLANT, PD, FF, RECORDER, PLAYER, LIVE), read_only=True),
+    Spec("run_id", "", "The experiment this node belongs to (`adaptive-pendulum run` sets it): every report carries "
+         "it, and the bring-up and the recorder take reports of their own run only", (TRAJ, PLANT, PD, FF, RECORDER),
+         read_only=True),
     Spec("kp", [25.0, 25.0],
          "Proportional gains Kp of (8) (doc/paper-notes.md#8: omega_n = 5 rad/s); Craig's servo gains in (2)",
          (PD, FF), 0.0, 1e9, length=2),
@@ -227,7 +253,7 @@ SPECS: tuple[Spec, ...] = (
          0.0, 1e9, length=2),
     Spec("psi", [1.0, 1.0], "Filtered-error gains Psi of (6)/(43) (Table II)", (FF,), 0.0, 1e9, length=2),
     Spec("learning_law", "gas_compact", "craig (41), gas_compact (44), gas_neural (45), delta (46)", (FF,),
-         choices=tuple(LAWS)),
+         choices=LAW_NAMES),
     Spec("learning_enabled", True, "Adapt the estimates (false: frozen, the feedforward still acts)", (FF,)),
     Spec("learning_stop_time", -1.0, "Freeze learning from this simulated time on, in s (negative: never; Fig. 8: 5 s)",
          (FF,)),
@@ -329,8 +355,8 @@ SPECS += (
          65535, read_only=True),
     Spec("address", "127.0.0.1", "Address the Foxglove WebSocket server binds to (0.0.0.0: every interface)",
          (LIVE,), read_only=True),
-    Spec("max_hz", 50.0, "At most this many messages per wall second per topic reach the clients (the newest "
-         "message of each topic at each tick)", (LIVE,), 0.0, 10000.0, low_open=True),
+    Spec("max_hz", 50.0, "At most this many messages per second per topic reach the clients, in wall time (the "
+         "newest message of each topic at each tick) and in simulated time", (LIVE,), 0.0, 10000.0, low_open=True),
     Spec("parameter_nodes", [""], "Nodes (in the live view's namespace) whose parameters the Foxglove Parameters "
          "panel shows and sets; empty: the controllers and the live view", (LIVE,), read_only=True),
 )
