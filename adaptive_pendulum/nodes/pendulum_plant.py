@@ -37,6 +37,16 @@ REPORT_EVERY_S = 1.0
 FAILED_FLUSH_S = 2.0
 
 
+def publishers_text(node, topics: list[str]) -> str:
+    """Each topic with the nodes that publish it (what a missing contribution's message names)."""
+    who = []
+    for topic in topics:
+        infos = node.get_publishers_info_by_topic(topic)
+        nodes = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in infos)
+        who.append(f"{topic} (from {', '.join(nodes) if nodes else 'no publisher: node gone'})")
+    return "; ".join(who)
+
+
 class PendulumPlant(ParametrizedNode):
     node_key = PENDULUM_PLANT
 
@@ -52,15 +62,14 @@ class PendulumPlant(ParametrizedNode):
             raise StartupError(f"bad parameter: sync realtime: dt = {self.dt:g} s is shorter than the wall clock "
                                f"can be ticked at here ({REALTIME_MIN_DT:g} s at least)")
         self.period_ns = self.states.period_ns
-        plant = config.plant_from(values)
+        plant, conditions = config.plant_from(values), config.conditions_from(values)  # the offline loop's (#24)
         x0 = schedule.initial_state(self.dt)
-        plant.step(x0, np.zeros(2)), plant.acceleration(x0, np.zeros(2))  # compile before sample 0
         self.expected = tuple(expected_name(n, self.get_namespace()) for n in v.contribution_publishers)
         settings = loop.Settings(dt=self.dt, n=config.sample_count(v.duration, self.dt), sync=v.sync,
                                  step_timeout=v.step_timeout, startup_timeout=v.startup_timeout,
                                  on_timeout=v.on_timeout, state_bound=v.state_bound, window=qos.MEMBER_WINDOW,
                                  overload_fraction=v.overload_fraction, on_overload=v.on_overload)
-        self.loop = loop.make(plant, x0, settings, EFFORT_TOPICS, self,
+        self.loop = loop.make(plant, x0, settings, EFFORT_TOPICS, self, conditions=conditions,
                               names=tuple(n.rsplit("/", 1)[-1] for n in self.expected))
         self.last = {JOINT_STATES: -1, ACCELERATION: -1, CLOCK: -1}  # the last sample published on each
         self.wait_for = [n for n in v.wait_for_nodes if n]
@@ -138,13 +147,7 @@ class PendulumPlant(ParametrizedNode):
         self.report(status.RUN, status.WARN, text, self.run_values())
 
     def missing_text(self, indices: list[int]) -> str:
-        who = []
-        for i in indices:
-            topic = self.inputs[i].topic
-            nodes = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}"
-                           for p in self.get_publishers_info_by_topic(topic))
-            who.append(f"{topic} (from {', '.join(nodes) if nodes else 'no publisher: node gone'})")
-        return "; ".join(who)
+        return publishers_text(self, [self.inputs[i].topic for i in indices])
 
     def ended(self, state: str, reason: str, code: int) -> None:
         """The run is over: say how, once, as data and as a log line; then deliver what is in flight."""
@@ -279,15 +282,7 @@ class PendulumPlant(ParametrizedNode):
         self.t_report = now
 
     def report_timing(self, t: dict) -> None:
-        """The timing summary as flat key-values, for the ROS tools that read diagnostics (rqt_robot_monitor)."""
-        flat = {"sync": t["sync"], "ticks": t["ticks"]}
-        for key in ("late", "missed"):
-            flat.update({f"{key} {topic}": n for topic, n in t[key].items()})
-        for key in ("latency_s", "jitter_s"):
-            flat.update({f"{key[:-2]} {q} (s)": v for q, v in (t.get(key) or {}).items()})
-        lat = t["latency_s"]["p99"]
-        self.report(status.TIMING, status.OK, f"{t['sync']}: {t['ticks']} ticks" +
-                    (f", loop latency p99 {lat * 1e3:.3f} ms" if lat is not None else ""), flat)
+        self.report(status.TIMING, status.OK, *status.timing_report(t))
 
     def request_stop(self, reason: str) -> None:
         if self.loop is not None and not self.finished:

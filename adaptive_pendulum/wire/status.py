@@ -65,6 +65,19 @@ def trajectory_values(schedule) -> dict:
             "discontinuities": schedule.discontinuities()}
 
 
+def timing_report(t: dict) -> tuple[str, dict]:
+    """pendulum_plant's timing report on the loop's timing summary: its line and the summary as flat key-values,
+    for the ROS tools that read diagnostics (rqt_robot_monitor)."""
+    flat = {"sync": t["sync"], "ticks": t["ticks"]}
+    for key in ("late", "missed"):
+        flat.update({f"{key} {topic}": n for topic, n in t[key].items()})
+    for key in ("latency_s", "jitter_s"):
+        flat.update({f"{key[:-2]} {q} (s)": v for q, v in (t.get(key) or {}).items()})
+    lat = t["latency_s"]["p99"]
+    text = f"{t['sync']}: {t['ticks']} ticks" + (f", loop latency p99 {lat * 1e3:.3f} ms" if lat is not None else "")
+    return text, flat
+
+
 def _value(text: str):
     try:
         return json.loads(text)

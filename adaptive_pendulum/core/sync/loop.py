@@ -6,6 +6,11 @@ contribution (topic i of `topics`), `progress_of(member, k)` for every progress 
 recorder), `poll()` between spins; the loop calls its `io` to publish and to end, and reads the wall time from
 `clock` (time.monotonic; a test gives its own).
 
+Each period goes through the plant's real conditions (core/model/conditions.py `PlantConditions`, issue 24), the
+offline loop's `advance`: joint_states carries the measured state y_k (sensor noise) and the applied torque
+(saturation), joint_accelerations the acceleration Craig's law gets (true or filtered); the state bound is on the
+true state. With every condition off (the default) that is the plant of (27)-(29), bit for bit.
+
 lockstep: sample k+1 goes out once every contribution stamped t_k is in (u = their sum, held over [t_k, t_{k+1})).
 A member (a node the run waits for that reports its progress, the recorder) may fall at most `window` samples
 behind: further on, the next sample waits for it. Any wait longer than STALL_S is a stall: when, how long, for
@@ -24,6 +29,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from ..model.conditions import Conditions, PlantConditions
 from .timing import Timing
 
 #: The run's states; the last four end it.
@@ -92,10 +98,13 @@ class Loop:
     """What both sync modes share: the state x_k, integrating one period, the end, the run's values."""
 
     def __init__(self, plant, x0: np.ndarray, settings: Settings, topics: tuple[str, ...], io: LoopIO,
-                 names: tuple[str, ...] | None = None, clock: Callable[[], float] = time.monotonic):
+                 names: tuple[str, ...] | None = None, clock: Callable[[], float] = time.monotonic,
+                 conditions: Conditions | None = None):
         self.plant, self.s, self.topics, self.io, self.clock = plant, settings, topics, io, clock
         self.names = names or topics  # who publishes each topic (for the messages)
-        self.x = np.array(x0, dtype=float)
+        self.x = np.array(x0, dtype=float)  # the true state x_k
+        self.sampler = PlantConditions(conditions or Conditions(), plant)
+        self.y = self.sampler.start(self.x)  # the measured y_k, published (the kernel compiled before sample 0)
         self.k = 0
         self.u_prev = np.zeros(2)
         self.state, self.reason, self.exit_code = WAITING, "", 0
@@ -146,14 +155,16 @@ class Loop:
         self.timing.sent(self.k)
         if self.k % 1000 == 0:
             self.timing.forget_before(self.k - 1000)
-        self.io.publish_state(self.k, self.x, self.u_prev)
+        self.io.publish_state(self.k, self.y, self.u_prev)
 
     def integrate(self, efforts: list[np.ndarray]) -> bool:
-        """Sum the contributions (in topic order, as the offline loop), hold u over [t_k, t_{k+1}), publish the
-        acceleration of sample k; x_{k+1}. False when the run ended here (diverged, complete)."""
+        """Sum the contributions (in topic order, as the offline loop), hold u (after the saturation) over
+        [t_k, t_{k+1}), publish the acceleration of sample k; x_{k+1} and its measurement y_{k+1}. False when the run
+        ended here (diverged, complete)."""
         u = efforts[0] + efforts[1]
-        self.io.publish_acceleration(self.k, self.plant.acceleration(self.x, u))
-        x_next = self.plant.step(self.x, u)
+        sample = self.sampler.step(self.k, self.x, u)
+        self.io.publish_acceleration(self.k, sample.acceleration)
+        x_next = sample.state
         if not np.all(np.abs(x_next) <= self.s.state_bound):
             self.k += 1  # sample k is complete; k + 1 is the state that left the bound
             t = self.k * self.s.dt
@@ -161,7 +172,7 @@ class Loop:
             self.end(DIVERGED, f"diverged at t = {t:.4f} s: state {np.array2string(x_next, precision=3)} exceeds "
                      f"state_bound {self.s.state_bound:g}", 1)
             return False
-        self.x, self.u_prev = x_next, u
+        self.x, self.y, self.u_prev = x_next, sample.measured, sample.applied
         self.k += 1
         self.t_last = self.clock()
         if self.k >= self.s.n:
