@@ -47,6 +47,7 @@
   <test_depend>python3-colcon-common-extensions</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
   <test_depend>python3-websocket</test_depend>
+  <test_depend>python3-selenium</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -45,7 +45,7 @@ PROVIDED_BY = {
     "pytest": "python3-pytest", "psutil": "python3-psutil", "rosbags": "python3-rosbags-pip",
     "PIL": "python3-pil", "dask": "python3-dask", "distributed": "python3-distributed",
     "colcon_core": "python3-colcon-common-extensions", "catkin_pkg": "python3-colcon-common-extensions",
-    "websocket": "python3-websocket",
+    "websocket": "python3-websocket", "selenium": "python3-selenium",
 }
 # Imports with no rosdep key in ros/rosdistro (rosdep/python.yaml, checked 2026-08), installed with pip as the README
 # says: the module, its PyPI name (setup.py must require it) and the README's install line.
