@@ -73,10 +73,13 @@ def core(laws, duration: float, reps: int) -> dict:
     return out
 
 
+PLAIN = "plant: acceleration + step (the node before #24)"
+
+
 def node_paths(reps: int, samples: int = 20000) -> dict:
     """us per call of what the nodes run per sample: the plant's step (plain: Plant.acceleration + Plant.step, as
-    the node does now; PlantConditions.step with the conditions off and on) and the feedforward stepper with and
-    without a modification."""
+    the node did before #24; PlantConditions.step, its path now, with the conditions off and on) and the feedforward
+    stepper with and without a modification."""
     from adaptive_pendulum.core.model.conditions import Conditions, PlantConditions
     from adaptive_pendulum.core.model.pendulum import Pendulum
     from adaptive_pendulum.core.model.plant import Plant
@@ -109,7 +112,7 @@ def node_paths(reps: int, samples: int = 20000) -> dict:
                 ff.step(k, d, x)
         return go
 
-    cases = {"plant: acceleration + step (the node before #24)": plain,
+    cases = {PLAIN: plain,
              "plant: PlantConditions.step, conditions off": with_conditions(Conditions()),
              "plant: PlantConditions.step, noise + filtered acceleration": with_conditions(Conditions(1e-3, 1e-3)),
              "plant: PlantConditions.step, sine gravity (RK4)": with_conditions(Conditions(gravity_model="sine")),
@@ -126,7 +129,7 @@ def node_paths(reps: int, samples: int = 20000) -> dict:
             times[name].append(time.process_time() - t0)
     med = {name: statistics.median(v) / samples * 1e6 for name, v in times.items()}
     best = {name: min(v) / samples * 1e6 for name, v in times.items()}
-    base = {"plant": "plant: acceleration + step (the node before #24)", "feedforward": "feedforward: Feedforward.step, none"}
+    base = {"plant": PLAIN, "feedforward": "feedforward: Feedforward.step, none"}
     ref = {name: base[name.split(":")[0]] for name in med}
     return {name: {"us_per_sample": v, "us_per_sample_best": best[name], "ratio": v / med[ref[name]],
                    "ratio_best": best[name] / best[ref[name]]} for name, v in med.items()}
