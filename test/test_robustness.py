@@ -46,7 +46,9 @@ def test_the_quick_study_gives_the_documented_findings(ros_env, tmp_path):
     assert len(figures) == 5 and all((out / "figures" / f).stat().st_size < 150_000 for f in figures)
     assert "| R.6 projection |" in (out / "robustness.md").read_text()
     row = robustness.cell(doc["rows"], "drift single sine", "craig", "noise 0.01")
-    assert row["drift_rate"] > 10 * robustness.DRIFT_RATE and row["final"]["k"] < -0.01  # k drifts down
+    ideal = robustness.cell(doc["rows"], "drift single sine", "craig", "ideal")
+    # k drifts down: 7.1e-4 /s over --quick's 40 s window (1.0e-3 over the full study's 120 s), the ideal plant's 3e-7
+    assert row["drift_rate"] > 5 * robustness.DRIFT_RATE > 500 * ideal["drift_rate"] and row["final"]["k"] < -0.01
 
 
 def test_the_pages_scenario_files_are_config_files():
