@@ -7,7 +7,8 @@ import sys
 import time
 
 from ...core.errors import BadInput
-from ...paper import robustness, robustness_figures
+from ...paper import robustness
+from .. import robustness_figures
 from ..options import output_options
 from ..output import output_dir, write_json
 from ..progress import bar

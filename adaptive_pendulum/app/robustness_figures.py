@@ -14,7 +14,7 @@ from ..core.params.scenario import Scenario
 from ..core.sim.experiment import Experiment
 from ..core.sim.sweep import batch_inputs
 from ..graph import FEEDFORWARD_CONTROLLER
-from . import robustness as study
+from ..paper import robustness as study
 
 COLORS = {"craig": "black", "gas_compact": "tab:blue", "gas_neural": "tab:red", "delta": "tab:green"}
 NAMES = {"craig": "Craig (41)", "gas_compact": "GAS (44)", "gas_neural": "GAS (45)", "delta": "delta (46)"}
