@@ -11,6 +11,7 @@ from test_bag_recorder import _recorder, _stop, _wait_ready
 
 from adaptive_pendulum.bag.analysis import metrics_from_bag
 from adaptive_pendulum.bag.reader import Bag
+from adaptive_pendulum.wire import status
 
 PY = sys.executable
 
@@ -71,9 +72,13 @@ def test_replay_feeds_a_subscriber_the_recorded_messages(ros_env, tmp_path):
         if name == "/parameter_events":
             continue
         got = again.topics[name]
-        assert got.count == t.count, name
-        assert [bytes(m) for _, m in got.messages()] == [bytes(m) for _, m in t.messages()], name
-        assert got.log_ns.tolist() == t.log_ns.tolist(), name
+        mine = [(t_ns, bytes(m)) for t_ns, m in zip(got.log_ns.tolist(), (m for _, m in got.messages()))]
+        if name == "/diagnostics":  # beside the replayed reports: the player's and the recorder's own (lifecycle)
+            mine = [(t_ns, m) for t_ns, m in mine
+                    if not {r.node for r in status.decode(m)} & {"bag_player", "mcap_recorder"}]
+        assert len(mine) == t.count, name
+        assert [m for _, m in mine] == [bytes(m) for _, m in t.messages()], name
+        assert [t_ns for t_ns, _ in mine] == t.log_ns.tolist(), name
     assert metrics_from_bag(out)["parameters"] == metrics_from_bag(tmp_path / "sim" / "bag")["parameters"]
     # a selection from an offset at a rate: only those messages, and a /clock synthesised from the log times
     out2 = tmp_path / "part"

@@ -92,8 +92,9 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env, tmp_path):
         # the live graph has exactly the documented topics of each node
         assert w.wait_for(lambda: set(NODE_TOPICS) <= set(w.node.get_node_names()), 30), w.node.get_node_names()
         for node, (pubs, subs) in NODE_TOPICS.items():
-            got_pubs = ({t for t, _ in w.node.get_publisher_names_and_types_by_node(node, "/")}
-                        - {"/rosout", "/parameter_events"})
+            pubs_all = {t for t, _ in w.node.get_publisher_names_and_types_by_node(node, "/")}
+            assert f"/{node}/transition_event" in pubs_all, (node, pubs_all)  # a managed node (lifecycle_msgs)
+            got_pubs = pubs_all - {"/rosout", "/parameter_events", f"/{node}/transition_event"}
             got_subs = ({t for t, _ in w.node.get_subscriber_names_and_types_by_node(node, "/")}
                         - {"/parameter_events", "/clock"})
             assert got_pubs == {"/" + t for t in pubs} | {"/diagnostics"}, (node, got_pubs)  # every node reports

@@ -66,9 +66,10 @@ def test_separate_processes_equal_simulate_and_serve_the_segment_parameters(ros_
                        "trajectory.segment3.file": str(tmp_path / "late.csv")}
         desc = w._wait(w.client("trajectory_generator").describe_parameters(
             ["trajectory.segment1.joint1.frequencies", "trajectory.segment3.file"]), 10, "describe").descriptors
-        assert desc[0].read_only and "angular frequency" in desc[0].description
+        ro = "read-only while configured"  # managed (#25): settable again after cleanup, so not rclpy's read_only
+        assert ro in desc[0].additional_constraints and "angular frequency" in desc[0].description
         assert ">= 0" in desc[0].additional_constraints and "required" in desc[0].additional_constraints
-        assert desc[1].read_only and "CSV" in desc[1].description
+        assert ro in desc[1].additional_constraints and "CSV" in desc[1].description
         res = w.set_params("trajectory_generator", {"trajectory.segment2.angles": [0.0, 0.0]})
         assert not res[0].successful and "read-only" in res[0].reason
         w.send_ready()

@@ -50,23 +50,33 @@ class Result:
         return self.out + self.err
 
 
+# The command runs as a grandchild forked by a small Python: a process exec'd straight from pytest inherits pytest's
+# own peak RSS (Linux keeps the old image's high-water mark across exec), which grows over a suite to ~900 MB.
+_MEASURE = ("import os, sys\npid = os.fork()\n"
+            "if pid == 0:\n    os.execv(sys.executable, [sys.executable] + sys.argv[2:])\n"
+            "_, st, ru = os.wait4(pid, 0)\nopen(sys.argv[1], 'w').write(str(ru.ru_maxrss))\n"
+            "code = os.waitstatus_to_exitcode(st)\nsys.exit(code if code >= 0 else 128 - code)\n")
+
+
 def cli(*args, env: dict | None = None, cwd=None, timeout: float = 300) -> Result:
-    """`python -m adaptive_pendulum ARGS` as a user runs it; its exit code, output and peak RSS."""
+    """`python -m adaptive_pendulum ARGS` as a user runs it; its exit code, output and peak RSS (its own wait4)."""
     logs = Path(cwd or ".").resolve()
     with open(logs / ".out.log", "w+") as fo, open(logs / ".err.log", "w+") as fe:
         t0 = time.monotonic()
-        p = subprocess.Popen([sys.executable, "-m", "adaptive_pendulum", *map(str, args)], env=_env(env), cwd=cwd,
-                             stdout=fo, stderr=fe)
-        timer = threading.Timer(timeout, p.kill)
+        p = subprocess.Popen([sys.executable, "-c", _MEASURE, str(logs / ".peak"), "-m", "adaptive_pendulum",
+                              *map(str, args)], env=_env(env), cwd=cwd, stdout=fo, stderr=fe, start_new_session=True)
+        timer = threading.Timer(timeout, lambda: os.killpg(p.pid, signal.SIGKILL))
         timer.start()
         try:
-            _, status, usage = os.wait4(p.pid, 0)
+            p.wait()
         finally:
             timer.cancel()
-        p.returncode = os.waitstatus_to_exitcode(status)
+        peak = logs / ".peak"
+        peak_kb = float(peak.read_text()) if peak.exists() else float("nan")
+        peak.unlink(missing_ok=True)
         fo.seek(0)
         fe.seek(0)
-        return Result(p.returncode, fo.read(), fe.read(), usage.ru_maxrss / 1024, time.monotonic() - t0)
+        return Result(p.returncode, fo.read(), fe.read(), peak_kb / 1024, time.monotonic() - t0)
 
 
 def one_line_error(r: Result, verb: str, *words: str) -> str:

@@ -219,14 +219,14 @@ class Bringup:
         """Every node by its shutdown transition (the plant first), then signals (processes.py stop_all)."""
         if not any(p.alive for p in self.procs):
             return
-        if getattr(self, "manager", None) is not None and self.signum is None:
-            for n in self.managed():
-                if any(p.alive for p in self.procs if p.name in (n, "composed")):
-                    try:
-                        self.manager.transition(n, "shutdown", timeout=STOP_S)
-                    except BadInput:
-                        pass  # the signals
-        stop_all(self.procs, STOP_S, patient=self.signals <= 1)
+        ending = getattr(self, "manager", None) is not None and self.signum is None
+        for n in self.managed() if ending else []:
+            if any(p.alive for p in self.procs if p.name in (n, "composed")):
+                try:
+                    self.manager.transition(n, "shutdown", timeout=STOP_S)
+                except BadInput:
+                    pass  # the signals
+        stop_all(self.procs, STOP_S, patient=self.signals <= 1, ending=ending)
 
     def managed(self) -> list[str]:
         """The nodes this process steps, in the order they are configured and activated: the plant last."""

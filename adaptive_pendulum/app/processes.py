@@ -78,11 +78,12 @@ def reap(proc: Proc, timeout: float) -> None:
         time.sleep(0.02)
 
 
-def stop_all(procs: list[Proc], within: float, patient: bool = True) -> None:
-    """Every process gone within `within` s: the nodes' own end first (the live view aside), SIGINT, then SIGKILL
-    for what is left at the deadline (named). Not patient (a second signal): no waiting after SIGINT."""
+def stop_all(procs: list[Proc], within: float, patient: bool = True, ending: bool = False) -> None:
+    """Every process gone within `within` s: SIGINT, then SIGKILL for what is left at the deadline (named); `ending`
+    (they were told to end, by their shutdown transition): their own end first (the live view aside). Not patient (a
+    second signal): no waiting after SIGINT."""
     deadline = time.monotonic() + within
-    for p in procs:
+    for p in procs if ending else []:
         if p.name != LIVE_VIEW:
             reap(p, max(0.0, deadline - time.monotonic()))
     for p in procs:
