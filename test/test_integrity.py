@@ -170,8 +170,9 @@ def test_every_node_rclpy_creates_has_its_implicit_endpoints_and_its_own_enclave
         assert sorted(kinds["reply"]) == sorted([f"~/{s}" for s in services] + (lifecycle if node not in plain
                                                                                   else [])), node
         assert ("~/transition_event" in kinds["publish"]) == (node not in plain), node
-        if node in NODE_TOPICS:  # and its own topics, nothing else
+        if node in NODE_TOPICS:  # and its own topics, nothing else; the reports (end_with_run, the feedforward's gains)
             assert set(kinds["publish"]) == set(NODE_TOPICS[node][0]) | set(SHARED), node
+            assert "diagnostics" in kinds["subscribe"], node
     assert set(profiles[("/adaptive_pendulum/run_bringup", "run_bringup")]["subscribe"]) == {"diagnostics", "clock"}
     assert "request" not in profiles[("/adaptive_pendulum/security_probe", "security_probe")]
     ns = _profiles(security.policy_xml("/exp2"))  # another namespace: the same grants, relative to it

@@ -87,6 +87,9 @@ def assert_equals_offline(out: Path, args: list[str], env: dict, tmp_path: Path)
     assert s.returncode == 0, s.stderr
     graph, offline = (json.loads((d / "metrics.json").read_text()) for d in (out, ref))
     graph.pop("timing"), graph.pop("scenario"), offline.pop("scenario")
+    events = graph.pop("events", {})
+    events.pop("stalls", None)  # waits of the lockstep on a busy machine: how the graph ran, like timing
+    assert events == {}, events  # no held torque, no unexpected publisher, no refused input
     assert graph == offline  # exactly: no tolerance
     got, want = bag_messages(out / "bag"), bag_messages(ref / "bag")
     n = graph["samples"]

@@ -87,8 +87,9 @@ def permissions(node: str) -> dict[str, list[str]]:
     pub: list[str] = []
     sub: list[str] = []
     request: list[str] = []
-    if node in NODE_TOPICS:
+    if node in NODE_TOPICS:  # and the reports: end_with_run (#20), the feedforward's gains from pd_controller's
         pub, sub = list(NODE_TOPICS[node][0]), list(NODE_TOPICS[node][1])
+        sub += [DIAGNOSTICS] if DIAGNOSTICS not in sub else []
     elif node == MCAP_RECORDER:  # every topic of the contract; the parameters of the graph's nodes at start
         pub, sub = list(RECORDER_PUBLISHES), [t for t in TYPES if t not in RECORDER_PUBLISHES] + [PARAMETER_EVENTS]
         request = [f"{n}/{s}" for n in GRAPH for s in ("list_parameters", "get_parameters")]

@@ -14,6 +14,7 @@
           </topics>
           <topics subscribe="ALLOW">
             <topic>clock</topic>
+            <topic>diagnostics</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -45,6 +46,7 @@
           <topics subscribe="ALLOW">
             <topic>desired</topic>
             <topic>joint_states</topic>
+            <topic>diagnostics</topic>
             <topic>clock</topic>
           </topics>
           <services reply="ALLOW">
@@ -81,6 +83,7 @@
             <topic>desired</topic>
             <topic>joint_states</topic>
             <topic>joint_accelerations</topic>
+            <topic>diagnostics</topic>
             <topic>clock</topic>
           </topics>
           <services reply="ALLOW">
