@@ -40,7 +40,7 @@ def stepped(scenario: str, overrides: dict):
 def test_the_stepper_runs_the_offline_loops_sequence(scenario, overrides):
     run, ff, est, uff = stepped(scenario, overrides)
     assert np.array_equal(est, run.estimates), "estimates differ from the offline loop's (bit for bit)"
-    assert np.allclose(uff, run.torque - run.pd_torque, rtol=0, atol=1e-12)
+    assert np.array_equal(uff, run.ff_torque), "u_FF differs from the offline loop's (bit for bit)"
     offline = [(s.law, s.start_k, s.learning) for s in run.experiment.segments()]
     assert [(s.law, s.start_k, s.learning) for s in ff.segments] == offline
 

@@ -86,7 +86,7 @@ def test_feedforward_controller_publishes_the_offline_runs_estimates_for_every_l
             est = np.array([rows.decode(d)[1] for d in of(sent, T.ESTIMATES)])
             assert np.array_equal(est, run.estimates), scenario
             uff = np.array([codecs.Effort(DT).decode(d)[1] for d in of(sent, T.FF_EFFORT)])
-            assert np.allclose(uff, run.torque - run.pd_torque, rtol=0, atol=1e-12), scenario
+            assert np.array_equal(uff, run.ff_torque), scenario  # the offline loop's own u_FF, bit for bit
             # the monitors: the rows the offline run's bag holds (core/monitors.published), bit for bit
             law = run.experiment.law
             exc, lyap = monitors.published(law, {}, DT, run.desired, run.state, run.estimates, run.acceleration)
@@ -115,7 +115,7 @@ def test_pendulum_plant_integrates_the_summed_contributions_like_the_offline_loo
         node.publish_sample()
         effort = codecs.Effort(DT)
         for k in range(run.t.size):
-            node.on_effort(1, effort.encode(k, (run.torque - run.pd_torque)[k]))  # either order: matched by stamp
+            node.on_effort(1, effort.encode(k, run.ff_torque[k]))  # either order: matched by stamp
             node.on_effort(0, effort.encode(k, run.pd_torque[k]))
         states = [codecs.JointStates(DT).decode(d) for d in of(sent, T.JOINT_STATES)]
         assert [k for k, _ in states] == list(range(run.t.size))

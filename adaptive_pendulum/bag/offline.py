@@ -1,11 +1,12 @@
 """An offline `Run` (core/experiment.py) as the bag the graph would record (wire/topics.py contract), without ROS.
 
 Per sample k: joint_states (position, velocity; effort = u_{k-1}, 0 at k = 0), pd/effort (u_PD), feedforward/
-effort (u - u_PD), feedforward/estimates, joint_accelerations, /clock every `clock_every` samples, the monitors'
-rows (feedforward/excitation, feedforward/lyapunov, core/monitors.py) at their rates, desired blocks
-of `block_size` rows; per node one ParameterEvent with the parameters the scenario gives it (log time 0), as the
-nodes announce them; and on diagnostics what the nodes report: the generator's trajectory, each configuration
-segment and the plant's end-of-run report. Every value comes from the run's own logs, encoded by the topics' codecs.
+effort (u_FF as the feedforward computed it: u - u_PD may differ from it in the last bit), feedforward/estimates,
+joint_accelerations, /clock every `clock_every` samples, the monitors' rows (feedforward/excitation,
+feedforward/lyapunov, core/monitors.py) at their rates, desired blocks of `block_size` rows; per node one
+ParameterEvent with the parameters the scenario gives it (log time 0), as the nodes announce them; and on diagnostics
+what the nodes report: the generator's trajectory, each configuration segment and the plant's end-of-run report.
+Every value comes from the run's own logs, encoded by the topics' codecs.
 """
 
 from __future__ import annotations
@@ -80,7 +81,7 @@ def _write_run(run, scenario, directory, namespace: str, progress, writers: list
     n = run.samples  # samples before a divergence
     k = np.arange(n, dtype=np.int64)
     x, u, d, est = run.state[:n], run.torque[:n], run.desired[:n], run.estimates[:n]
-    upd, acc = run.pd_torque[:n], run.acceleration[:n]
+    upd, uff, acc = run.pd_torque[:n], run.ff_torque[:n], run.acceleration[:n]
     ns = namespace.rstrip("/") + "/"
     w = BagWriter(directory, library="adaptive_pendulum offline",
                   custom_data={"scenario": ex.scenario, "source": "offline"})
@@ -98,7 +99,7 @@ def _write_run(run, scenario, directory, namespace: str, progress, writers: list
     parts = [
         (T.JOINT_STATES, lambda: codecs.JointStates(ex.dt).encode_many(k, x, held)),
         (T.PD_EFFORT, lambda: effort.encode_many(k, upd)),
-        (T.FF_EFFORT, lambda: effort.encode_many(k, u - upd)),
+        (T.FF_EFFORT, lambda: effort.encode_many(k, uff)),
         (T.ESTIMATES, lambda: codecs.estimates(ex.dt, ex.law.labels).encode_many(k, est)),
         (T.ACCELERATION, lambda: codecs.accelerations(ex.dt).encode_many(k, acc)),
         (T.CLOCK, lambda: clock.encode_many(k[::clock_every])),

@@ -79,11 +79,12 @@ class Experiment:
         des = self.schedule.samples(0, n, self.dt)
         b, r = estimates.shape
         if b > 1:  # a sweep: b runs' logs at once
-            memory.check_plan(n, self.dt, self.duration, 8 * (b * (r + 10) + 7), f"{b} offline runs at once")
+            memory.check_plan(n, self.dt, self.duration, 8 * (b * (r + 12) + 7), f"{b} offline runs at once")
         est_log = np.full((b, n, r), np.nan)
         x_log = np.full((b, n, 4), np.nan)
         u_log = np.full((b, n, 2), np.nan)
         upd_log = np.full((b, n, 2), np.nan)
+        ff_log = np.full((b, n, 2), np.nan)
         acc_log = np.full((b, n, 2), np.nan)
         est = np.ascontiguousarray(estimates, dtype=float).copy()
         kp = np.repeat(self.kp[None, :], b, axis=0)
@@ -92,9 +93,9 @@ class Experiment:
         diverged = closed_loop(self.law.law_id, self.law.adapt_first, est, np.ascontiguousarray(contexts, dtype=float),
                                self.dt, p.ad, p.bd, p.minv, p.dmat, p.kmat, kp, kd,
                                self.schedule.initial_state(self.dt), des, self.learn, self.state_bound, est_log, x_log,
-                               u_log, upd_log, acc_log, self.ff_lead)
+                               u_log, upd_log, ff_log, acc_log, self.ff_lead)
         t = np.arange(n) * self.dt
-        return [Run(self, t, des, x_log[i], u_log[i], est_log[i], upd_log[i], acc_log[i],
+        return [Run(self, t, des, x_log[i], u_log[i], est_log[i], upd_log[i], ff_log[i], acc_log[i],
                     None if diverged[i] < 0 else float(t[min(diverged[i], n - 1)])) for i in range(b)]
 
 
@@ -107,6 +108,7 @@ class Run:
     torque: np.ndarray  # (N, 2) u = u_PD + u_FF held over sample k
     estimates: np.ndarray  # (N, r) in force at each sample's output
     pd_torque: np.ndarray  # (N, 2) u_PD (8)
+    ff_torque: np.ndarray  # (N, 2) u_FF as the feedforward computed it (u - u_PD is not it in floating point)
     acceleration: np.ndarray  # (N, 2) (27) at the start of sample k under u
     diverged_at: float | None = None
     extra: dict = field(default_factory=dict)
@@ -120,7 +122,7 @@ class Run:
 
 @njit(cache=True, parallel=True)
 def closed_loop(law_id, adapt_first, est, ctx, dt, ad, bd, minv, dmat, kmat, kp, kd, x0, des, learn, bound,
-                est_log, x_log, u_log, upd_log, acc_log, lead):
+                est_log, x_log, u_log, upd_log, ff_log, acc_log, lead):
     nb = est.shape[0]
     n = des.shape[0]
     diverged = np.full(nb, -1)
@@ -148,6 +150,7 @@ def closed_loop(law_id, adapt_first, est, ctx, dt, ad, bd, minv, dmat, kmat, kp,
             x_log[b, k, :] = x
             u_log[b, k, :] = u
             upd_log[b, k, :] = upd
+            ff_log[b, k, :] = uff
             acceleration(minv, dmat, kmat, x, u, acc)
             acc_log[b, k, :] = acc
             after(law_id, adapt_first, learn[k], e, c, d, x, acc, dt)
