@@ -323,9 +323,13 @@ def test_parameter_services_answer_only_inside_the_policy_and_the_live_view_work
             values = client.get_parameters([], f"all{time.monotonic()}")  # the live view asks the nodes' services
             time.sleep(0.3)
         assert values["/pd_controller.kp"] == [25.0, 25.0], values
-        assert client.set_parameters({"/pd_controller.kp": [30.0, 30.0]}, "kp") == {"/pd_controller.kp": [30.0, 30.0]}
-        client.subscribe_new()
-        time.sleep(1.0)
+        try:
+            got = client.set_parameters({"/pd_controller.kp": [30.0, 30.0]}, "kp", timeout=30.0)
+        except AssertionError as exc:  # what the live view said
+            raise AssertionError(f"{exc}; statuses {client.statuses[-5:]}\n{r.text[-3000:]}") from None
+        assert got == {"/pd_controller.kp": [30.0, 30.0]}, (got, client.statuses[-5:])
+        client.subscribe_new()  # the graph's topics reach the viewer (after the live view's VIEWER_HOLD_S)
+        served = client.wait_for(lambda: len(client.messages.get("/joint_states", [])) > 0, 60.0)
         client.close()
         said = intr.communicate(timeout=30)[0]
         rc = r.wait(200)
@@ -336,13 +340,18 @@ def test_parameter_services_answer_only_inside_the_policy_and_the_live_view_work
             intr.kill()
     assert "param_intruder: up" in said and "param_intruder: answered 0" in said, said
     assert rc == 0, r.text[-3000:]
-    assert len(client.messages.get("/joint_states", [])) > 0  # the live view served the secure graph's data
+    assert served, (sorted(client.messages), r.text[-3000:])  # the live view served the secure graph's data
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
-    kp = [list(p.value.double_array_value) for _, raw in bag_messages(out / "bag")["/parameter_events"]
-          for p in ts.deserialize_cdr(raw, T.PARAMETER_EVENT_TYPE).changed_parameters if p.name == "kp"]
-    assert kp == [[30.0, 30.0]], kp  # the live view's set, and never the outsider's 99
+    kp: dict[str, list] = {}
+    for _, raw in bag_messages(out / "bag")["/parameter_events"]:
+        event = ts.deserialize_cdr(raw, T.PARAMETER_EVENT_TYPE)
+        kp.setdefault(event.node, []).extend(p.value.double_array_value.tolist() for p in event.changed_parameters
+                                             if p.name == "kp")
+    # the live view's set, and never the outsider's 99 (the feedforward follows pd_controller's gains: the same)
+    assert kp.get("/pd_controller") == [[30.0, 30.0]], kp
+    assert kp.get("/feedforward_controller", []) in ([], [[30.0, 30.0]]), kp
     # the same outsider against the same node without security: answered (the client works; the policy kept it out)
     from graph_harness import start_node, stop
 

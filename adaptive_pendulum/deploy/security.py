@@ -30,7 +30,7 @@ from xml.sax.saxutils import escape
 
 from .. import SOURCE_CONFIG
 from ..core.errors import BadInput
-from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, RUN_BRINGUP
+from ..graph import CONTROLLERS, GRAPH, LIVE_VIEW, MCAP_RECORDER, PENDULUM_PLANT, RUN_BRINGUP
 from ..wire.topics import CLOCK, DIAGNOSTICS, NODE_TOPICS, PARAMETER_EVENTS, RECORDER_PUBLISHES, TYPES
 
 ROOT = "/adaptive_pendulum"  # every enclave of the graph lives under it
@@ -58,6 +58,9 @@ LIFECYCLE = {"publish": ["~/transition_event"], "subscribe": [], "reply": [f"~/{
              "request": []}
 NO_SECURITY = "doesn't have the security libraries"
 PROBE_TIMEOUT_S = 30.0
+#: The nodes whose parameters the live view reads (nodes/live_parameters.py, its default `parameter_nodes`: the
+#: controllers and itself, `~`) and the plant (the monitor's true values).
+LIVE_PARAMETER_NODES = (*CONTROLLERS, "~", PENDULUM_PLANT)
 
 
 def enclave(node: str) -> str:
@@ -94,8 +97,8 @@ def permissions(node: str) -> dict[str, list[str]]:
         pub, sub = list(RECORDER_PUBLISHES), [t for t in TYPES if t not in RECORDER_PUBLISHES] + [PARAMETER_EVENTS]
         request = [f"{n}/{s}" for n in GRAPH for s in ("list_parameters", "get_parameters")]
     elif node == LIVE_VIEW:  # what a Foxglove client watches (its taps read them: one participant); the Parameters
-        sub = list(TYPES) + ["/rosout", PARAMETER_EVENTS]  # panel through the controllers' services
-        request = [f"{n}/{s}" for n in CONTROLLERS for s in PARAMETER_SERVICES]
+        sub = list(TYPES) + ["/rosout", PARAMETER_EVENTS]  # panel: an AsyncParameterClient (all six services) for
+        request = [f"{n}/{s}" for n in LIVE_PARAMETER_NODES for s in PARAMETER_SERVICES]  # each node it reads
     elif node == RUN_BRINGUP:  # reads the reports, says it is ready; steps the nodes (#25, app/manager.py)
         sub = [DIAGNOSTICS]
         request = [f"{n}/{s}" for n in GRAPH + (MCAP_RECORDER,) for s in ("change_state", "get_state",

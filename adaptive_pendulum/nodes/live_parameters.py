@@ -10,6 +10,7 @@ import threading
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.serialization import deserialize_message
 
 from ..bag.params import python_value
@@ -44,25 +45,35 @@ class ParameterBridge:
         self.fetching: dict[str, float] = {}  # node fqn -> when its parameters were asked for
         self.fetched: set[str] = set()
         self.clients: dict[str, AsyncParameterClient] = {}
+        self.refused: dict[str, str] = {}  # node fqn -> why the middleware refused a client of its services
 
     def values_of(self, fqn: str) -> dict:
         with self.lock:
             return {k: v for k, (_, v) in self.cache.get(fqn, {}).items()}
 
-    def client(self, fqn: str) -> AsyncParameterClient:
-        if fqn not in self.clients:
-            self.clients[fqn] = AsyncParameterClient(self.node, fqn)
-        return self.clients[fqn]
+    def client(self, fqn: str) -> AsyncParameterClient | None:
+        """The node's parameter client; None (said once, in one line) when the middleware refuses it: in secure
+        mode (#22) the live view's enclave grants the parameter services of deploy/security.py LIVE_PARAMETER_NODES
+        only."""
+        if fqn not in self.clients and fqn not in self.refused:
+            try:
+                self.clients[fqn] = AsyncParameterClient(self.node, fqn)
+            except RCLError as exc:
+                why = str(exc).split(", at /")[0]
+                self.refused[fqn] = f"the middleware refused a client of its parameter services ({why})"
+                self.node.get_logger().error(f"not showing the parameters of {fqn}: {self.refused[fqn]}; in secure "
+                                             "mode the live view's enclave must allow them")
+        return self.clients.get(fqn)
 
     def fetch(self, now: float) -> None:
         """Ask every node of interest that is up for its parameters (again after 2 s without an answer)."""
         up = {f"{ns.rstrip('/')}/{n}" for n, ns in self.node.get_node_names_and_namespaces()}
         wanted = set(self.exposed) | {self.plant}  # the plant: the true values and the trajectory (the monitor)
-        for fqn in sorted(wanted - self.fetched):
+        for fqn in sorted(wanted - self.fetched - set(self.refused)):
             if fqn not in up or now - self.fetching.get(fqn, -1e9) < 2.0:
                 continue
             cli = self.client(fqn)
-            if not cli.services_are_ready():
+            if cli is None or not cli.services_are_ready():
                 continue
             self.fetching[fqn] = now
             cli.list_parameters().add_done_callback(lambda f, fqn=fqn, at=now: self._on_list(fqn, f, at))
@@ -132,9 +143,10 @@ class ParameterBridge:
             req.done.set()
         for fqn, params in by_node.items():
             cli = self.client(fqn)
-            if not cli.services_are_ready():
+            if cli is None or not cli.services_are_ready():
+                why = self.refused.get(fqn, f"{fqn} is not running (no parameter service)")
                 for p in params:
-                    self._refuse(req, f"{fqn}.{p.name}", f"{fqn} is not running (no parameter service)")
+                    self._refuse(req, f"{fqn}.{p.name}", why)
                 self._answered(req)
                 continue
             cli.set_parameters(params).add_done_callback(lambda f, fqn=fqn, params=params:

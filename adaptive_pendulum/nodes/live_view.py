@@ -36,6 +36,7 @@ import queue
 import sys
 import time
 
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -210,11 +211,23 @@ class LiveView(ParametrizedNode):
         self.skipped[name] = why
         self.get_logger().warning(f"not serving {name}: {why}")
 
+    def _refused(self, s: _Stream, why: str) -> None:
+        """The middleware refused a reader of the topic: no longer offered to the clients (said once)."""
+        self._skip(s.name, f"the middleware refused a reader of it ({why}; in secure mode the live view's enclave "
+                           "allows the graph's topics only)")
+        if s.channel is not None:
+            s.channel.close()
+            s.channel = None
+        s.wants.clear()
+
     def _tap(self, s: _Stream) -> None:
         """Subscribe (raw) while anyone wants the topic, not otherwise."""
         if s.wants and s.tap is None:
             tap_qos = profile(qos.TAP_EVENTS if s.event else qos.TAP)
-            s.tap = self.taps.create_subscription(message_class(s.type), s.name, _never, tap_qos, raw=True)
+            try:
+                s.tap = self.taps.create_subscription(message_class(s.type), s.name, _never, tap_qos, raw=True)
+            except RCLError as exc:  # secure mode (#22): the enclave grants the contract's topics, not e.g. a
+                self._refused(s, str(exc).split(", at /")[0])  # managed node's ~/transition_event
         elif not s.wants and s.tap is not None:
             self.taps.destroy_subscription(s.tap)
             s.tap = None

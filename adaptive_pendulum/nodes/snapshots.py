@@ -18,6 +18,9 @@ class Snapshots:
         self.wanted = set(wanted)  # node names still to snapshot
         self.state: dict[str, tuple[str, float]] = {}  # node fqn -> (state, since)
         self.seen_while_asking: dict[str, dict] = {}  # node fqn -> parameters set while its snapshot is pending
+        # node fqn -> its ListParameters client, kept until answered: one made and destroyed at every poll while the
+        # service is not matched yet crashed the secure Fast DDS 2.14.5 (destroyed during the key exchange, #22)
+        self.listing: dict[str, object] = {}
 
     def note(self, event) -> None:
         """A ParameterEvent on /parameter_events."""
@@ -37,9 +40,9 @@ class Snapshots:
                 continue
             if fqn not in up:
                 continue
-            cli = node.create_client(ListParameters, f"{fqn}/list_parameters")
+            cli = self.listing.get(fqn) or node.create_client(ListParameters, f"{fqn}/list_parameters")
+            self.listing[fqn] = cli
             if not cli.service_is_ready():
-                node.destroy_client(cli)
                 continue
             self.state[fqn] = ("listing", now)
             self.seen_while_asking.setdefault(fqn, {})
@@ -52,9 +55,10 @@ class Snapshots:
         return state is not None and state[0] != "done" and state[1] == at
 
     def _on_list(self, fqn: str, cli, fut, at: float) -> None:
-        self.node.destroy_client(cli)
         if not self._current(fqn, at) or fut.result() is None:
-            return
+            return  # superseded: the client stays for the latest request
+        if self.listing.pop(fqn, None) is cli:
+            self.node.destroy_client(cli)
         names = list(fut.result().result.names)
         get = self.node.create_client(GetParameters, f"{fqn}/get_parameters")
         f2 = get.call_async(GetParameters.Request(names=names))

@@ -240,6 +240,18 @@
             <service>feedforward_controller/list_parameters</service>
             <service>feedforward_controller/set_parameters</service>
             <service>feedforward_controller/set_parameters_atomically</service>
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+            <service>pendulum_plant/describe_parameters</service>
+            <service>pendulum_plant/get_parameter_types</service>
+            <service>pendulum_plant/get_parameters</service>
+            <service>pendulum_plant/list_parameters</service>
+            <service>pendulum_plant/set_parameters</service>
+            <service>pendulum_plant/set_parameters_atomically</service>
           </services>
         </profile>
         <profile ns="/" node="live_view_taps">
