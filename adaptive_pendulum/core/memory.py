@@ -14,8 +14,8 @@ import resource
 from .errors import BadInput
 
 #: simulate: the offline loop's logs (Experiment.run_batch: desired 6, state 4, torque 2, u_PD 2, u_FF 2,
-#: acceleration 2, estimates up to 8 doubles, the time and the learning mask) and the bag's encoding (bench/memory.py: about
-#: 0.75 KiB per sample).
+#: acceleration 2, estimates up to 8 doubles, the time and the learning mask) and the bag's encoding
+#: (bench/memory.py: about 0.75 KiB per sample).
 SIMULATE_BYTES_PER_SAMPLE = 1024
 #: A run's analysis (bag/analysis.py load and core/analysis/metrics.py) per sample, once the bag is read: the
 #: arrays (time 1, desired 6, state 4, estimates up to 8, accelerations 2 doubles) and the metrics' temporaries

@@ -211,23 +211,12 @@ class LiveView(ParametrizedNode):
         self.skipped[name] = why
         self.get_logger().warning(f"not serving {name}: {why}")
 
-    def _refused(self, s: _Stream, why: str) -> None:
-        """The middleware refused a reader of the topic: no longer offered to the clients (said once)."""
-        self._skip(s.name, f"the middleware refused a reader of it ({why}; in secure mode the live view's enclave "
-                           "allows the graph's topics only)")
-        if s.channel is not None:
-            s.channel.close()
-            s.channel = None
-        s.wants.clear()
-
     def _tap(self, s: _Stream) -> None:
         """Subscribe (raw) while anyone wants the topic, not otherwise."""
         if s.wants and s.tap is None:
-            tap_qos = profile(qos.TAP_EVENTS if s.event else qos.TAP)
-            try:
-                s.tap = self.taps.create_subscription(message_class(s.type), s.name, _never, tap_qos, raw=True)
-            except RCLError as exc:  # secure mode (#22): the enclave grants the contract's topics, not e.g. a
-                self._refused(s, str(exc).split(", at /")[0])  # managed node's ~/transition_event
+            why = _open_tap(self.taps, s)
+            if why:  # secure mode (#22): the enclave grants the graph's topics, not a managed node's ~/transition_event
+                self._skip(s.name, why)
         elif not s.wants and s.tap is not None:
             self.taps.destroy_subscription(s.tap)
             s.tap = None
@@ -376,6 +365,22 @@ class LiveView(ParametrizedNode):
         taps, self.taps = self.taps, None
         if taps is not None:
             taps.destroy_node()
+
+
+def _open_tap(taps: Node, s: _Stream) -> str | None:
+    """Subscribe the topic's tap (raw); when the middleware refuses the reader, why (and the topic is no longer
+    offered: its channel closed, nobody wants it)."""
+    try:
+        s.tap = taps.create_subscription(message_class(s.type), s.name, _never,
+                                         profile(qos.TAP_EVENTS if s.event else qos.TAP), raw=True)
+        return None
+    except RCLError as exc:
+        if s.channel is not None:
+            s.channel.close()
+            s.channel = None
+        s.wants.clear()
+        return (f"the middleware refused a reader of it ({str(exc).split(', at /')[0]}; in secure mode the live "
+                "view's enclave allows the graph's topics only)")
 
 
 def _never(_msg) -> None:
