@@ -11,6 +11,7 @@ import yaml
 
 from ... import SOURCE_CONFIG
 from ...graph import FEEDFORWARD_CONTROLLER, GRAPH, PD_CONTROLLER
+from ..laws.robust import Robust
 from ..errors import BadInput
 from .table import SEGMENT_PREFIX, SPECS, dependent_specs, spec_of, specs_for
 from . import build as config
@@ -207,6 +208,9 @@ class Scenario:
                 reason = spec.check(spec.coerce(value))
                 if reason:
                     raise ScenarioError(f"{where}: {reason}")
+        reason = Robust.of(self.node_values(FEEDFORWARD_CONTROLLER)).check()  # the projection box's two bounds
+        if reason:
+            raise ScenarioError(f"{where}: {reason}")
         pd, ff = self.node_values(PD_CONTROLLER), self.node_values(FEEDFORWARD_CONTROLLER)
         for gain in ("kp", "kd"):  # one owner per gain (#20): the feedforward follows pd_controller's
             if pd[gain] != ff[gain]:
