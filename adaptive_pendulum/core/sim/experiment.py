@@ -105,8 +105,8 @@ class Experiment:
         diverged = closed_loop(self.law.law_id, self.law.adapt_first, est, np.ascontiguousarray(contexts, dtype=float),
                                self.dt, p.ad, p.bd, p.minv, p.dmat, p.kmat, kp, kd,
                                self.schedule.initial_state(self.dt), des, self.learn, self.state_bound, est_log, x_log,
-                               u_log, upd_log, ff_log, acc_log, self.ff_lead, cond.pack(p), noise.key_of(cond.seed), xt_log,
-                               ua_log)
+                               u_log, upd_log, ff_log, acc_log, self.ff_lead, cond.pack(p), noise.key_of(cond.seed),
+                               xt_log, ua_log)
         t = np.arange(n) * self.dt
         return [Run(self, t, des, x_log[i], u_log[i], est_log[i], upd_log[i], ff_log[i], acc_log[i],
                     None if diverged[i] < 0 else float(t[min(diverged[i], n - 1)]),
