@@ -14,6 +14,7 @@
           </topics>
           <topics subscribe="ALLOW">
             <topic>clock</topic>
+            <topic>diagnostics</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -45,6 +46,7 @@
           <topics subscribe="ALLOW">
             <topic>desired</topic>
             <topic>joint_states</topic>
+            <topic>diagnostics</topic>
             <topic>clock</topic>
           </topics>
           <services reply="ALLOW">
@@ -81,6 +83,7 @@
             <topic>desired</topic>
             <topic>joint_states</topic>
             <topic>joint_accelerations</topic>
+            <topic>diagnostics</topic>
             <topic>clock</topic>
           </topics>
           <services reply="ALLOW">
@@ -237,6 +240,18 @@
             <service>feedforward_controller/list_parameters</service>
             <service>feedforward_controller/set_parameters</service>
             <service>feedforward_controller/set_parameters_atomically</service>
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+            <service>pendulum_plant/describe_parameters</service>
+            <service>pendulum_plant/get_parameter_types</service>
+            <service>pendulum_plant/get_parameters</service>
+            <service>pendulum_plant/list_parameters</service>
+            <service>pendulum_plant/set_parameters</service>
+            <service>pendulum_plant/set_parameters_atomically</service>
           </services>
         </profile>
         <profile ns="/" node="live_view_taps">
