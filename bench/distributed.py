@@ -5,7 +5,7 @@
             missed contributions, loop latency p50/p99/max, release jitter p99/max, CPU per process, and the
             same graph composed (`run --composed`: every node in one process, recorder on); then the
             --search rates (shorter runs) for the highest rate with fewer than 0.1 % late, run for --seconds.
-  across    lockstep (dt 1 ms) on two hosts (network namespaces, veth, nftables loss; test/netns_harness.py)
+  across    lockstep (dt 1 ms) on two hosts (network namespaces, veth, nftables loss; test/support/netns_harness.py)
             with the project's Fast DDS profile at each --losses % against the same run on loopback: samples/s
             and their ratio, and whether the estimates equal the offline run's.
 
@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "test"))
+sys.path.insert(0, str(ROOT / "test" / "support"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import rt_floor  # noqa: E402

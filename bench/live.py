@@ -24,7 +24,7 @@ from pathlib import Path
 from floor import ros_env
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "test"))
+sys.path.insert(0, str(ROOT / "test" / "support"))
 CLI = [sys.executable, "-m", "adaptive_pendulum"]
 CONFIGS = ("off", "live, no client", "live, client", "live, stalled client")
 

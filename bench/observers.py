@@ -1,7 +1,7 @@
 """Issue 19: what observers outside the graph cost a lockstep run, side by side in one invocation.
 
 Each repetition runs `adaptive-pendulum run --scenario paper_gas_compact -p dt:=0.001 --duration D` (separate
-processes, recorder on) twice, interleaved: unobserved, and with three observers of test/observer.py subscribed
+processes, recorder on) twice, interleaved: unobserved, and with three observers of test/support/observer.py subscribed
 RELIABLE, KEEP_ALL to every per-sample topic: one that takes 5 ms per callback, one that never spins and one frozen
 with SIGSTOP for the whole run. Prints the medians and the ratio observed / unobserved (target >= 0.9).
 
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-OBSERVER = ROOT / "test" / "observer.py"
+OBSERVER = ROOT / "test" / "support" / "observer.py"
 
 
 def observers(env: dict) -> list[subprocess.Popen]:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent / "test"))
+sys.path.insert(0, str(HERE.parent / "test" / "support"))
 
 import secure_env  # noqa: E402
 from floor import ros_env  # noqa: E402

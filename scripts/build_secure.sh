@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Build DDS Security for the PyPI wheels (#22): Fast DDS with SECURITY=ON and the matching rmw_fastrtps, plus sros2
 # for keystores, into a cache directory outside the repository. Test tooling: CI does not build it; the tests that
-# need it (test/test_secure.py through test/secure_env.py) find it and skip with one line when it is absent.
+# need it (test/test_secure.py through test/support/secure_env.py) find it and skip with one line when it is absent.
 #
 # usage: scripts/build_secure.sh [--fastdds SRC] [--rmw SRC] [--sros2 SRC] [--venv V] [--out DIR]
 #   SRC is a bare git dir (what the search tool's `fetch` returns: github:eProsima/Fast-DDS, github:ros2/rmw_fastrtps,

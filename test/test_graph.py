@@ -98,7 +98,8 @@ def test_live_law_switch_learning_off_and_rejected_sets(ros_env, tmp_path):
             got_subs = ({t for t, _ in w.node.get_subscriber_names_and_types_by_node(node, "/")}
                         - {"/parameter_events", "/clock"})
             assert got_pubs == {"/" + t for t in pubs} | {"/diagnostics"}, (node, got_pubs)  # every node reports
-            assert got_subs == {"/" + t for t in subs} - {"/clock"}, (node, got_subs)
+            # and every managed node follows the plant's reports (end_with_run; the feedforward: pd_controller's gains)
+            assert got_subs == ({"/" + t for t in subs} - {"/clock"}) | {"/diagnostics"}, (node, got_subs)
         # bad sets are rejected with a reason, nothing changes
         for values, word in [({"learning_law": "bogus"}, "learning_law"),
                              ({"gas_compact.gamma": [2.0, -1.0, 4.0, 20.0]}, "gas_compact.gamma"),

@@ -30,7 +30,7 @@ from run_harness import RunProcess, alive
 pytestmark = pytest.mark.timeout(240)
 
 ROOT = Path(__file__).resolve().parents[1]
-INTRUDER = Path(__file__).with_name("intruder.py")
+INTRUDER = Path(__file__).parent / "support" / "intruder.py"
 FAST = ["--scenario", "paper_gas_compact", "-p", "dt:=0.001"]
 SHARED = ("diagnostics", "/rosout", "/parameter_events", "~/transition_event")  # every node's (managed: #25)
 

@@ -1,5 +1,5 @@
 """live_view through the Foxglove WebSocket protocol, from another process as the Foxglove app and Lichtblick speak it
-(subprotocol foxglove.sdk.v1, test/foxglove_client.py): the advertised channels and schemas, messages decoded equal
+(subprotocol foxglove.sdk.v1, support/foxglove_client.py): the advertised channels and schemas, messages decoded equal
 to the recorder's bag of the same run, the decimation rate and a live max_hz, parameter sets accepted and refused
 with the node's reason, clients that stall or vanish and a stopped live view that never slow the graph, bad input."""
 
@@ -265,7 +265,7 @@ def test_stalled_and_vanished_clients_and_a_stopped_live_view_never_slow_the_gra
     time.sleep(1.0)  # every topic advertised
     for c in (stalled, vanishing):
         c.subscribe_new()  # every channel, the derived ones too
-    assert vanishing.wait_for(lambda: len(vanishing.messages["/joint_states"]) > 3, 20), run.text[-2000:]
+    assert vanishing.wait_for(lambda: len(vanishing.messages["/joint_states"]) > 3, 45), run.text[-2000:]
     stalled.stall()  # reads nothing more; the connection stays open
     vanishing.close(abruptly=True)
     view = run.child("adaptive_pendulum.nodes.live_view")

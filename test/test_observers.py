@@ -30,7 +30,7 @@ FROZEN_S = 30.0
 
 class Observer:
     def __init__(self, mode: str, env: dict):
-        self.popen = subprocess.Popen([sys.executable, str(HERE / "observer.py"), mode], env=env,
+        self.popen = subprocess.Popen([sys.executable, str(HERE / "support" / "observer.py"), mode], env=env,
                                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.lines: list[str] = []
         threading.Thread(target=lambda: [self.lines.append(x) for x in self.popen.stdout], daemon=True).start()

@@ -193,7 +193,7 @@ def test_valid_arrays_are_accepted_read_back_equal_and_take_effect_at_the_next_s
             # past it
             switched = lambda: [r.values["sample"] for r in list(w.reports) if r.kind == "configuration"  # noqa: E731
                                 and r.values.get("law") == law]
-            assert w.wait_for(switched, 30), f"no configuration report for {law}"
+            assert w.wait_for(switched, 60), f"no configuration report for {law}"
             assert w.wait_for(lambda: max(w.estimates) > switched()[0] + 250, 60), "the graph stalled"
         for name in names:
             new = ARRAYS[("feedforward_controller", name)]

@@ -1,5 +1,5 @@
 """#22: secure mode for real, on the security-enabled Fast DDS and rmw_fastrtps that scripts/build_secure.sh builds
-(test/secure_env.py finds it; every test skips with one line without it). Keystores and enclaves are made by sros2's
+(support/secure_env.py finds it; every test skips with one line without it). Keystores and enclaves are made by sros2's
 own API from config/security/policy.xml (Enforce), in the test's ROS domain. Everything is measured from outside the
 graph's processes: the run's outputs, the bag read with rosbags, /proc of the node processes, intruders and parameter
 clients in processes of their own."""

@@ -7,7 +7,7 @@ can ask for) to every per-sample topic, and then
 
 It prints `observing` once matched to a publisher on every topic, and at SIGINT how many samples it got.
 
-    python test/observer.py slow [--ros-args -r __ns:=/exp]
+    python test/support/observer.py slow [--ros-args -r __ns:=/exp]
 """
 
 from __future__ import annotations

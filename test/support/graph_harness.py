@@ -37,6 +37,9 @@ def start_recorder(bag, scenario_file, env: dict, namespace: str = "") -> subpro
 
 
 RECORDER = {"wait_for_nodes": ["mcap_recorder"]}
+# how long a parameter service call may take here: its latency is measured in test_observers (< 1 s); these tests
+# check what a set does, on a 2-core machine that may be loaded by neighbours
+SERVICE_WAIT_S = 30.0
 
 
 def bag_samples(bag) -> tuple[dict, dict, list]:
@@ -117,31 +120,40 @@ class Watcher:
         self.reports: list = []
         # joint_states (what the plant waits for, wait_for_nodes) only once the estimates are matched to their
         # publisher: then no estimate of the run can go out before this watcher hears it
+        # raw messages read with the package's codecs (wire/): several times cheaper than rclpy's deserialisation,
+        # so that this watcher keeps up with the graph on a busy machine
+        from adaptive_pendulum.wire import cdr, codecs
+
+        self._read_rows = cdr.multi_array_reader()
+        self._states_codec, effort = codecs.JointStates(dt), codecs.Effort(dt)
         self._est_sub = self.node.create_subscription(Float64MultiArray, "feedforward/estimates", self._on_est,
-                                                      DATA_QOS) if data != "none" else None
+                                                      DATA_QOS, raw=True) if data != "none" else None
         self._state_sub = None
         self._make_state_sub = lambda: self.node.create_subscription(JointState, "joint_states", self._on_state,
-                                                                     DATA_QOS)
+                                                                     DATA_QOS, raw=True)
         for topic, store in self.efforts.items():
             if data == "all":
-                self.node.create_subscription(
-                    JointState, topic, lambda m, store=store: store.__setitem__(self._stamp_k(m), np.array(m.effort)),
-                    DATA_QOS)
+                def on_effort(raw, store=store):
+                    k, u = effort.decode(raw)
+                    store[k] = np.array(u)
+                self.node.create_subscription(JointState, topic, on_effort, DATA_QOS, raw=True)
             elif data != "none":  # a logger like the recorder subscribes to every topic a controller publishes
                 self.node.create_subscription(JointState, topic, lambda raw: None, DATA_QOS, raw=True)
         if data != "none":  # and to the feedforward's monitors (core/monitors.py)
             for topic in ("feedforward/excitation", "feedforward/lyapunov"):
                 self.node.create_subscription(Float64MultiArray, topic, lambda raw: None, DATA_QOS, raw=True)
         if data == "all":
-            self.node.create_subscription(
-                Float64MultiArray, "joint_accelerations",
-                lambda m: self.accelerations.__setitem__(self._k(m.data[0]), np.array(m.data[1:])), DATA_QOS)
+            acc = codecs.accelerations(dt)
+
+            def on_acc(raw):
+                k, a = acc.decode(raw)
+                self.accelerations[k] = np.array(a)
+            self.node.create_subscription(Float64MultiArray, "joint_accelerations", on_acc, DATA_QOS, raw=True)
         from diagnostic_msgs.msg import DiagnosticArray
 
         from adaptive_pendulum.wire import status
 
-        self.node.create_subscription(DiagnosticArray, "diagnostics",
-                                      lambda m: self.reports.extend(status.reports_of(m)), profile(qos.STATUS))
+
         self.matched_after = None
         from diagnostic_msgs.msg import DiagnosticArray as _DA
 
@@ -150,10 +162,20 @@ class Watcher:
         self._t0 = time.monotonic()
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        # the parameter clients on a node and thread of their own: a reply never waits behind this watcher's data
+        # backlog (it reads the per-sample topics in Python; on a busy machine it lags the graph by seconds)
+        self.cnode = Node("test_watcher_params", namespace=namespace or "/", context=self.context,
+                          start_parameter_services=False)
+        self.cnode.create_subscription(DiagnosticArray, "diagnostics",  # the reports too: never behind the data
+                                       lambda m: self.reports.extend(status.reports_of(m)), profile(qos.STATUS))
+        self.cexecutor = SingleThreadedExecutor(context=self.context)
+        self.cexecutor.add_node(self.cnode)
         self._stop = False
         self.failure = None
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+        self.cthread = threading.Thread(target=self._spin_clients, daemon=True)
+        self.cthread.start()
 
     def _spin(self):
         try:
@@ -168,11 +190,16 @@ class Watcher:
         except Exception as exc:  # noqa: BLE001 - reported by the tests
             self.failure = repr(exc)
 
+    def _spin_clients(self):
+        while not self._stop and self.context.ok():
+            self.cexecutor.spin_once(timeout_sec=0.05)
+
     def _k(self, t: float) -> int:
         return int(round(t / self.dt))
 
-    def _on_est(self, msg):
-        self.estimates[self._k(msg.data[0])] = (msg.layout.dim[-1].label, np.array(msg.data[1:]))
+    def _on_est(self, raw):
+        labels, data = self._read_rows(raw)
+        self.estimates[self._k(data[0])] = (",".join(labels), np.array(data[1:]))
 
     def send_ready(self) -> None:
         self._ready_sent = True
@@ -187,8 +214,9 @@ class Watcher:
     def _stamp_k(self, msg) -> int:
         return self._k(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
-    def _on_state(self, msg):
-        self.states[self._stamp_k(msg)] = np.array(list(msg.position) + list(msg.velocity))
+    def _on_state(self, raw):
+        k, x = self._states_codec.decode(raw)
+        self.states[k] = x
 
     def wait_for(self, pred, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -198,12 +226,12 @@ class Watcher:
             time.sleep(0.02)
         return pred()
 
-    def set_parameters(self, node: str, values: dict, timeout: float = 10.0):
+    def set_parameters(self, node: str, values: dict, timeout: float = SERVICE_WAIT_S):
         """Call node's set_parameters service; returns the SetParametersResult list."""
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
 
-        client = self.node.create_client(SetParameters, f"{node}/set_parameters")
+        client = self.cnode.create_client(SetParameters, f"{node}/set_parameters")
         assert client.wait_for_service(timeout_sec=timeout), f"no {node}/set_parameters service"
         req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
         fut = client.call_async(req)
@@ -227,18 +255,18 @@ class Watcher:
         c = self._clients.get(node) if hasattr(self, "_clients") else None
         if c is None:
             self._clients = getattr(self, "_clients", {})
-            c = self._clients[node] = AsyncParameterClient(self.node, node)
+            c = self._clients[node] = AsyncParameterClient(self.cnode, node)
             assert c.wait_for_services(timeout_sec=60), f"no parameter services of {node}"
         return c
 
-    def set_params(self, node: str, values: dict, timeout: float = 10.0):
+    def set_params(self, node: str, values: dict, timeout: float = SERVICE_WAIT_S):
         """SetParameters (as `ros2 param set`): one SetParametersResult per parameter."""
         from rclpy.parameter import Parameter
 
         fut = self.client(node).set_parameters([Parameter(k, value=v) for k, v in values.items()])
         return self._wait(fut, timeout, f"{node}/set_parameters").results
 
-    def get_params(self, node: str, names: list[str], timeout: float = 10.0) -> dict:
+    def get_params(self, node: str, names: list[str], timeout: float = SERVICE_WAIT_S) -> dict:
         """GetParameters (as `ros2 param get`), as Python values (arrays as lists)."""
         from rclpy.parameter import parameter_value_to_python
 
@@ -250,7 +278,7 @@ class Watcher:
             out[n] = list(value) if not isinstance(value, (str, bool, int, float)) else value
         return out
 
-    def load_params(self, node: str, path, timeout: float = 10.0):
+    def load_params(self, node: str, path, timeout: float = SERVICE_WAIT_S):
         """`ros2 param load`: every parameter of the file in one SetParameters call."""
         fut = self.client(node).load_parameter_file(str(path))
         return self._wait(fut, timeout, f"{node} load_parameter_file").results
@@ -258,5 +286,7 @@ class Watcher:
     def close(self):
         self._stop = True
         self.thread.join(timeout=2)
+        self.cthread.join(timeout=2)
+        self.cnode.destroy_node()
         self.node.destroy_node()
         self.rclpy.shutdown(context=self.context)
