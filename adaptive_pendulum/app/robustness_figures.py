@@ -58,8 +58,13 @@ def plot_noise(rows, path: Path) -> Path | None:
                 ax.axhline(_v(ideal[key]), color=COLORS[law], lw=0.6, ls=":")
     axes[0].set(xlabel="noise level (rad, rad/s)", ylabel="worst |rel. error|, 6-12 s")
     axes[1].set(xlabel="noise level (rad, rad/s)", ylabel="RMS |E| (true state), 10-12 s (rad)")
-    axes[0].legend(fontsize=7, frameon=False)
-    fig.suptitle("Sensor noise on (47)/(48), no modification (dotted: ideal plant)", fontsize=9)
+    return _finish(fig, axes[0], "Sensor noise on (47)/(48), no modification (dotted: ideal plant)", path)
+
+
+def _finish(fig, legend_ax, title: str, path: Path) -> Path:
+    """The legend on one axis, the title, the layout; saved."""
+    legend_ax.legend(fontsize=7, frameon=False)
+    fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -80,10 +85,7 @@ def plot_conditions(rows, path: Path) -> Path | None:
         ax.set_yscale("log")
         ax.set_xticks(x, [c.replace(" ", "\n") for c in conds], fontsize=7)
         ax.set_ylabel(label)
-    axes[0].legend(fontsize=7, frameon=False)
-    fig.suptitle("The other conditions on (47)/(48), no modification", fontsize=9)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish(fig, axes[0], "The other conditions on (47)/(48), no modification", path)
 
 
 def plot_drift(rows, path: Path) -> Path | None:
