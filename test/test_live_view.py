@@ -258,7 +258,7 @@ def test_parameters_are_set_through_the_nodes_services_and_refusals_carry_the_no
 
 def test_stalled_and_vanished_clients_and_a_stopped_live_view_never_slow_the_graph(ros_env, tmp_path):
     out = tmp_path / "run"
-    run = RunProcess(["run", *FAST, "--duration", "14", "--out", str(out), "--live", "--live-port", "0"], ros_env)
+    run = RunProcess(["run", *FAST, "--duration", "30", "--out", str(out), "--live", "--live-port", "0"], ros_env)
     port = _port(lambda: run.text)
     stalled, vanishing = FoxgloveClient(port), FoxgloveClient(port)
     assert stalled.wait_for(lambda: len(stalled.channels) >= len(T.TYPES), 30)
@@ -292,7 +292,7 @@ def test_stalled_and_vanished_clients_and_a_stopped_live_view_never_slow_the_gra
     sim_during = (during[-1] - during[0]) * 1e-9
     overall = (states[-1][1] - states[0][1]) / (states[-1][0] - states[0][0])  # sim s per wall s over the run
     assert sim_during >= 0.5 * overall * (stop_to - stop_from) * 1e-9, (sim_during, overall)
-    assert len(states) == 14001  # every sample in the bag
+    assert len(states) == 30001  # every sample in the bag
 
 
 # -- bad input: one line, exit code 2 ---------------------------------------------------------------------------------

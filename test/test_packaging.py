@@ -100,8 +100,8 @@ def test_manifest_is_an_ament_python_package_with_every_import_declared():
     run_keys = tags.get("exec_depend", set()) | tags.get("depend", set())
     test_keys = run_keys | tags.get("test_depend", set())
     run_imports = imported_modules([*(ROOT / PACKAGE).rglob("*.py"), *(ROOT / "launch").glob("*.py")])
-    local = {p.stem for p in (ROOT / "test").glob("*.py")} | {"test"}
-    test_imports = imported_modules((ROOT / "test").glob("*.py")) - local
+    local = {p.stem for p in (ROOT / "test").rglob("*.py")} | {"test"}  # the tests and their support/ helpers
+    test_imports = imported_modules((ROOT / "test").rglob("*.py")) - local
     for modules, keys, what in ((run_imports, run_keys, "exec_depend"), (test_imports, test_keys, "test_depend")):
         modules = modules - NO_ROSDEP_KEY.keys()
         unknown = sorted(modules - PROVIDED_BY.keys())

@@ -26,7 +26,7 @@ from run_harness import RunProcess
 
 pytestmark = pytest.mark.timeout(300)
 
-INTRUDER = Path(__file__).with_name("intruder.py")
+INTRUDER = Path(__file__).parent / "support" / "intruder.py"
 CRAIG = ["--scenario", "paper_craig", "--duration", "1.0"]  # 10001 samples at the paper's 0.1 ms
 FAST = ["--scenario", "paper_gas_compact", "-p", "dt:=0.001"]
 

@@ -38,10 +38,11 @@ from .watcher import WATCHER, ReportWatcher, progress_line
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 STOP_S = 5.0  # every process gone within this after a signal
+END_S = 10.0  # after the run's own end (shutdown transitions): a secure graph on a busy machine takes 3-6 s
 DRAIN_MAX_S = BY_NAME["drain_max"].default  # the recorder's own bound on waiting for the last samples
 ACK_WAIT_S = 12.0  # a node's own bound on waiting for its readers' acknowledgements is 10 s (nodes/params.py)
 UP_S = 180.0  # the longest the node processes may take to come up (imports; a busy machine)
-CLAIM_WAIT_S = 0.5  # before any process: how long discovery may take to show another run's claim or graph nodes
+CLAIM_WAIT_S = 1.0  # before any process: how long discovery may take to show another run's claim or graph nodes
 
 
 class Bringup:
@@ -226,7 +227,7 @@ class Bringup:
                     self.manager.transition(n, "shutdown", timeout=STOP_S)
                 except BadInput:
                     pass  # the signals
-        stop_all(self.procs, STOP_S, patient=self.signals <= 1, ending=ending)
+        stop_all(self.procs, END_S if ending else STOP_S, patient=self.signals <= 1, ending=ending)
 
     def managed(self) -> list[str]:
         """The nodes this process steps, in the order they are configured and activated: the plant last."""

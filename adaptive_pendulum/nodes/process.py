@@ -10,6 +10,7 @@ stderr, no traceback); 1 and the traceback for anything else, which is a bug. A 
 
 from __future__ import annotations
 
+import inspect
 import os
 import signal
 import sys
@@ -32,6 +33,7 @@ PR_SET_PDEATHSIG = 1
 STOP_BUDGET_S = 4.0  # after a stop request, the longest the nodes may keep finishing
 WAIT_S = 0.05  # the longest one spin waits for an event
 POLL_EVERY_S = 0.005  # the nodes' poll() at least this often while events flow
+SERVICE_EVERY_S = 0.02  # the nodes' services (parameters, lifecycle) are answered at least this often
 
 
 class Stopped(BaseException):
@@ -87,6 +89,28 @@ def make_executor():
     return EventsExecutor()
 
 
+def answer_services(nodes: list) -> None:
+    """Take and answer every pending service request of these nodes now (#19: services never wait on data).
+
+    rclpy's EventsExecutor runs its events first in, first out: a request that arrives behind a backlog of samples
+    waits for all of them (measured: a subscription slower than its input delayed get_parameters 14.6 s, then left
+    it unanswered). Taken here, between two spins, a request waits SERVICE_EVERY_S at most; the executor's own
+    event for it then finds nothing to take."""
+    for node in nodes:
+        for srv in list(node.services):
+            if inspect.iscoroutinefunction(srv.callback):
+                continue  # the executor's
+            try:
+                with srv.handle:
+                    got = srv.handle.service_take_request(srv.srv_type.Request)
+                if got is None or got[0] is None:
+                    continue
+                request, header = got
+                srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+            except Exception as exc:  # noqa: BLE001 - one line; the node goes on
+                node.get_logger().warning(f"{srv.srv_name}: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
+
+
 def spin(nodes: list, stop: StopRequest) -> None:
     """Spin until a node is done or a stop is requested; then stop every node and spin while any finishes.
 
@@ -98,7 +122,8 @@ def spin(nodes: list, stop: StopRequest) -> None:
     for n in nodes:
         executor.add_node(n)
     timed = [n for n in nodes if type(n).next_deadline is not ParametrizedNode.next_deadline]
-    last_poll = [0.0]
+    last_poll = [0.0, 0.0]
+    pump = not isinstance(executor, SingleThreadedExecutor)  # the wait-set executor serves them in turn itself
 
     def once():
         deadlines = [d for d in (n.next_deadline() for n in timed if n.lc == ACTIVE) if d is not None]
@@ -111,6 +136,9 @@ def spin(nodes: list, stop: StopRequest) -> None:
             for n in nodes:
                 if n.lc == ACTIVE:  # a managed node takes part only while active
                     n.poll()
+        if pump and now - last_poll[1] >= SERVICE_EVERY_S:
+            last_poll[1] = now
+            answer_services(nodes)
 
     try:
         while rclpy.ok() and stop.count == 0 and not any(n.done() for n in nodes):
