@@ -34,15 +34,15 @@ ARRAYS = {  # every live array parameter, with a valid new value, its length and
 
 @pytest.fixture(scope="module")
 def graph(tmp_path_factory):
-    """The graph at dt = 1 ms for two minutes of simulated time. The test's watcher is an observer: the graph does
-    not wait for it, and the checks below use only the samples it has (it may miss some, #19)."""
+    """The graph at dt = 1 ms for two minutes of simulated time. The test's watcher is a member, as the recorder is
+    (#19): the plant stays within its window of it, so the checks below see every sample on any machine."""
     import os
 
     from conftest import _domains
 
     env = {**os.environ, "ROS_DOMAIN_ID": str(next(_domains)), "PYTHONUNBUFFERED": "1"}
     f = resolve("paper_gas_compact")
-    w = Watcher(env, DT, data="all")
+    w = Watcher(env, DT, data="all", member=True)
     procs = {n: start_node(n, f, env, {"duration": 120.0, "dt": DT,
                                        **({"wait_for_nodes": ["test_watcher"]} if n == "pendulum_plant" else {})})
              for n in NODES}

@@ -88,12 +88,15 @@ def stop(procs, timeout: float = 10.0) -> dict[str, str]:
 class Watcher:
     """An rclpy node in the test process collecting feedforward/estimates and joint_states by sample."""
 
-    def __init__(self, env: dict, dt: float, namespace: str = "", data: str = "estimates", ready: bool = True):
+    def __init__(self, env: dict, dt: float, namespace: str = "", data: str = "estimates", ready: bool = True,
+                 member: bool = False):
         """data: what to collect besides the reports: "estimates" (estimates and joint_states), "all" (also the
         efforts and accelerations), "none". It reads RELIABLE, KEEP_ALL like a member, but the graph does not wait
         for it: what it cannot keep up with, it misses (its dicts have gaps). ready: report `ready` once
         subscribed (a plant with test_watcher in wait_for_nodes then starts), or only when the test calls
-        send_ready()."""
+        send_ready(). member: a member of the graph, as the recorder is (its ready report says `progress`, and it
+        reports on recorder/progress the sample it holds everything through): a plant that waits for it
+        (wait_for_nodes) stays within its window, so a test that needs every sample gets them on any machine."""
         import os
 
         os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
@@ -158,6 +161,13 @@ class Watcher:
         from diagnostic_msgs.msg import DiagnosticArray as _DA
 
         self._status_pub = self.node.create_publisher(_DA, "diagnostics", profile(qos.STATUS))
+        self.member = member
+        if member:
+            from adaptive_pendulum.wire import topics
+
+            self._progress = codecs.Progress("test_watcher")
+            self._progress_pub = self.node.create_publisher(Float64MultiArray, topics.PROGRESS, profile(qos.DATA))
+            self._progress_sent = -1
         self._ready_sent = not ready
         self._t0 = time.monotonic()
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -187,6 +197,8 @@ class Watcher:
                 if not self._ready_sent and self._state_sub is not None and self._state_sub.get_publisher_count() >= 1:
                     self._ready_sent = True  # as the graph's nodes do: the plant waits for it (wait_for_nodes)
                     self._send_ready()
+                if self.member:
+                    self._report_progress()
         except Exception as exc:  # noqa: BLE001 - reported by the tests
             self.failure = repr(exc)
 
@@ -201,6 +213,23 @@ class Watcher:
         labels, data = self._read_rows(raw)
         self.estimates[self._k(data[0])] = (",".join(labels), np.array(data[1:]))
 
+    def _report_progress(self) -> None:
+        """recorder/progress: the newest sample this watcher holds of every per-sample topic it reads."""
+        held = [self.estimates, self.states] + ([*self.efforts.values(), self.accelerations]
+                                                if self.efforts["pd/effort"] else [])
+        if not all(held):
+            return
+        k = min(max(d) for d in held)
+        if k > self._progress_sent:
+            self._progress_sent = k
+            self._progress_pub.publish(self._raw_progress(k))
+
+    def _raw_progress(self, k: int):
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import Float64MultiArray
+
+        return deserialize_message(self._progress.encode(int(round(k * self.dt * 1e9))), Float64MultiArray)
+
     def send_ready(self) -> None:
         self._ready_sent = True
         self._send_ready()
@@ -208,8 +237,12 @@ class Watcher:
     def _send_ready(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
+        from diagnostic_msgs.msg import KeyValue
+
         ns = self.namespace.rstrip("/") if self.namespace else ""
-        self._status_pub.publish(DiagnosticArray(status=[DiagnosticStatus(name=f"{ns}/test_watcher: ready")]))
+        values = [KeyValue(key="progress", value="true")] if self.member else []
+        self._status_pub.publish(DiagnosticArray(status=[DiagnosticStatus(name=f"{ns}/test_watcher: ready",
+                                                                          values=values)]))
 
     def _stamp_k(self, msg) -> int:
         return self._k(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
