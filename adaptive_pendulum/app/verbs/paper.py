@@ -50,7 +50,13 @@ def main(args) -> int:
             print(f"adaptive-pendulum paper: {name} failed (exit code {code})", file=sys.stderr)
             return code
     results = {name: json.loads((outs[name] / "metrics.json").read_text()) for name in names}
-    found = claims.check(results)
+    needs = float(claims.LAST.split("-")[1])  # the claims read the errors in the 10-12 s window of each run
+    if args.duration is not None and args.duration < needs:
+        print(f"== the claims are not checked: they need {needs:g} s per scenario (--duration {args.duration:g})",
+              file=sys.stderr, flush=True)
+        found = []
+    else:
+        found = claims.check(results)
     if set(results) == set(claims.PAPER_SCENARIOS) and not args.duration and not args.param:
         print("== the claims that need further runs (offline core)", file=sys.stderr, flush=True)
         found += claims.check_more()
