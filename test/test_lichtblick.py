@@ -46,10 +46,11 @@ class _Clock:
     def __init__(self, watcher: Watcher):
         from rosgraph_msgs.msg import Clock
 
+        from adaptive_pendulum.nodes.qos import profile
         from adaptive_pendulum.wire import qos
 
         self.t = None
-        watcher.node.create_subscription(Clock, "/clock", self._on, qos.profile(qos.TAP))
+        watcher.node.create_subscription(Clock, "/clock", self._on, profile(qos.TAP))
 
     def _on(self, msg) -> None:
         self.t = msg.clock.sec + msg.clock.nanosec * 1e-9
@@ -77,13 +78,14 @@ def _estimates(v: Viewer) -> dict[str, float]:
     return {label: _number(value) for label, value, _ in v.legend("Plot!estimates")}
 
 
-def _looks_right(v: Viewer, name: str, clock: _Clock) -> None:
-    """What every viewer of the layout shows, live or replayed (the window at SIZES[0], then each size)."""
+def _looks_right(v: Viewer, name: str, clock: _Clock, report: str) -> None:
+    """What every viewer of the layout shows, live or replayed (the window at SIZES[0], then each size); `report`: a
+    run report the diagnostics panel shows."""
     v.wait("connected", lambda: v.driver.title.startswith(v.ws_url) and "adaptive_pendulum /live_view" in
            v.driver.title, 90)
     v.wait("every panel with data", lambda: all(_has_data(v, p) for p in PLOTS), 240, period=2.0)
     assert v.wait("the parameters and the reports", lambda: v.panel("Parameters!params").text.count("/") > 5 and
-                  "/pendulum_plant: run" in v.panel("DiagnosticSummary!diag").text, 60)
+                  report in v.panel("DiagnosticSummary!diag").text, 60)
     assert v.alerts() == [], v.alerts()
     v.close_sidebar()
     for size in SIZES:
@@ -148,7 +150,7 @@ def test_lichtblick_shows_a_live_run_and_sets_its_gains(ros_env, tmp_path):
         watcher = Watcher(ros_env, 1e-3, data="none")
         clock = _Clock(watcher)
         viewer = Viewer(f"ws://127.0.0.1:{port}")
-        _looks_right(viewer, "run", clock)
+        _looks_right(viewer, "run", clock, "/pendulum_plant: run")
         # learning on: the estimates move; Gamma = 0 from the panel: accepted, and the next estimates stay put
         first = _estimates(viewer)
         time.sleep(4.0)
@@ -184,7 +186,8 @@ def test_lichtblick_shows_a_replay(ros_env, tmp_path):
         watcher = Watcher(ros_env, 1e-3, data="none")
         clock = _Clock(watcher)
         viewer = Viewer(f"ws://127.0.0.1:{port}")
-        _looks_right(viewer, "replay", clock)
+        # a simulate bag's reports are at its start (and its end): published before the viewer came, latched
+        _looks_right(viewer, "replay", clock, "trajectory_generator: trajectory")
         _set_and_refuse(viewer, watcher, ("/live_view", "max_hz", 25.0), ("/live_view", "max_hz", 0.0),
                         "max_hz must be > 0")
         assert viewer.wait("data at 25 Hz", lambda: all(_has_data(viewer, p) for p in PLOTS), 60)

@@ -39,6 +39,7 @@ import time
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy
 
 from ..core.errors import BadInput
 from ..graph import LIVE_VIEW
@@ -270,8 +271,8 @@ class LiveView(ParametrizedNode):
         for s in list(self.streams.values()):
             if s.tap is None or s is clock:
                 continue
-            if s.event:
-                while (data := _take(s.tap, newest=False)) is not None:
+            if s.event:  # held in the tap until due (the parameter events: taken at once, for the cache)
+                while (s is self.events or self._due(s)) and (data := _take(s.tap, newest=False)) is not None:
                     self._forward(s, data, self._watched(s) and self._due(s))
             else:
                 data = _take(s.tap, newest=True)
@@ -371,8 +372,7 @@ def _open_tap(taps: Node, s: _Stream) -> str | None:
     """Subscribe the topic's tap (raw); when the middleware refuses the reader, why (and the topic is no longer
     offered: its channel closed, nobody wants it)."""
     try:
-        s.tap = taps.create_subscription(message_class(s.type), s.name, _never,
-                                         profile(qos.TAP_EVENTS if s.event else qos.TAP), raw=True)
+        s.tap = taps.create_subscription(message_class(s.type), s.name, _never, profile(_tap_qos(taps, s)), raw=True)
         return None
     except RCLError as exc:
         if s.channel is not None:
@@ -381,6 +381,15 @@ def _open_tap(taps: Node, s: _Stream) -> str | None:
         s.wants.clear()
         return (f"the middleware refused a reader of it ({str(exc).split(', at /')[0]}; in secure mode the live "
                 "view's enclave allows the graph's topics only)")
+
+
+def _tap_qos(taps: Node, s: _Stream) -> dict:
+    """TAP for data, TAP_EVENTS for events; diagnostics latched (TAP_STATUS) where every writer keeps them for late
+    joiners (the graph's, a replayed bag's: the reports published before a viewer came)."""
+    if s.type == T.DIAGNOSTIC_TYPE and (writers := taps.get_publishers_info_by_topic(s.name)) and all(
+            w.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for w in writers):
+        return qos.TAP_STATUS
+    return qos.TAP_EVENTS if s.event else qos.TAP
 
 
 def _never(_msg) -> None:

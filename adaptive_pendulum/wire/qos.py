@@ -31,6 +31,10 @@ PARAMETER_EVENTS = {"reliability": "reliable", "history": "keep_last", "depth": 
 #: the view's own rate. Event topics (diagnostics, parameter events, logs) keep a few more, each one matters.
 TAP = {"reliability": "best_effort", "history": "keep_last", "depth": 1, "durability": "volatile"}
 TAP_EVENTS = {"reliability": "best_effort", "history": "keep_last", "depth": 100, "durability": "volatile"}
+#: Diagnostics whose writers latch them (STATUS): RELIABLE and TRANSIENT_LOCAL, so a viewer that comes late gets the
+#: reports already published (a best-effort reader gets no history); KEEP_LAST 10, so it never holds a writer back
+#: and a new viewer gets at most ten at once (Lichtblick alerts over 60 messages per second of its time).
+TAP_STATUS = {"reliability": "reliable", "history": "keep_last", "depth": 10, "durability": "transient_local"}
 
 
 def desired(lookahead_blocks: int = 50) -> dict:
