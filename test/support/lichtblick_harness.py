@@ -155,7 +155,14 @@ class Viewer:
 
     def sidebar(self, tab: str) -> str:
         """Open a tab of the left sidebar (topics, alerts, ...) and return its text."""
-        self.testid(f"{tab}-left").click()
+        from selenium.common.exceptions import NoSuchElementException
+
+        try:
+            button = self.testid(f"{tab}-left")
+        except NoSuchElementException:  # the sidebar is closed (close_sidebar): the app bar's button opens it
+            self.testid("left-sidebar-button").click()
+            button = self.wait(f"the {tab} tab", lambda: self.testid(f"{tab}-left"), 10)
+        button.click()
         time.sleep(0.5)
         return self.testid("sidebar-left").text
 
