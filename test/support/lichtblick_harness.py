@@ -200,8 +200,10 @@ class Viewer:
         field.send_keys(Keys.CONTROL, "a")
         field.send_keys(Keys.DELETE)
         field.send_keys(json.dumps(value))
-        self.wait(f"the submit button of {name}",
-                  lambda: row.find_element(By.CSS_SELECTOR, '[aria-label="Submit change"]')).click()
+        submit = self.wait(f"the submit button of {name}",
+                           lambda: row.find_element(By.CSS_SELECTOR, '[aria-label="Submit change"]'))
+        self.driver.execute_script("arguments[0].scrollIntoView({block: 'center', inline: 'center'})", submit)
+        submit.click()
 
     def parameter(self, name: str):
         """The value the Parameters panel shows for `name` (JSON), or None."""
