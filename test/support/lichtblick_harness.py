@@ -155,7 +155,14 @@ class Viewer:
 
     def sidebar(self, tab: str) -> str:
         """Open a tab of the left sidebar (topics, alerts, ...) and return its text."""
-        self.testid(f"{tab}-left").click()
+        from selenium.common.exceptions import NoSuchElementException
+
+        try:
+            button = self.testid(f"{tab}-left")
+        except NoSuchElementException:  # the sidebar is closed (close_sidebar): the app bar's button opens it
+            self.testid("left-sidebar-button").click()
+            button = self.wait(f"the {tab} tab", lambda: self.testid(f"{tab}-left"), 10)
+        button.click()
         time.sleep(0.5)
         return self.testid("sidebar-left").text
 
@@ -193,8 +200,10 @@ class Viewer:
         field.send_keys(Keys.CONTROL, "a")
         field.send_keys(Keys.DELETE)
         field.send_keys(json.dumps(value))
-        self.wait(f"the submit button of {name}",
-                  lambda: row.find_element(By.CSS_SELECTOR, '[aria-label="Submit change"]')).click()
+        submit = self.wait(f"the submit button of {name}",
+                           lambda: row.find_element(By.CSS_SELECTOR, '[aria-label="Submit change"]'))
+        self.driver.execute_script("arguments[0].scrollIntoView({block: 'center', inline: 'center'})", submit)
+        submit.click()
 
     def parameter(self, name: str):
         """The value the Parameters panel shows for `name` (JSON), or None."""
