@@ -25,6 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..core.errors import BadInput
 from ..deploy.middleware import check_profiles
+from ..graph import GRAPH
 from .managed import ACTIVE
 from .params import ParametrizedNode
 
@@ -123,7 +124,10 @@ def spin(nodes: list, stop: StopRequest) -> None:
         executor.add_node(n)
     timed = [n for n in nodes if type(n).next_deadline is not ParametrizedNode.next_deadline]
     last_poll = [0.0, 0.0]
-    pump = not isinstance(executor, SingleThreadedExecutor)  # the wait-set executor serves them in turn itself
+    # the critical path's nodes (the live view, the recorder and the player are off it: their executor serves them;
+    # answered here the live view stopped serving a new viewer, measured, cause not found)
+    pumped = [n for n in nodes if getattr(n, "node_key", None) in GRAPH]
+    pump = bool(pumped) and not isinstance(executor, SingleThreadedExecutor)  # the wait-set executor takes turns
 
     def once():
         deadlines = [d for d in (n.next_deadline() for n in timed if n.lc == ACTIVE) if d is not None]
@@ -138,7 +142,7 @@ def spin(nodes: list, stop: StopRequest) -> None:
                     n.poll()
         if pump and now - last_poll[1] >= SERVICE_EVERY_S:
             last_poll[1] = now
-            answer_services(nodes)
+            answer_services(pumped)
 
     try:
         while rclpy.ok() and stop.count == 0 and not any(n.done() for n in nodes):
