@@ -318,9 +318,17 @@ def test_a_second_pd_controller_stops_the_run_naming_it(ros_env, tmp_path):
     out = tmp_path / "run"
     run, rc, _ = run_beside_intruder([*FAST, "--duration", "30", "--out", str(out)], ros_env,
                                      name="pd_controller")  # same node name and namespace as the graph's
-    assert rc == 2, run.text[-3000:]
-    assert "graph nodes are already running in namespace /: /pd_controller" in run.text, run.text[-3000:]
-    assert not (out / "bag").exists(), "no process of the refused run started"
+    # the bring-up refuses when discovery has shown it the intruder within its claim wait (1 s); on a loaded machine
+    # discovery may take longer, and then the plant refuses at sample 0: either way no sample runs, and it is named
+    if rc == 2:
+        assert "graph nodes are already running in namespace /: /pd_controller" in run.text, run.text[-3000:]
+        assert not (out / "bag").exists(), "no process of the refused run started"
+    else:
+        assert rc == 1, run.text[-3000:]
+        assert "run failed at sample 0" in run.text, run.text[-3000:]
+        assert "a second pd_controller publishes on pd/effort (in the graph at start)" in run.text, run.text[-3000:]
+        states = Bag(out / "bag").topics.get("/joint_states")
+        assert states is None or states.count == 0, states.count
     out = tmp_path / "run2"
     run = RunProcess(["run", *FAST, "--duration", "30", "--out", str(out)], ros_env)
     intr = None

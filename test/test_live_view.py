@@ -261,8 +261,11 @@ def test_stalled_and_vanished_clients_and_a_stopped_live_view_never_slow_the_gra
     run = RunProcess(["run", *FAST, "--duration", "30", "--out", str(out), "--live", "--live-port", "0"], ros_env)
     port = _port(lambda: run.text)
     stalled, vanishing = FoxgloveClient(port), FoxgloveClient(port)
-    assert stalled.wait_for(lambda: len(stalled.channels) >= len(T.TYPES), 30)
-    time.sleep(1.0)  # every topic advertised
+    # every data topic advertised (a count is not enough: the managed nodes' transition_event topics come first)
+    data = {"/" + t for t in T.TYPES if t != T.PROGRESS}
+    assert stalled.wait_for(lambda: data <= {c["topic"] for c in list(stalled.channels.values())}, 60), \
+        sorted(c["topic"] for c in list(stalled.channels.values()))
+    assert vanishing.wait_for(lambda: data <= {c["topic"] for c in list(vanishing.channels.values())}, 10)
     for c in (stalled, vanishing):
         c.subscribe_new()  # every channel, the derived ones too
     assert vanishing.wait_for(lambda: len(vanishing.messages["/joint_states"]) > 3, 45), run.text[-2000:]

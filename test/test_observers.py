@@ -1,11 +1,13 @@
 """No reader outside the graph can stop or slow an experiment (#19): observers that subscribe RELIABLE, KEEP_ALL to
-every per-sample topic and fall behind (5 ms per callback), never spin, or are frozen with SIGSTOP for 30 s, all in
-the middle of one lockstep run. The run goes on, its bag (the recorder is a member) holds every sample and equals
-the offline run bit for bit, the observers miss samples, and every node's parameter services answer within 1 s
-all along (AsyncParameterClient from this process, as `ros2 param get`)."""
+every per-sample topic and fall behind (5 ms per callback) or never spin, in the middle of one lockstep run. The
+run goes on, no node of the graph waits, its bag (the recorder is a member) holds every sample and equals the
+offline run bit for bit, the observers miss samples, and every node's parameter services answer within 1 s all
+along (AsyncParameterClient from this process, as `ros2 param get`). A reader frozen with SIGSTOP still stalls the
+graph through Fast DDS's shared memory (the strict xfail below says how; it fails the day that is mended)."""
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
@@ -49,20 +51,25 @@ class Observer:
         return "".join(self.lines)
 
 
-def test_slow_silent_and_frozen_observers_neither_stop_nor_slow_the_run(ros_env, tmp_path):
+def _observed_run(env: dict, tmp_path: Path, modes: tuple[str, ...], frozen: str | None):
+    """A 600 s lockstep run with these observers; `frozen` SIGSTOPped for FROZEN_S while every node's parameter
+    services are asked every 0.5 s. (run text, exit code, worst answer time per node, observers' texts, bag dir)."""
     out = tmp_path / "run"
-    observers = {m: Observer(m, ros_env) for m in ("slow", "nospin", "fast")}
+    observers = {m: Observer(m, env) for m in modes}
     run = RunProcess(["run", "--scenario", "paper_gas_compact", "-p", "dt:=0.001", "--duration", "600",
-                      "--out", str(out)], ros_env)
-    w = Watcher(ros_env, 1e-3, data="none")
-    worst = {}
+                      "--out", str(out)], env)
+    w = Watcher(env, 1e-3, data="none")
+    worst, rc = {}, None
     try:
         assert run.wait_for("progress t =", 120), run.text[-3000:]
         deadline = time.monotonic() + 30
         while not all(o.observing() for o in observers.values()):
             assert time.monotonic() < deadline, {m: o.lines for m, o in observers.items()}
             time.sleep(0.1)
-        observers["fast"].popen.send_signal(signal.SIGSTOP)
+        for node in GRAPH:  # the clients made and their services discovered first: what is timed is the answer
+            w.get_params(node, ["dt"], timeout=30.0)
+        if frozen:
+            observers[frozen].popen.send_signal(signal.SIGSTOP)
         t0 = time.monotonic()
         while time.monotonic() - t0 < FROZEN_S:  # every node's services answer within 1 s all along
             for node in GRAPH:
@@ -70,7 +77,8 @@ def test_slow_silent_and_frozen_observers_neither_stop_nor_slow_the_run(ros_env,
                 w.get_params(node, ["dt"], timeout=5.0)
                 worst[node] = max(worst.get(node, 0.0), time.perf_counter() - a)
             time.sleep(0.5)
-        observers["fast"].popen.send_signal(signal.SIGCONT)
+        if frozen:
+            observers[frozen].popen.send_signal(signal.SIGCONT)
         time.sleep(2.0)
         run.popen.send_signal(signal.SIGINT)
         rc = run.wait(60)
@@ -79,15 +87,40 @@ def test_slow_silent_and_frozen_observers_neither_stop_nor_slow_the_run(ros_env,
         texts = {m: o.stop() for m, o in observers.items()}
         if run.popen.poll() is None:
             run.popen.kill()
-    assert rc == 130, run.text[-3000:]
+    return run.text, rc, worst, texts, out
+
+
+def _check_unharmed(text: str, rc: int, worst: dict, out: Path) -> int:
+    """The run went on, its services answered within 1 s, nothing waited, and its bag equals the offline run."""
+    assert rc == 130, text[-3000:]
     assert max(worst.values()) < 1.0, worst
-    assert "no reader took the sample" not in run.text and "does not keep up" not in run.text, run.text[-3000:]
+    assert "no reader took the sample" not in text and "does not keep up" not in text, text[-3000:]
+    m = json.loads((out / "metrics.json").read_text())
+    stalls = (m.get("events") or {}).get("stalls") or {}
+    assert not [s for s in stalls.get("stalls", []) if set(s["waiting_for"]) & set(GRAPH)], stalls
     # the bag is whole and equals the offline run bit for bit, over the 30 s and more that ran
     r = load(out / "bag")
     n = r.samples_recorded
     assert n > 1000, n  # at least a second of simulated time (the rate itself: bench/observers.py)
     ref = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"dt": 0.001, "duration": 600.0})).run()
     assert np.array_equal(r.estimates[:n], ref.estimates[:n]) and np.array_equal(r.state[:n], ref.state[:n])
+    return n
+
+
+def test_slow_and_silent_observers_neither_stop_nor_slow_the_run(ros_env, tmp_path):
+    text, rc, worst, texts, out = _observed_run(ros_env, tmp_path, ("slow", "nospin"), None)
+    n = _check_unharmed(text, rc, worst, out)
     # the observers missed samples (or got them late), the graph did not wait for them
     got = {m: int(t.split("'joint_states': ")[1].split(",")[0]) for m, t in texts.items() if "got" in t}
     assert got.get("nospin", 0) < n and got.get("slow", 0) < n, (got, n)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "#19 open: a reader frozen with SIGSTOP on the same host stalls the graph's writers. Under "
+    "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST rmw_fastrtps (Jazzy) always adds Fast DDS's shared-memory transport; "
+    "a writer's publish then waits in SharedMemTransport::push_discard -> open_port_internal on the frozen "
+    "reader's port (a 2 s timed lock, eProsima/Fast-DDS#6117), again and again while it stays frozen (py-spy). "
+    "Waits of 2 s, services unanswered as long; bench/observers.py measures the rate"))
+def test_a_frozen_observer_neither_stops_nor_slows_the_run(ros_env, tmp_path):
+    text, rc, worst, _, out = _observed_run(ros_env, tmp_path, ("fast",), "fast")
+    _check_unharmed(text, rc, worst, out)
