@@ -24,33 +24,15 @@ from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER, RUN_BRINGUP
 from adaptive_pendulum.core.sync.gate import Gate
 from adaptive_pendulum.nodes.integrity import Bell
 from adaptive_pendulum.wire import cdr, status
-from adaptive_pendulum.wire.topics import JOINT_STATE_TYPE, NODE_TOPICS, PD_EFFORT
+from adaptive_pendulum.wire.topics import JOINT_STATE_TYPE, NODE_TOPICS
+from intruders import intruder, stop_intruder
 from run_harness import RunProcess, alive
 
 pytestmark = pytest.mark.timeout(240)
 
 ROOT = Path(__file__).resolve().parents[1]
-INTRUDER = Path(__file__).parent / "support" / "intruder.py"
 FAST = ["--scenario", "paper_gas_compact", "-p", "dt:=0.001"]
 SHARED = ("diagnostics", "/rosout", "/parameter_events", "~/transition_event")  # every node's (managed: #25)
-
-
-def intruder(env: dict, name: str = "intruder", topic: str = PD_EFFORT) -> subprocess.Popen:
-    p = subprocess.Popen([sys.executable, str(INTRUDER), name, topic], env=env, stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True)
-    assert p.stdout.readline().strip() == "intruder: up"
-    return p
-
-
-def stop_intruder(p: subprocess.Popen) -> str:
-    if p.poll() is None:
-        p.send_signal(2)
-    try:
-        out, _ = p.communicate(timeout=10)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        out, _ = p.communicate()
-    return out
 
 
 def run_beside_intruder(args: list[str], env: dict, **who) -> tuple[RunProcess, int, str]:

@@ -22,11 +22,11 @@ from adaptive_pendulum.core.params.scenario import Scenario
 from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER
 from adaptive_pendulum.wire import topics as T
 from foxglove_client import FoxgloveClient, port_of
+from intruders import start_intruder, stop_intruder, up
 from run_harness import RunProcess
 
 pytestmark = pytest.mark.timeout(300)
 
-INTRUDER = Path(__file__).parent / "support" / "intruder.py"
 CRAIG = ["--scenario", "paper_craig", "--duration", "1.0"]  # 10001 samples at the paper's 0.1 ms
 FAST = ["--scenario", "paper_gas_compact", "-p", "dt:=0.001"]
 
@@ -120,30 +120,6 @@ def node_processes(r: RunProcess) -> dict[str, object]:
         if mod:
             procs[mod.rsplit(".", 1)[-1]] = p
     return procs
-
-
-def start_intruder(env: dict, name: str = "intruder", topic: str = T.PD_EFFORT, ros: list[str] | None = None):
-    cmd = [sys.executable, str(INTRUDER), name, topic] + (["--ros-args", *ros] if ros else [])
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def up(p: subprocess.Popen) -> bool:
-    """Whether the intruder says it is up (rcl's log lines may come first)."""
-    for line in p.stdout:
-        if line.strip() == "intruder: up":
-            return True
-    return False
-
-
-def stop_intruder(p: subprocess.Popen) -> str:
-    if p.poll() is None:
-        p.send_signal(2)
-    try:
-        out, _ = p.communicate(timeout=15)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        out, _ = p.communicate()
-    return out
 
 
 # --- the graph under Enforce ------------------------------------------------------------------------------------

@@ -8,6 +8,7 @@ import shutil
 from datetime import datetime
 from pathlib import Path
 
+from ..bag.files import atomic
 from ..core.errors import BadInput
 
 #: What a command may leave in its output directory (`--overwrite` removes these, nothing else).
@@ -23,20 +24,11 @@ def write_json(path: Path, doc) -> None:
 
 
 def write_text(path: Path, text: str) -> None:
-    """`text` into `path` atomically (a temporary file in the same directory, flushed, then renamed)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        with open(tmp, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        try:
-            tmp.unlink(missing_ok=True)
-        except OSError:
-            pass
-        raise BadInput(f"cannot write {path}: {exc.strerror or exc}") from None
+    """`text` into `path` atomically (bag/files.py atomic: flushed to disk, then renamed)."""
+    with atomic(path) as tmp, open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def write_all(files, kept: list[str]) -> list[str]:

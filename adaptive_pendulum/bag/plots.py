@@ -7,16 +7,15 @@ Relative error = (estimate - true) / true, as the paper plots it ("as a fraction
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ..core.analysis.metrics import parameter_series
 from ..core.analysis import drift, excitation, lyapunov, monitors
-from ..core.errors import BadInput
 from ..core.model.pendulum import WEIGHT_LABELS
 from ..graph import FEEDFORWARD_CONTROLLER, TRAJECTORY_GENERATOR
+from .files import atomic
 from .params import node_key
 
 FIGURE = {"craig": "Fig. 5", "gas_compact": "Fig. 6(a)", "gas_neural": "Fig. 6(b)", "delta": "Fig. 7"}
@@ -71,21 +70,13 @@ def title_of(run) -> str:
 
 
 def _save(fig, path: Path) -> Path:
-    """The figure as a PNG, whole or not at all (a temporary file, renamed): a write that fails (a full disk) is bad
-    input naming the path, and leaves nothing behind."""
+    """The figure as a PNG, whole or not at all (files.py atomic): a write that fails (a full disk) is bad input
+    naming the path, and leaves nothing behind."""
     import matplotlib.pyplot as plt
 
-    tmp = path.with_name(f".{path.stem}.tmp.png")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(tmp, bbox_inches="tight", format="png")
-        os.replace(tmp, path)
-    except OSError as exc:
-        try:
-            tmp.unlink(missing_ok=True)
-        except OSError:
-            pass
-        raise BadInput(f"cannot write {path}: {exc.strerror or exc}") from None
+        with atomic(path) as tmp:
+            fig.savefig(tmp, bbox_inches="tight", format="png")
     finally:
         plt.close(fig)
     return path
