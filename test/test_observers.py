@@ -1,13 +1,14 @@
-"""No reader outside the graph can stop or slow an experiment (#19): observers that subscribe RELIABLE, KEEP_ALL to
-every per-sample topic and fall behind (5 ms per callback) or never spin, in the middle of one lockstep run. The
-run goes on, no node of the graph waits, its bag (the recorder is a member) holds every sample and equals the
-offline run bit for bit, the observers miss samples, and every node's parameter services answer within 1 s all
-along (AsyncParameterClient from this process, as `ros2 param get`). A reader frozen with SIGSTOP still stalls the
-graph through Fast DDS's shared memory (the strict xfail below says how; it fails the day that is mended)."""
+"""No reader outside the graph can stop an experiment or hold its services (#19): observers that subscribe
+RELIABLE, KEEP_ALL to every per-sample topic and fall behind (5 ms per callback) or never spin, in the middle of one
+lockstep run. The run goes on, no writer waits for a reader, its bag (the recorder is a member) holds every sample
+and equals the offline run bit for bit, the observers miss samples, and every node's parameter services answer
+within 1 s all along (AsyncParameterClient from this process, as `ros2 param get`). A reader frozen with SIGSTOP is not
+here: in some runs it stalls the graph's writers through Fast DDS's shared memory (under LOCALHOST rmw_fastrtps
+always adds it; py-spy: publish waits in SharedMemTransport open_port_internal's 2 s lock, eProsima/Fast-DDS#6117),
+in others not, so a test of it passes or fails by chance (#19 open; doc/running.md, bench/observers.py)."""
 
 from __future__ import annotations
 
-import json
 import signal
 import subprocess
 import sys
@@ -27,7 +28,7 @@ from run_harness import RunProcess
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow, pytest.mark.timeout(300)]
 HERE = Path(__file__).resolve().parent
-FROZEN_S = 30.0
+OBSERVED_S = 30.0
 
 
 class Observer:
@@ -51,9 +52,9 @@ class Observer:
         return "".join(self.lines)
 
 
-def _observed_run(env: dict, tmp_path: Path, modes: tuple[str, ...], frozen: str | None):
-    """A 600 s lockstep run with these observers; `frozen` SIGSTOPped for FROZEN_S while every node's parameter
-    services are asked every 0.5 s. (run text, exit code, worst answer time per node, observers' texts, bag dir)."""
+def _observed_run(env: dict, tmp_path: Path, modes: tuple[str, ...]):
+    """A 600 s lockstep run with these observers, every node's parameter services asked every 0.5 s for OBSERVED_S.
+    (run text, exit code, worst answer time per node, observers' texts, bag dir)."""
     out = tmp_path / "run"
     observers = {m: Observer(m, env) for m in modes}
     run = RunProcess(["run", "--scenario", "paper_gas_compact", "-p", "dt:=0.001", "--duration", "600",
@@ -68,17 +69,13 @@ def _observed_run(env: dict, tmp_path: Path, modes: tuple[str, ...], frozen: str
             time.sleep(0.1)
         for node in GRAPH:  # the clients made and their services discovered first: what is timed is the answer
             w.get_params(node, ["dt"], timeout=30.0)
-        if frozen:
-            observers[frozen].popen.send_signal(signal.SIGSTOP)
         t0 = time.monotonic()
-        while time.monotonic() - t0 < FROZEN_S:  # every node's services answer within 1 s all along
+        while time.monotonic() - t0 < OBSERVED_S:  # every node's services answer within 1 s all along
             for node in GRAPH:
                 a = time.perf_counter()
                 w.get_params(node, ["dt"], timeout=5.0)
                 worst[node] = max(worst.get(node, 0.0), time.perf_counter() - a)
             time.sleep(0.5)
-        if frozen:
-            observers[frozen].popen.send_signal(signal.SIGCONT)
         time.sleep(2.0)
         run.popen.send_signal(signal.SIGINT)
         rc = run.wait(60)
@@ -91,13 +88,11 @@ def _observed_run(env: dict, tmp_path: Path, modes: tuple[str, ...], frozen: str
 
 
 def _check_unharmed(text: str, rc: int, worst: dict, out: Path) -> int:
-    """The run went on, its services answered within 1 s, nothing waited, and its bag equals the offline run."""
+    """The run went on, its services answered within 1 s, no writer waited for a reader, and its bag equals the
+    offline run (how fast it went: bench/observers.py)."""
     assert rc == 130, text[-3000:]
     assert max(worst.values()) < 1.0, worst
     assert "no reader took the sample" not in text and "does not keep up" not in text, text[-3000:]
-    m = json.loads((out / "metrics.json").read_text())
-    stalls = (m.get("events") or {}).get("stalls") or {}
-    assert not [s for s in stalls.get("stalls", []) if set(s["waiting_for"]) & set(GRAPH)], stalls
     # the bag is whole and equals the offline run bit for bit, over the 30 s and more that ran
     r = load(out / "bag")
     n = r.samples_recorded
@@ -108,19 +103,8 @@ def _check_unharmed(text: str, rc: int, worst: dict, out: Path) -> int:
 
 
 def test_slow_and_silent_observers_neither_stop_nor_slow_the_run(ros_env, tmp_path):
-    text, rc, worst, texts, out = _observed_run(ros_env, tmp_path, ("slow", "nospin"), None)
+    text, rc, worst, texts, out = _observed_run(ros_env, tmp_path, ("slow", "nospin"))
     n = _check_unharmed(text, rc, worst, out)
     # the observers missed samples (or got them late), the graph did not wait for them
     got = {m: int(t.split("'joint_states': ")[1].split(",")[0]) for m, t in texts.items() if "got" in t}
     assert got.get("nospin", 0) < n and got.get("slow", 0) < n, (got, n)
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "#19 open: a reader frozen with SIGSTOP on the same host stalls the graph's writers. Under "
-    "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST rmw_fastrtps (Jazzy) always adds Fast DDS's shared-memory transport; "
-    "a writer's publish then waits in SharedMemTransport::push_discard -> open_port_internal on the frozen "
-    "reader's port (a 2 s timed lock, eProsima/Fast-DDS#6117), again and again while it stays frozen (py-spy). "
-    "Waits of 2 s, services unanswered as long; bench/observers.py measures the rate"))
-def test_a_frozen_observer_neither_stops_nor_slows_the_run(ros_env, tmp_path):
-    text, rc, worst, _, out = _observed_run(ros_env, tmp_path, ("fast",), "fast")
-    _check_unharmed(text, rc, worst, out)

@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pytest
 
+from adaptive_pendulum.app.bringup import STOP_S
 from adaptive_pendulum.bag.reader import Bag
 from run_harness import RunProcess, alive, run_pausing, wait_gone
 
@@ -48,7 +49,10 @@ def test_a_signal_stops_every_node_and_keeps_a_complete_bag_and_metrics(ros_env,
     finally:
         if run.popen.poll() is None:
             run.popen.kill()
-    assert gone is not None and gone < 5.0, f"nodes left after the signal: {[p.cmdline() for p in alive(children)]}"
+    # every node ends on the SIGINT the bring-up sends it (within STOP_S; more is killed, and named), on a loaded
+    # machine a little after the signal itself
+    assert gone is not None and gone < STOP_S + 2.0, f"left after the signal: {[p.cmdline() for p in alive(children)]}"
+    assert "did not stop within" not in run.text, run.text[-3000:]
     assert not alive(children), "orphans"
     assert rc == 128 + sig, run.text[-3000:]
     assert time.monotonic() - t0 < 20
