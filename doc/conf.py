@@ -2,7 +2,7 @@
 
 Build it with `python -m sphinx -W doc/ OUT` (the suite does, test/test_docs.py), or on a ROS machine with
 `rosdoc2 build --package-path .`: rosdoc2 copies doc/ into its build directory and execs this file from its own
-conf.py (so `__file__` may be rosdoc2's file, not this one; rosdoc2 puts the package on sys.path itself). Everything
+conf.py (so `__file__` is rosdoc2's file, not this one: the package is found from rosdoc2's exec line). Everything
 this site adds to Sphinx is registered by `setup()` below, not as an extension module, so that rosdoc2, which keeps
 only the extensions it knows, keeps it too.
 
@@ -17,10 +17,19 @@ import re
 import sys
 from pathlib import Path
 
-# This checkout's package first (an older copy may be installed in the venv), when this file sits in its doc/.
+# This checkout's package first (an older copy may be installed in the venv), when this file sits in its doc/, or
+# when rosdoc2's own conf.py execs it (`exec(open("<package>/doc/conf.py").read())`: __file__ is rosdoc2's file).
 _here = Path(globals().get("__file__", "conf.py")).resolve().parent
-if (_here.parent / "adaptive_pendulum" / "graph.py").is_file():
-    sys.path.insert(0, str(_here.parent))
+_roots = [_here.parent]
+try:
+    _execd = re.search(r'exec\(open\("([^"]+)"\)', Path(globals()["__file__"]).read_text())
+    _roots += [Path(_execd.group(1)).resolve().parent.parent] if _execd else []
+except (KeyError, OSError):
+    pass
+for _root in _roots:
+    if (_root / "adaptive_pendulum" / "graph.py").is_file():
+        sys.path.insert(0, str(_root))
+        break
 
 project = "adaptive_pendulum"
 author = "adaptive_pendulum developers"
