@@ -12,6 +12,7 @@ from test_bag_recorder import _recorder, _stop, _wait_ready
 from adaptive_pendulum.bag.analysis import metrics_from_bag
 from adaptive_pendulum.bag.reader import Bag
 from adaptive_pendulum.wire import status
+from run_harness import how_it_ran
 
 PY = sys.executable
 
@@ -49,7 +50,7 @@ def test_graph_run_bag_has_every_message_and_analyses_like_simulate(ros_env, tmp
     assert (rows == sim.monitored["feedforward/excitation"][1]).all()  # the node's rows are the offline ones
     graph = metrics_from_bag(tmp_path / "run" / "bag")
     offline = json.loads((tmp_path / "sim" / "metrics.json").read_text())
-    assert graph.pop("timing")["sync"] == "lockstep"  # how the graph ran; the offline loop has no such thing
+    assert how_it_ran(graph)["sync"] == "lockstep"  # how the graph ran; the offline loop has no such thing
     assert {**graph, "scenario": offline["scenario"]} == offline
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["parameters"] == offline["parameters"]
 

@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import pytest
+from run_harness import how_it_ran
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -38,7 +39,7 @@ def test_composed_run_with_recorder_equals_simulate(ros_env, tmp_path):
     graph = json.loads((tmp_path / "graph" / "metrics.json").read_text())
     offline = json.loads((tmp_path / "offline" / "metrics.json").read_text())
     graph.pop("scenario"), offline.pop("scenario")
-    assert graph.pop("timing")["ticks"] == 2001  # how the graph ran (lockstep samples); the offline loop has none
+    assert how_it_ran(graph)["ticks"] == 2001  # how the graph ran (lockstep samples); the offline loop has none
     assert close(graph, offline) == []
     stats = json.loads((tmp_path / "graph" / "run_stats.json").read_text())
     assert stats["completed"] and stats["samples"] == 2001 and stats["processes"]["composed"]["exit_code"] == 0

@@ -14,6 +14,7 @@ import pytest
 
 from adaptive_pendulum.core.params.scenario import Scenario
 from adaptive_pendulum.core.sim.experiment import Experiment
+from run_harness import how_it_ran
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -60,7 +61,7 @@ def test_run_under_real_conditions_equals_simulate(mode, offline, ros_env, tmp_p
 
     sim = json.loads((tmp_path / "sim" / "metrics.json").read_text())
     run = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert run.pop("timing")["sync"] == "lockstep"
+    assert how_it_ran(run)["sync"] == "lockstep"
     assert sim.pop("tracking_rms_true")  # only the offline loop knows the true state; the bag has the measured one
     assert run == sim
 

@@ -14,6 +14,7 @@ import pytest
 from adaptive_pendulum.core.sim.experiment import Experiment
 from adaptive_pendulum.core.params.scenario import Scenario
 from graph_harness import NODES, RECORDER, Watcher, bag_samples, start_node, start_recorder, stop
+from run_harness import how_it_ran
 
 pytestmark = pytest.mark.timeout(240)
 DT = 1e-3
@@ -103,7 +104,7 @@ def test_composed_run_bag_names_the_trajectory_and_plots_it(ros_env, tmp_path):
     s = _cli(ros_env, "simulate", "--scenario", f, "--out", str(tmp_path / "sim"))
     assert s.returncode == 0, s.stderr
     graph, offline = (json.loads((tmp_path / d / "metrics.json").read_text()) for d in ("run", "sim"))
-    assert graph.pop("timing")["sync"] == "lockstep"  # how the graph ran; the offline loop has no such thing
+    assert how_it_ran(graph)["sync"] == "lockstep"  # how the graph ran; the offline loop has no such thing
     assert graph == offline  # estimates, tracking and the trajectory itself
     assert [seg["type"] for seg in graph["trajectory"]] == ["sines", "hold", "samples"]
     assert graph["trajectory"][2]["parameters"] == {"file": str(tmp_path / "late.csv")}

@@ -23,7 +23,7 @@ from adaptive_pendulum.graph import GRAPH, MCAP_RECORDER
 from adaptive_pendulum.wire import topics as T
 from foxglove_client import FoxgloveClient, port_of
 from intruders import start_intruder, stop_intruder, up
-from run_harness import RunProcess
+from run_harness import how_it_ran, RunProcess
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -86,10 +86,8 @@ def assert_equals_offline(out: Path, args: list[str], env: dict, tmp_path: Path)
     s = cli(["simulate", *args, "--out", str(ref)], env)
     assert s.returncode == 0, s.stderr
     graph, offline = (json.loads((d / "metrics.json").read_text()) for d in (out, ref))
-    graph.pop("timing"), graph.pop("scenario"), offline.pop("scenario")
-    events = graph.pop("events", {})
-    events.pop("stalls", None)  # waits of the lockstep on a busy machine: how the graph ran, like timing
-    assert events == {}, events  # no held torque, no unexpected publisher, no refused input
+    how_it_ran(graph), graph.pop("scenario"), offline.pop("scenario")
+    assert graph.get("events") is None, graph["events"]  # no held torque, no unexpected publisher, no refused input
     assert graph == offline  # exactly: no tolerance
     got, want = bag_messages(out / "bag"), bag_messages(ref / "bag")
     n = graph["samples"]

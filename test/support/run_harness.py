@@ -85,3 +85,15 @@ def run_pausing(args: list[str], env: dict, module: str, seconds: float, after: 
         if run.popen.poll() is None:
             run.popen.kill()
     return run, rc
+
+
+def how_it_ran(metrics: dict) -> dict:
+    """Take out of a graph run's metrics what only says how it ran (its lockstep timing, its stalls on a busy
+    machine), which the offline loop has not; the rest must equal the offline run's. Returns the timing."""
+    timing = metrics.pop("timing")
+    events = metrics.get("events")
+    if events is not None:
+        events.pop("stalls", None)
+        if not events:
+            del metrics["events"]
+    return timing
