@@ -52,15 +52,13 @@ class Observer:
         return "".join(self.lines)
 
 
-def _observed_run(env: dict, tmp_path: Path, modes: tuple[str, ...]):
-    """A 600 s lockstep run with these observers, every node's parameter services asked every 0.5 s for OBSERVED_S.
-    (run text, exit code, worst answer time per node, observers' texts, bag dir)."""
+def test_slow_and_silent_observers_neither_stop_the_run_nor_hold_its_services(ros_env, tmp_path):
     out = tmp_path / "run"
-    observers = {m: Observer(m, env) for m in modes}
+    observers = {m: Observer(m, ros_env) for m in ("slow", "nospin")}
     run = RunProcess(["run", "--scenario", "paper_gas_compact", "-p", "dt:=0.001", "--duration", "600",
-                      "--out", str(out)], env)
-    w = Watcher(env, 1e-3, data="none")
-    worst, rc = {}, None
+                      "--out", str(out)], ros_env)
+    w = Watcher(ros_env, 1e-3, data="none")
+    worst = {}
     try:
         assert run.wait_for("progress t =", 120), run.text[-3000:]
         deadline = time.monotonic() + 30
@@ -84,27 +82,15 @@ def _observed_run(env: dict, tmp_path: Path, modes: tuple[str, ...]):
         texts = {m: o.stop() for m, o in observers.items()}
         if run.popen.poll() is None:
             run.popen.kill()
-    return run.text, rc, worst, texts, out
-
-
-def _check_unharmed(text: str, rc: int, worst: dict, out: Path) -> int:
-    """The run went on, its services answered within 1 s, no writer waited for a reader, and its bag equals the
-    offline run (how fast it went: bench/observers.py)."""
-    assert rc == 130, text[-3000:]
+    assert rc == 130, run.text[-3000:]
     assert max(worst.values()) < 1.0, worst
-    assert "no reader took the sample" not in text and "does not keep up" not in text, text[-3000:]
+    assert "no reader took the sample" not in run.text and "does not keep up" not in run.text, run.text[-3000:]
     # the bag is whole and equals the offline run bit for bit, over the 30 s and more that ran
     r = load(out / "bag")
     n = r.samples_recorded
     assert n > 1000, n  # at least a second of simulated time (the rate itself: bench/observers.py)
     ref = Experiment.from_scenario(Scenario.load("paper_gas_compact", {"dt": 0.001, "duration": 600.0})).run()
     assert np.array_equal(r.estimates[:n], ref.estimates[:n]) and np.array_equal(r.state[:n], ref.state[:n])
-    return n
-
-
-def test_slow_and_silent_observers_neither_stop_nor_slow_the_run(ros_env, tmp_path):
-    text, rc, worst, texts, out = _observed_run(ros_env, tmp_path, ("slow", "nospin"))
-    n = _check_unharmed(text, rc, worst, out)
     # the observers missed samples (or got them late), the graph did not wait for them
     got = {m: int(t.split("'joint_states': ")[1].split(",")[0]) for m, t in texts.items() if "got" in t}
     assert got.get("nospin", 0) < n and got.get("slow", 0) < n, (got, n)
