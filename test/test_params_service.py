@@ -162,13 +162,13 @@ def test_valid_arrays_are_accepted_read_back_equal_and_take_effect_at_the_next_s
     kp, kd = [25.0, 25.0], [10.0, 10.0]
     for name in ("kp", "kd"):
         new = ARRAYS[("pd_controller", name)]
+        k0 = max(w.efforts["pd/effort"])  # before the set: the graph is past it when the set lands
         (res,) = w.set_params("pd_controller", {name: new})
         assert res.successful, res.reason
         assert w.get_params("pd_controller", [name])[name] == new
         announced = lambda: [r.values["sample"] for r in list(w.reports) if r.kind == "configuration"  # noqa: E731
                              and r.node == "pd_controller" and r.values.get(name) == new]
         assert w.wait_for(announced, 30), f"pd_controller did not announce {name}"
-        k0 = max(w.efforts["pd/effort"])
         old_kp, old_kd = kp, kd
         kp, kd = (new, kd) if name == "kp" else (kp, new)
         ks = effect_window(w, w.efforts["pd/effort"], pd_ok(w, kp, kd), k0)
@@ -202,10 +202,10 @@ def test_valid_arrays_are_accepted_read_back_equal_and_take_effect_at_the_next_s
                 gains[law] = new
             else:
                 ff[name] = new
+            k0 = max(w.estimates)  # before the set: the graph is past it when the set lands
             (res,) = w.set_params("feedforward_controller", {name: new})
             assert res.successful, (name, res.reason)
             assert w.get_params("feedforward_controller", [name])[name] == new
-            k0 = max(w.estimates)
             try:
                 ks = effect_window(w, w.estimates, law_ok(w, law, **ff, gains=gains[law]), k0)
                 switch_point(law_ok(w, law, **before), law_ok(w, law, **ff, gains=gains[law]), ks)

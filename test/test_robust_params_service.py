@@ -68,17 +68,19 @@ def test_a_modification_set_live_is_in_force_from_the_next_sample(graph):
     for settings in ({"robust.sigma": 3.0, "robust.modification": "sigma"},
                      {"robust.nu": 40.0, "robust.modification": "e_mod"},
                      {"robust.dead_zone": 1e3, "robust.modification": "dead_zone"}):
+        # k0 before the set: the graph is past it when the set lands (taken after, a fast graph may have run more
+        # than the window's margin past the switch while the set and the get were answered)
+        k0 = max(w.estimates)
         results = w.set_params(FF, settings)
         assert all(r.successful for r in results), [r.reason for r in results]
         assert w.get_params(FF, list(settings)) == settings
         robust = Robust.of(settings)
         modified = law_ok(w, "craig", robust=robust)
         try:
-            k0 = max(w.estimates)
             switch_point(pure, modified, effect_window(w, modified, k0))
+            k0 = max(w.estimates)
             (res,) = w.set_params(FF, {"robust.modification": "none"})  # back to the paper's law
             assert res.successful
-            k0 = max(w.estimates)
             switch_point(modified, pure, effect_window(w, pure, k0))
         except AssertionError as exc:
             raise AssertionError(f"{settings}: {exc}") from None
