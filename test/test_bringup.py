@@ -90,3 +90,22 @@ def test_a_final_report_the_watcher_missed_is_read_from_the_bag(ros_env, tmp_pat
     assert json.loads((tmp_path / "metrics.json").read_text())["stopped_early"] is None
     b.record = False  # without a bag nothing can stand in: the run is not known to have completed
     assert finish(b, plant, Missed(), 1.0) == 1
+
+
+def test_paper_through_the_graph_equals_paper_offline(ros_env, tmp_path):
+    """`adaptive-pendulum paper` (doc/running.md): each scenario through the node graph, its metrics and the claims
+    table equal to `paper --offline`'s, its bag and figures written."""
+    args = ["--duration", "1", "--scenarios", "paper_craig", "paper_non_pe"]
+    r = cli(["paper", *args, "--out", str(tmp_path / "graph")], ros_env, timeout=220)
+    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
+    s = cli(["paper", *args, "--offline", "--out", str(tmp_path / "offline")], ros_env)
+    assert s.returncode == 0, s.stderr[-3000:]
+    for name in ("paper_craig", "paper_non_pe"):
+        graph = json.loads((tmp_path / "graph" / name / "metrics.json").read_text())
+        offline = json.loads((tmp_path / "offline" / name / "metrics.json").read_text())
+        graph.pop("scenario"), offline.pop("scenario")
+        how_it_ran(graph)
+        assert close(graph, offline) == [], (name, graph.get("events"))
+        assert (tmp_path / "graph" / name / "bag").is_dir() and list((tmp_path / "graph" / name / "figures").iterdir())
+    assert (json.loads((tmp_path / "graph" / "claims.json").read_text())
+            == json.loads((tmp_path / "offline" / "claims.json").read_text()))

@@ -57,6 +57,7 @@ class ReportWatcher:
         self.new: list[status.Report] = []
         self.claims: dict[str, dict] = {}  # run id -> the claim of another run in this namespace
         self.foreign: dict[str, int] = {}  # node -> reports of other runs, dropped
+        self.earlier_runs: set[str] = set()  # this graph's own earlier experiments (new_run): dropped, not counted
         self.lock = threading.Lock()
         self.sub = self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, profile(qos.STATUS))
         self.pub = self.node.create_publisher(DiagnosticArray, DIAGNOSTICS, profile(qos.STATUS))
@@ -85,6 +86,8 @@ class ReportWatcher:
                 run = None if run is None else str(run)
                 if r.kind == status.CLAIM and run != self.run_id:
                     self.claims[run] = r.values
+                elif run in self.earlier_runs:
+                    continue  # a latched report of this graph's own earlier experiment: not another run's
                 elif run is not None and run != self.run_id:
                     self.foreign[r.node] = self.foreign.get(r.node, 0) + 1
                 else:
@@ -140,7 +143,8 @@ class ReportWatcher:
     def new_run(self, run_id: str) -> None:
         """The next experiment of a managed graph: only its reports count from now on."""
         with self.lock:
-            self.run_id, self.reports, self.new = run_id, [], []
+            self.earlier_runs.add(self.run_id)
+            self.run_id, self.reports, self.new, self.foreign = run_id, [], [], {}
         self.ready_sent = False  # ready again, for the next experiment's plant (its reports carry the new id)
 
     def bag_closed(self) -> status.Report | None:

@@ -221,13 +221,15 @@ class McapRecorder(ParametrizedNode):
         return True
 
     def _note_reports(self, data: bytes) -> bool:
-        """Whether to record a diagnostics message: never another run's (its `run` id, #19; counted by node). The
-        plant's end-of-run report says what the bag must hold before it closes."""
+        """Whether to record a diagnostics message: never another run's (its `run` id, #19; counted by node, but not
+        the latched reports of this graph's own earlier experiments). The plant's end-of-run report says what the bag
+        must hold before it closes."""
         got = status.decode(data)
-        foreign = [r for r in got if self.run_id and r.values.get("run") not in (None, self.run_id)]
-        if foreign:
-            for r in foreign:
-                self.foreign[r.node] = self.foreign.get(r.node, 0) + 1
+        other = [r for r in got if self.run_id and r.values.get("run") not in (None, self.run_id)]
+        if other:
+            for r in other:
+                if r.values.get("run") not in self.earlier_runs:
+                    self.foreign[r.node] = self.foreign.get(r.node, 0) + 1
             return False
         for r in got:
             if r.kind == status.RUN and r.values.get("state") in status.FINAL and r.node == PENDULUM_PLANT:

@@ -86,6 +86,7 @@ class ParametrizedNode(Managed, LifecycleNode):
         self.status_pub = self.create_publisher(status_message_type(), DIAGNOSTICS, profile(qos.STATUS))
         self.report_stamp_ns = 0  # the simulated time reports are stamped with (the node's latest sample)
         self.run_id = self.param("run_id") if "run_id" in self._specs else ""  # every report carries it (configure)
+        self.earlier_runs: set[str] = set()  # this node's own earlier experiments (a managed graph, #25)
         self.flush_until: float | None = None
         self.follow = None  # nodes/follow.py EndWithPlant, for the nodes that end with their run
 
@@ -104,7 +105,10 @@ class ParametrizedNode(Managed, LifecycleNode):
 
     def _configure(self) -> None:
         """configure: every value checked (a bad one refuses the transition in one line), then the node's setup."""
-        self.run_id = self.param("run_id") if "run_id" in self._specs else ""
+        run_id = self.param("run_id") if "run_id" in self._specs else ""
+        if self.run_id and run_id != self.run_id:
+            self.earlier_runs.add(self.run_id)
+        self.run_id = run_id
         self._declare(dependent_specs(self.node_key, self.values()))
         for spec in self._specs.values():
             reason = spec.check(spec.coerce(self.get_parameter(spec.name).value))
