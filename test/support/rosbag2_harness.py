@@ -138,12 +138,14 @@ class Rosbag2:
         return subprocess.Popen([self.ros2, "bag", *map(str, args)], env=self.env(domain), stdin=subprocess.DEVNULL,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
-    def resume_player(self, readers: dict[str, list[str]], domain: int | str, settle: float = 1.0,
+    def resume_player(self, readers: dict[str, list[str]], domain: int | str, settle: float = 3.0,
                       timeout: float = 60, players: tuple[str, ...] = ("rosbag2_player",)) -> None:
         """Resume `ros2 bag play --start-paused` (each of the player nodes `players`, by their node names) once the
         graph shows a player's publisher on every topic of `readers` and the subscription of each node named there,
         and `settle` s later (the player sends from the first instant on: a reader that has not matched it yet
-        misses the start; rosbag2 Jazzy cannot wait for one)."""
+        misses the start; rosbag2 Jazzy cannot wait for one). The graph shows an endpoint once this process has
+        discovered it; the player's writer matches the reader on its own discovery, later on a busy machine: with
+        1 s, CI's copy lacked the first 412-494 samples of the volatile topics and every parameter event."""
         import json
 
         p = subprocess.run([str(self.root / "venv" / "bin" / "python"), "-c", _RESUME, json.dumps(readers),
