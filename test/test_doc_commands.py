@@ -84,7 +84,7 @@ def test_every_ros2_command_of_the_docs_names_what_the_package_has(where, argv):
     if verb == "run":
         assert argv[3] in graph.NODES, f"{where}: no executable {argv[3]}"
         params = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
-        for name, value in (params[i + 1].split(":=", 1) for i, a in enumerate(params) if a == "-p"):
+        for name in (params[i + 1].split(":=", 1)[0] for i, a in enumerate(params) if a == "-p"):
             assert name == "use_sim_time" or any(s.name == name and argv[3] in s.nodes for s in SPECS), \
                 f"{where}: {argv[3]} has no parameter {name}"
     if verb == "launch":
@@ -110,7 +110,8 @@ def runnable(page: Path) -> list[str]:
         if "--scenario" in argv and argv[argv.index("--scenario") + 1].startswith(("./", "runs/")):
             continue  # a file of the user's, or one `tune` wrote (test_tune_sweep)
         if argv[1] == "simulate":
-            wrote.append(argv[argv.index("--out") + 1] if "--out" in argv else f"runs/{argv[argv.index('--scenario') + 1]}-")
+            scenario = argv[argv.index("--scenario") + 1]
+            wrote.append(argv[argv.index("--out") + 1] if "--out" in argv else f"runs/{scenario}-")
         if argv[1] in ("plot", "analyze") and not any(argv[2].startswith(w) for w in wrote):
             continue
         out.append(CLI.sub("$A ", re.sub(r"\s\[[^\]]*\]", "", line), count=1))
@@ -167,13 +168,14 @@ ELSEWHERE = [
     (r"build_lichtblick|setup_viewer_browser|test_lichtblick", "test_lichtblick.py", "build_lichtblick"),
     (r"^bash scripts/test\.sh", "../.ci/run", "scripts/test.sh"),  # CI runs the README's test command
     (r"^bash scripts/setup\.sh", "../scripts/test.sh", "scripts/setup.sh"),  # and so its set-up
-    (r"python -m sphinx|^rosdoc2 ", "test_docs.py", '"sphinx"'),
+    (r"python -m sphinx", "test_docs.py", '"sphinx"'),
     (r"^colcon build|^source install/setup", "test_packaging.py", "colcon"),
     (r"^export (ROS_DOMAIN_ID|FASTRTPS_DEFAULT_PROFILES_FILE|ROS_AUTOMATIC)", "test_across_hosts.py", "PROFILE"),
 ]
-#: A real ROS machine's set-up (doc/install.md): not run here, where ROS comes from PyPI (test_packaging checks the
-#: package.xml keys rosdep installs); and the shell variables the pages define for the lines after them.
-NOT_HERE = r"^(sudo apt |mkdir -p ~/ws|source /opt/ros|rosdep install|pip install foxglove-sdk|A=|P=)"
+#: A real ROS machine's set-up (doc/install.md) and rosdoc2: not run here, where ROS comes from PyPI (test_packaging
+#: checks the package.xml keys rosdep installs; rosdoc2 reads the doc/conf.py test_docs builds); and the shell
+#: variables the pages define for the lines after them.
+NOT_HERE = r"^(sudo apt |mkdir -p ~/ws|source /opt/ros|rosdep install|pip install foxglove-sdk|rosdoc2 build|A=|P=)"
 
 
 def test_every_command_of_the_docs_is_run_here_or_by_a_named_test():

@@ -221,9 +221,8 @@ class McapRecorder(ParametrizedNode):
         return True
 
     def _note_reports(self, data: bytes) -> bool:
-        """Whether to record a diagnostics message: never another run's (its `run` id, #19; counted by node, but not
-        the latched reports of this graph's own earlier experiments). The plant's end-of-run report says what the bag
-        must hold before it closes."""
+        """Whether to record a diagnostics message: never another run's (its `run` id, #19; counted by node, not this
+        graph's own earlier runs). The plant's end-of-run report says what the bag must hold before it closes."""
         got = status.decode(data)
         other = [r for r in got if self.run_id and r.values.get("run") not in (None, self.run_id)]
         if other:
