@@ -25,16 +25,21 @@ ROOT = Path(__file__).resolve().parents[1]
 OBSERVER = ROOT / "test" / "support" / "observer.py"
 
 
-def observers(env: dict) -> list[subprocess.Popen]:
-    procs = [subprocess.Popen([sys.executable, str(OBSERVER), mode], env=env, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True) for mode in ("slow", "nospin", "fast")]
-    return procs
+MODES = ("slow", "nospin", "fast")
 
 
-def one(duration: float, domain: int, observed: bool) -> float | None:
+def observers(env: dict, modes=MODES, profile: str | None = None) -> list[subprocess.Popen]:
+    """The observers (test/support/observer.py), each in a process of its own; `profile`: their Fast DDS profile."""
+    env = {**env, **({"FASTRTPS_DEFAULT_PROFILES_FILE": profile} if profile else {})}
+    return [subprocess.Popen([sys.executable, str(OBSERVER), mode], env=env, stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True) for mode in modes]
+
+
+def one(duration: float, domain: int, observed: bool, modes=MODES, profile: str | None = None) -> float | None:
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
            "PYTHONPATH": str(ROOT)}
-    obs = observers(env) if observed else []
+    obs = observers(env, modes, profile) if observed else []
+    frozen_one = obs[modes.index("fast")] if "fast" in modes and obs else None
     try:
         if obs:  # every observer subscribed before the run (each prints "observing" once it sees the topics)
             time.sleep(3.0)
@@ -45,8 +50,9 @@ def one(duration: float, domain: int, observed: bool) -> float | None:
             frozen = False
             deadline = time.monotonic() + 600
             while run.poll() is None and time.monotonic() < deadline:
-                if obs and not frozen and "observing" in (obs[2].stdout.readline() if obs[2].poll() is None else ""):
-                    obs[2].send_signal(signal.SIGSTOP)
+                if frozen_one and not frozen and "observing" in (frozen_one.stdout.readline()
+                                                                 if frozen_one.poll() is None else ""):
+                    frozen_one.send_signal(signal.SIGSTOP)
                     frozen = True
                 time.sleep(0.05)
             run.communicate(timeout=60)
@@ -67,11 +73,14 @@ def main() -> int:
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--duration", type=float, default=8.0)
     ap.add_argument("--domain", type=int, default=170)
+    ap.add_argument("--modes", default=",".join(MODES), help="the observers: slow, nospin, fast (frozen by SIGSTOP)")
+    ap.add_argument("--observer-profile", help="a Fast DDS profile file for the observers' processes only")
     a = ap.parse_args()
+    modes = tuple(a.modes.split(","))
     rates = {False: [], True: []}
     for rep in range(a.reps):
         for observed in (False, True):
-            r = one(a.duration, a.domain + int(observed), observed)
+            r = one(a.duration, a.domain + int(observed), observed, modes, a.observer_profile)
             rates[observed].append(r)
             print(f"[observers] run {rep + 1} {'observed' if observed else 'unobserved'}: {r} samples/s",
                   file=sys.stderr, flush=True)

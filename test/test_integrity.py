@@ -302,15 +302,20 @@ def test_a_second_pd_controller_stops_the_run_naming_it(ros_env, tmp_path):
                                      name="pd_controller")  # same node name and namespace as the graph's
     # the bring-up refuses when discovery has shown it the intruder within its claim wait (1 s); on a loaded machine
     # discovery may take longer, and then the plant refuses at sample 0: either way no sample runs, and it is named
+    # (and in CI once, the plant's discovery showed it only at sample 760: then the plant stops there, naming it, as
+    # for one that appears mid-run, below)
     if rc == 2:
         assert "graph nodes are already running in namespace /: /pd_controller" in run.text, run.text[-3000:]
         assert not (out / "bag").exists(), "no process of the refused run started"
     else:
         assert rc == 1, run.text[-3000:]
-        assert "run failed at sample 0" in run.text, run.text[-3000:]
-        assert "a second pd_controller publishes on pd/effort (in the graph at start)" in run.text, run.text[-3000:]
-        states = Bag(out / "bag").topics.get("/joint_states")
-        assert states is None or states.count == 0, states.count
+        assert "a second pd_controller publishes on pd/effort" in run.text, run.text[-3000:]
+        if "run failed at sample 0" in run.text:
+            assert "(in the graph at start)" in run.text, run.text[-3000:]
+            states = Bag(out / "bag").topics.get("/joint_states")
+            assert states is None or states.count == 0, states.count
+        else:  # seen later: the run stopped at that sample, its messages refused, never summed
+            assert "its messages are refused" in run.text, run.text[-3000:]
     out = tmp_path / "run2"
     run = RunProcess(["run", *FAST, "--duration", "30", "--out", str(out)], ros_env)
     intr = None

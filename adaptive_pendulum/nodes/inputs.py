@@ -146,8 +146,9 @@ class GidInput(Input):
             if name.startswith("unknown publisher"):
                 found = next((n for g, n in graph_publishers(self.node, self.topic) if g == gid and UNKNOWN not in n),
                              None)
-                if found is not None:
+                if found is not None:  # said again under its name: the first warning had only its GID
                     self.gate.rename(0, gid, found)
+                    self.on_unexpected(f"{self.gate.line(0, self.gate.names[0][gid])} (first seen as {name})")
 
     def close(self) -> None:
         self.hidden.destroy_subscription(self.taken)
