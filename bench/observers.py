@@ -31,7 +31,8 @@ MODES = ("slow", "nospin", "fast")
 def observers(env: dict, modes=MODES, profile: str | None = None) -> list[subprocess.Popen]:
     """The observers (test/support/observer.py), each in a process of its own; `profile`: their Fast DDS profile."""
     env = {**env, **({"FASTRTPS_DEFAULT_PROFILES_FILE": profile} if profile else {})}
-    return [subprocess.Popen([sys.executable, str(OBSERVER), mode], env=env, stdout=subprocess.PIPE,
+    nice = ["nice", "-n", env["AP_OBSERVER_NICE"]] if env.get("AP_OBSERVER_NICE") else []
+    return [subprocess.Popen([*nice, sys.executable, str(OBSERVER), mode], env=env, stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True) for mode in modes]
 
 

@@ -42,6 +42,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
 
 from ..core.errors import BadInput
+from ..deploy.middleware import observe_over_udp
 from ..graph import LIVE_VIEW
 from ..graph import CONTROLLERS, PENDULUM_PLANT
 from ..wire import cdr, qos
@@ -410,6 +411,7 @@ def _take(sub, newest: bool):
 
 
 def main(args=None) -> int:
+    observe_over_udp()  # a frozen live view holds no writer of the graph (#19)
     return run_node(LiveView, args, prog=LIVE_VIEW)
 
 
