@@ -4,8 +4,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-if [ "${1:-}" = "--fast" ]; then  # the fast lane: the pure core and its helpers, no ROS node (pytest -m unit)
+if [ "${1:-}" = "--fast" ]; then  # the fast lane: the pure core and its helpers, no ROS node, none of the slow ones
     shift
-    exec .venv/bin/python -m pytest -q -m unit test "$@"
+    exec .venv/bin/python -m pytest -q -m "unit and not slow" test "$@"
 fi
 exec .venv/bin/python -m pytest -q test "$@"
