@@ -50,8 +50,9 @@ def no_leftover_processes():
                 pass
 
 
-# The layers of the suite (#21): `unit` runs no ROS node (the fast lane, `scripts/test.sh --fast`: not slow), `packaging`
-# the install layout, `graph` everything that starts nodes. A file's layer, unless its tests are marked themselves.
+# The layers of the suite (#21): `unit` runs no ROS node (the fast lane, `scripts/test.sh --fast`, less `slow`),
+# `packaging` the install layout, `graph` everything that starts nodes. A file's layer, unless its tests are marked
+# themselves.
 UNIT = {"test_cdr_raw.py", "test_layout.py", "test_lint.py", "test_bag_offline.py", "test_bag_honest.py"}
 PACKAGING = {"test_packaging.py", "test_launch.py"}
 
