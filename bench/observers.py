@@ -6,6 +6,9 @@ RELIABLE, KEEP_ALL to every per-sample topic: one that takes 5 ms per callback, 
 with SIGSTOP for the whole run. Prints the medians and the ratio observed / unobserved (target >= 0.9).
 
     python bench/observers.py --reps 3 --duration 8
+    python bench/observers.py --modes fast --observer-profile config/fastdds_observer.xml   # the frozen one, on UDP
+
+AP_OBSERVER_NICE=19 runs the observers under `nice -n 19` (it did not help: doc/running.md).
 """
 
 from __future__ import annotations
