@@ -1,9 +1,9 @@
 """Every command the docs show (#21): each `bash` block of README.md and doc/*.md, line by line. Each
 `adaptive-pendulum` command parses with the CLI's own parser and names scenarios that exist; the offline ones
 (simulate, excitation, parameters, and plot or analyze of the bags those wrote) run as written, page by page, in a
-scratch directory, and end with exit 0 (or the exit the page's comment states). Each `ros2 run|launch|param|lifecycle`
-line names an executable, a launch argument, a node and a parameter the package has. What is left (a graph `run`,
-`paper`, `tune`, `sweep`, `robustness`, `replay`, the build scripts) each has a test of its own that starts it."""
+scratch directory, and end with exit 0. Each `ros2 run|launch|param|lifecycle` line names an executable, a launch
+argument, a node and a parameter the package has. Each of the others (a graph `run`, `paper`, `tune`, `sweep`,
+`robustness`, `replay`, the build scripts) names the test that starts it (ELSEWHERE)."""
 
 from __future__ import annotations
 
@@ -42,10 +42,19 @@ def commands(page: Path) -> list[str]:
     return out
 
 
+def plain(line: str) -> str:
+    """The line without the docs' optional parts ([...])."""
+    return re.sub(r"\s\[[^\]]*\]", "", line)
+
+
+def dollar_a(line: str) -> str:
+    """The line with the CLI written as the pages' $A."""
+    return CLI.sub("$A ", line, count=1)
+
+
 def words(line: str) -> list[str]:
-    """The line as the shell splits it, with its comment out and the docs' optional parts ([...]) left out."""
-    line = re.sub(r"\s\[[^\]]*\]", "", line)
-    return shlex.split(line, comments=True)
+    """The line as the shell splits it, with its comment and its optional parts out."""
+    return shlex.split(plain(line), comments=True)
 
 
 def cli_lines() -> list[tuple[str, list[str]]]:
@@ -114,7 +123,7 @@ def runnable(page: Path) -> list[str]:
             wrote.append(argv[argv.index("--out") + 1] if "--out" in argv else f"runs/{scenario}-")
         if argv[1] in ("plot", "analyze") and not any(argv[2].startswith(w) for w in wrote):
             continue
-        out.append(CLI.sub("$A ", re.sub(r"\s\[[^\]]*\]", "", line), count=1))
+        out.append(dollar_a(plain(line)))
     return out
 
 
@@ -183,8 +192,8 @@ def test_every_command_of_the_docs_is_run_here_or_by_a_named_test():
     for page in PAGES:
         here = runnable(page)
         for line in commands(page):
-            line = CLI.sub("$A ", line, count=1) if CLI.match(line) and not line.startswith("$A") else line
-            if re.match(NOT_HERE, line) or re.sub(r"\s\[[^\]]*\]", "", line) in here:
+            line = dollar_a(line)
+            if re.match(NOT_HERE, line) or plain(line) in here:
                 continue
             where = next(((t, w) for pat, t, w in ELSEWHERE if re.search(pat, line)), None)
             if where is None:

@@ -51,7 +51,7 @@ def observe_over_udp(env: dict | None = None) -> str | None:
     local = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").upper() == "LOCALHOST" and not env.get("ROS_STATIC_PEERS")
     if not local or any(env.get(var) for var in PROFILE_VARIABLES):
         return None
-    path = next((d / OBSERVER_PROFILE for d in config_dirs() if (d / OBSERVER_PROFILE).is_file()), None)
+    path = next((str(d / OBSERVER_PROFILE) for d in config_dirs() if (d / OBSERVER_PROFILE).is_file()), None)
     if path is not None:
-        env[PROFILE_VARIABLES[0]] = str(path)
-    return None if path is None else str(path)
+        env[PROFILE_VARIABLES[0]] = path
+    return path
