@@ -75,6 +75,21 @@ def run_graph(scenario: str, duration: float, record: bool, composed: bool, doma
     return stats
 
 
+# the composed graph under cProfile; its profile written at the node process's os._exit (nodes/process.py run_node)
+PROFILED = """import cProfile, os, sys
+from adaptive_pendulum.nodes import composed
+profile, prof, real_exit = cProfile.Profile(), sys.argv[1], os._exit
+def dump_and_exit(code):
+    profile.disable()
+    profile.dump_stats(prof)
+    real_exit(code)
+os._exit = dump_and_exit
+sys.argv = ["composed"] + sys.argv[2:]
+profile.enable()
+composed.main()
+"""
+
+
 def profile_composed(scenario: str, duration: float, domain: int, top: int = 25) -> dict:
     """The composed graph (no recorder) under cProfile: functions by own time, and the run's samples/s."""
     from adaptive_pendulum.app.processes import ros_args
@@ -84,7 +99,7 @@ def profile_composed(scenario: str, duration: float, domain: int, top: int = 25)
     env = ros_env(domain)
     with tempfile.TemporaryDirectory(prefix="graph_prof_") as tmp:
         prof = f"{tmp}/prof"
-        cmd = [sys.executable, "-m", "cProfile", "-o", prof, "-m", "adaptive_pendulum.nodes.composed"]
+        cmd = [sys.executable, "-c", PROFILED, prof]  # `-m cProfile` writes nothing: the node process ends in os._exit
         cmd += ros_args(sc, None, ["-p", "wait_for_nodes:=[\"\"]"])
         out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
         if out.returncode != 0 or not Path(prof).exists():

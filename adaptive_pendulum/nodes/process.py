@@ -14,6 +14,7 @@ import inspect
 import os
 import signal
 import sys
+import threading
 import time
 import traceback
 from typing import Callable, Iterable
@@ -35,6 +36,9 @@ STOP_BUDGET_S = 4.0  # after a stop request, the longest the nodes may keep fini
 WAIT_S = 0.05  # the longest one spin waits for an event
 POLL_EVERY_S = 0.005  # the nodes' poll() at least this often while events flow
 SERVICE_EVERY_S = 0.02  # the nodes' services (parameters, lifecycle) are answered at least this often
+#: what the service thread answers at any time (reads; a set or a lifecycle transition waits for the spin)
+READ_SERVICES = ("get_parameters", "list_parameters", "describe_parameters", "get_parameter_types")
+READ_EVERY_S = 0.1  # how often that thread looks (it takes the GIL each time: the spin pays for every look)
 
 
 class Stopped(BaseException):
@@ -97,19 +101,43 @@ def answer_services(nodes: list) -> None:
     waits for all of them (measured: a subscription slower than its input delayed get_parameters 14.6 s, then left
     it unanswered). Taken here, between two spins, a request waits SERVICE_EVERY_S at most; the executor's own
     event for it then finds nothing to take."""
-    for node in nodes:
-        for srv in list(node.services):
-            if inspect.iscoroutinefunction(srv.callback):
-                continue  # the executor's
-            try:
-                with srv.handle:
-                    got = srv.handle.service_take_request(srv.srv_type.Request)
-                if got is None or got[0] is None:
-                    continue
-                request, header = got
-                srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
-            except Exception as exc:  # noqa: BLE001 - one line; the node goes on
-                node.get_logger().warning(f"{srv.srv_name}: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
+    answer([(node, srv) for node in nodes for srv in list(node.services)
+            if not inspect.iscoroutinefunction(srv.callback)])  # a coroutine is the executor's
+
+
+def answer(services: list) -> None:
+    """Take and answer the pending requests of these (node, service) pairs."""
+    for node, srv in services:
+        try:
+            with srv.handle:
+                got = srv.handle.service_take_request(srv.srv_type.Request)
+            if got is None or got[0] is None:
+                continue
+            request, header = got
+            srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+        except Exception as exc:  # noqa: BLE001 - one line; the node goes on
+            node.get_logger().warning(f"{srv.srv_name}: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
+
+
+class ServiceThread(threading.Thread):
+    """The parameter reads (READ_SERVICES) answered from a thread of their own, every READ_EVERY_S (#19): a spin
+    held by a publish that waits in the middleware (rclpy releases the GIL there: measured with a KEEP_ALL writer
+    waiting 100 ms per try) or by a long callback never holds `ros2 param get`. Reads only: a set and a
+    lifecycle transition change what the spin uses, so they are taken between two spins (answer_services).
+    AP_READ_THREAD=0 leaves it out (side-by-side benchmarks: no measurable cost, composed 1907 vs 1852 samples/s)."""
+
+    def __init__(self, nodes: list):
+        super().__init__(name="services", daemon=True)
+        self.services = [(n, s) for n in nodes for s in n.services if s.srv_name.rsplit("/", 1)[-1] in READ_SERVICES]
+        self.stopped = threading.Event()
+
+    def run(self) -> None:
+        while not self.stopped.wait(READ_EVERY_S):
+            answer(self.services)
+
+    def stop(self) -> None:
+        self.stopped.set()
+        self.join(timeout=2.0)
 
 
 def spin(nodes: list, stop: StopRequest) -> None:
@@ -128,6 +156,10 @@ def spin(nodes: list, stop: StopRequest) -> None:
     # answered here the live view stopped serving a new viewer, measured, cause not found)
     pumped = [n for n in nodes if getattr(n, "node_key", None) in GRAPH]
     pump = bool(pumped) and not isinstance(executor, SingleThreadedExecutor)  # the wait-set executor takes turns
+
+    reads = ServiceThread(pumped) if pump and os.environ.get("AP_READ_THREAD", "1") == "1" else None
+    if reads is not None:
+        reads.start()
 
     def once():
         deadlines = [d for d in (n.next_deadline() for n in timed if n.lc == ACTIVE) if d is not None]
@@ -156,6 +188,8 @@ def spin(nodes: list, stop: StopRequest) -> None:
                 and stop.count <= signalled:
             once()
     finally:
+        if reads is not None:
+            reads.stop()
         for n in nodes:
             executor.remove_node(n)
         executor.shutdown(timeout_sec=0.1)
