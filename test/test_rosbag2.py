@@ -389,7 +389,11 @@ def test_our_replay_of_a_rosbag2_recorded_bag_gives_our_numbers(recorded, tmp_pa
                                "--rate", "0", "--wait-for-subscribers", "1"], env=env, capture_output=True,
                               text=True, timeout=120)
         assert play.returncode == 0, play.stdout + play.stderr
-        rec.wait(timeout=60)
+        try:
+            rec.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            raise AssertionError("the recorder did not end with the replayed run within 60 s: "
+                                 + "".join(lines)[-3000:] + play.stdout[-1500:] + play.stderr[-1500:]) from None
     finally:
         if rec.poll() is None:
             rec.kill()

@@ -94,14 +94,17 @@ def test_a_killed_node_stops_the_run_named_and_its_bag_analyses_to_the_last_samp
 
 def test_a_paused_controller_is_a_stall_named_in_metrics(ros_env, tmp_path):
     """Whatever brakes the lockstep is named (#19): pd_controller frozen for 1.5 s is one stall, when, how long, for
-    whom, in run_stats.json and metrics.json; the run completes and equals nothing less than the offline one."""
+    whom, in run_stats.json and metrics.json; the run completes and equals nothing less than the offline one. The
+    frozen node is named; feedforward_controller may be named beside it (CI: the frozen process's shared-memory
+    port can hold the plant's publish of the sample both controllers read, doc/running.md)."""
     out = tmp_path / "run"
     run, rc = run_pausing(["run", *FAST, "--duration", "4", "--out", str(out)], ros_env, "nodes.pd_controller", 1.5)
     assert rc == 0, run.text[-3000:]
     m = json.loads((out / "metrics.json").read_text())
     stalls = m["events"]["stalls"]
     long = [s for s in stalls["stalls"] if s["wait_s"] >= 1.0]
-    assert long and long[0]["waiting_for"] == ["pd_controller"] and long[0]["wait_s"] < 5.0, stalls
+    assert long and "pd_controller" in long[0]["waiting_for"] and long[0]["wait_s"] < 5.0, stalls
+    assert set(long[0]["waiting_for"]) <= {"pd_controller", "feedforward_controller"}, stalls
     assert json.loads((out / "run_stats.json").read_text())["stalls"]["count"] == stalls["count"]
 
 
