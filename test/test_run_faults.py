@@ -82,7 +82,10 @@ def test_a_killed_node_stops_the_run_named_and_its_bag_analyses_to_the_last_samp
     finally:
         if run.popen.poll() is None:
             run.popen.kill()
-    assert rc == 1 and elapsed < 10, run.text[-3000:]
+    # the bring-up stopped the run on the death (the plant's SIGINT), not the plant's step_timeout (10 s, "no
+    # contribution"); the time also holds the recorder's drain and the analysis (CI, loaded: 11.2 s in all)
+    assert rc == 1 and elapsed < 30, run.text[-3000:]
+    assert "SIGINT received" in run.text and "no contribution" not in run.text, run.text[-3000:]
     assert "pd_controller" in run.text and "SIGKILL" in run.text and "Traceback" not in run.text
     assert not alive(children)
     m = json.loads((out / "metrics.json").read_text())
