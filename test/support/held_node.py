@@ -1,5 +1,5 @@
-"""A pd_controller whose spin is held (#19, test_robust_params_service.py): every HOLD_EVERY_S its poll() sleeps
-HOLD_S, as a publish that waits in the middleware holds the spin (Fast DDS releases the GIL there, as sleep does).
+"""A pd_controller whose spin is held (#19, test_observers.py): every HOLD_EVERY_S its poll() sleeps HOLD_S, as a
+publish that waits in the middleware holds the spin (rclpy releases the GIL there, as sleep does).
 Otherwise the real node and the real process loop (nodes/process.py); it prints "held" after each hold.
 
     python held_node.py [--ros-args ...]
